@@ -1,0 +1,133 @@
+//! The core's one error type.
+//!
+//! Every fallible constructor and entry point returns [`Result<T>`]. Each variant
+//! names the argument at fault, so that the Python bindings can raise a
+//! `ValueError` that says which argument was wrong and why.
+
+use std::fmt;
+
+/// An error of the core: always about one named argument.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// A value is outside its domain (negative standard deviation, NaN, empty
+    /// array, `low > high`, ...).
+    #[error("{argument}: {reason}")]
+    InvalidValue {
+        /// The argument's name, as the user wrote it (for example `"process_std[1]"`).
+        argument: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// Arrays whose shapes do not fit together.
+    #[error("{argument}: shape mismatch: {reason}")]
+    Shape {
+        /// The argument's name.
+        argument: String,
+        /// The shapes found and expected.
+        reason: String,
+    },
+    /// A name that is not one of a fixed set (a resampling scheme, an integrator, ...).
+    #[error(
+        "{argument}: unknown {what} {given:?}; valid names are {}",
+        ValidNames(valid)
+    )]
+    UnknownName {
+        /// The argument's name.
+        argument: String,
+        /// What kind of name it is ("resampling scheme").
+        what: &'static str,
+        /// The name given.
+        given: String,
+        /// Every valid name.
+        valid: &'static [&'static str],
+    },
+}
+
+impl Error {
+    /// An [`Error::InvalidValue`] for `argument`.
+    pub fn invalid(argument: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidValue {
+            argument: argument.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// An [`Error::Shape`] for `argument`.
+    pub fn shape(argument: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::Shape {
+            argument: argument.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The same error, reported against another argument name (used when a
+    /// generic check runs on behalf of a named argument).
+    #[must_use]
+    pub fn renamed(self, new_argument: &str) -> Self {
+        match self {
+            Error::InvalidValue { reason, .. } => Error::invalid(new_argument, reason),
+            Error::Shape { reason, .. } => Error::shape(new_argument, reason),
+            Error::UnknownName {
+                what, given, valid, ..
+            } => Error::UnknownName {
+                argument: new_argument.into(),
+                what,
+                given,
+                valid,
+            },
+        }
+    }
+}
+
+struct ValidNames(&'static [&'static str]);
+
+impl fmt::Display for ValidNames {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, name) in self.0.iter().enumerate() {
+            if i > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "{name:?}")?;
+        }
+        Ok(())
+    }
+}
+
+/// The core's result type.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Checks that `value` is finite.
+pub fn check_finite(argument: &str, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::invalid(
+            argument,
+            format!("must be finite, got {value}"),
+        ))
+    }
+}
+
+/// Checks that `value` is finite and `>= 0`.
+pub fn check_non_negative(argument: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::invalid(
+            argument,
+            format!("must be finite and >= 0, got {value}"),
+        ))
+    }
+}
+
+/// Checks that `value` is finite and `> 0`.
+pub fn check_positive(argument: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::invalid(
+            argument,
+            format!("must be finite and > 0, got {value}"),
+        ))
+    }
+}

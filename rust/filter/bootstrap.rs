@@ -1,0 +1,186 @@
+//! The bootstrap particle filter (section III, steps 1-5; Gordon, Salmond & Smith 1993).
+//!
+//! Step 1: draw K particles from the initial law. Then, at each time t:
+//! step 2, predict every particle through the transition (eq 1); step 3, weight
+//! it by the observation density (eq 2), on the log scale; step 4, resample
+//! (every step, or only when the ESS falls below `ess_threshold · K`); step 5,
+//! move on to t + 1.
+//!
+//! Conventions (as in `particles`): the weighted moments at step t are taken
+//! *after* weighting and before any resampling, and resampling happens lazily at
+//! the start of the next step. The log-likelihood estimate is
+//! `sum_t log sum_k W_{t-1}^k p(y_t | x_t^k)`, with `W` the normalised weights
+//! carried from the previous step (uniform after a resampling).
+//! A row of observations containing a NaN is missing: the particles are predicted
+//! and keep their weights.
+
+use rand::Rng;
+
+use super::resample::{resample, Scheme};
+use super::weights::{effective_sample_size, normalise};
+use crate::model::{check_observations, FilterOutput, StateSpaceModel};
+use crate::{Error, Result};
+
+/// Settings of a [`BootstrapFilter`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BootstrapConfig {
+    /// Number of particles K, at least 1. Default 1000.
+    pub n_particles: usize,
+    /// The resampling scheme. Default systematic.
+    pub scheme: Scheme,
+    /// Resample when `ESS < ess_threshold · K`, in `[0, 1]`. `1.0` (the default)
+    /// resamples at every step, `0.0` never.
+    pub ess_threshold: f64,
+}
+
+impl Default for BootstrapConfig {
+    fn default() -> Self {
+        Self {
+            n_particles: 1000,
+            scheme: Scheme::Systematic,
+            ess_threshold: 1.0,
+        }
+    }
+}
+
+/// What a bootstrap run records beyond the moments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BootstrapOutput {
+    /// Filtered means and covariances, and the log-likelihood estimate.
+    pub moments: FilterOutput,
+    /// The ESS after weighting, at each step.
+    pub ess: Vec<f64>,
+    /// Whether the particles were resampled before step t's prediction.
+    pub resampled: Vec<bool>,
+}
+
+/// A bootstrap filter over a [`StateSpaceModel`].
+#[derive(Debug, Clone)]
+pub struct BootstrapFilter<M> {
+    model: M,
+    config: BootstrapConfig,
+}
+
+impl<M: StateSpaceModel> BootstrapFilter<M> {
+    /// Validates the settings.
+    pub fn new(model: M, config: BootstrapConfig) -> Result<Self> {
+        if config.n_particles == 0 {
+            return Err(Error::invalid("n_particles", "must be at least 1, got 0"));
+        }
+        if !(0.0..=1.0).contains(&config.ess_threshold) {
+            return Err(Error::invalid(
+                "ess_threshold",
+                format!("must lie in [0, 1], got {}", config.ess_threshold),
+            ));
+        }
+        config
+            .n_particles
+            .checked_mul(model.state_dim().max(1))
+            .ok_or_else(|| Error::invalid("n_particles", "is too large"))?;
+        Ok(Self { model, config })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &BootstrapConfig {
+        &self.config
+    }
+
+    /// Filters `ys`, row-major `(T, d)`, drawing from `rng`.
+    ///
+    /// # Errors
+    /// If `ys` has the wrong row length or holds an infinite value. Nothing runs
+    /// before the check.
+    pub fn run<R: Rng + ?Sized>(&self, ys: &[f64], rng: &mut R) -> Result<BootstrapOutput> {
+        let d = self.model.observation_dim();
+        let n = self.model.state_dim();
+        let k = self.config.n_particles;
+        let steps = check_observations("ys", ys, d)?;
+        let mut x = vec![0.0; k * n];
+        let mut x_prev = vec![0.0; k * n];
+        let mut log_w = vec![0.0; k];
+        let mut w = vec![1.0 / k as f64; k];
+        let mut loglik_t = vec![0.0; k];
+        let mut ancestors = vec![0usize; k];
+        let mut out = BootstrapOutput {
+            moments: FilterOutput {
+                steps,
+                state_dim: n,
+                mean: Vec::with_capacity(steps * n),
+                cov: Vec::with_capacity(steps * n * n),
+                loglik: 0.0,
+            },
+            ess: Vec::with_capacity(steps),
+            resampled: Vec::with_capacity(steps),
+        };
+        let ln_k = (k as f64).ln();
+        for t in 0..steps {
+            let mut did_resample = false;
+            if t == 0 {
+                self.model.sample_initial(rng, &mut x);
+                log_w.fill(-ln_k);
+            } else {
+                let ess = out.ess[t - 1];
+                if self.config.ess_threshold >= 1.0 || ess < self.config.ess_threshold * k as f64 {
+                    resample(self.config.scheme, &w, rng, &mut ancestors);
+                    for (dst, &a) in x_prev.chunks_exact_mut(n).zip(&ancestors) {
+                        dst.copy_from_slice(&x[a * n..(a + 1) * n]);
+                    }
+                    log_w.fill(-ln_k);
+                    did_resample = true;
+                } else {
+                    x_prev.copy_from_slice(&x);
+                    // log_w already holds log W_{t-1}, normalised.
+                }
+                self.model.predict(t, &x_prev, rng, &mut x);
+            }
+            let y = &ys[t * d..(t + 1) * d];
+            if !y.iter().any(|v| v.is_nan()) {
+                self.model.log_likelihood(t, y, &x, &mut loglik_t);
+                for (lw, ll) in log_w.iter_mut().zip(&loglik_t) {
+                    *lw += ll;
+                }
+            }
+            let norm = normalise(&log_w, &mut w);
+            // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
+            out.moments.loglik += norm.log_total;
+            for (lw, &wk) in log_w.iter_mut().zip(&w) {
+                *lw = wk.ln();
+            }
+            out.ess.push(effective_sample_size(&w));
+            out.resampled.push(did_resample);
+            push_moments(&x, &w, n, &mut out.moments);
+        }
+        Ok(out)
+    }
+}
+
+/// Appends the weighted mean and covariance of the row-major particles `x`.
+fn push_moments(x: &[f64], w: &[f64], n: usize, out: &mut FilterOutput) {
+    let mut mean = vec![0.0; n];
+    for (row, &wk) in x.chunks_exact(n).zip(w) {
+        for (m, v) in mean.iter_mut().zip(row) {
+            *m += wk * v;
+        }
+    }
+    let mut cov = vec![0.0; n * n];
+    for (row, &wk) in x.chunks_exact(n).zip(w) {
+        for i in 0..n {
+            let di = row[i] - mean[i];
+            for j in 0..=i {
+                cov[i * n + j] += wk * di * (row[j] - mean[j]);
+            }
+        }
+    }
+    for i in 0..n {
+        for j in 0..i {
+            cov[j * n + i] = cov[i * n + j];
+        }
+    }
+    out.mean.extend_from_slice(&mean);
+    out.cov.extend_from_slice(&cov);
+}

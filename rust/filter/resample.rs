@@ -1,0 +1,381 @@
+//! Resampling (section III, step 4; section IV, step 7): draw K ancestor indices
+//! with probabilities proportional to the weights.
+//!
+//! Four schemes, one signature, all O(K), all returning **non-decreasing**
+//! ancestor indices:
+//!
+//! * [`Scheme::Multinomial`]: K iid draws from the weights. The K sorted uniforms
+//!   come from normalised cumulative sums of K+1 exponential variates, so no sort
+//!   is needed.
+//! * [`Scheme::Stratified`]: one uniform in each stratum `[i/K, (i+1)/K)`.
+//! * [`Scheme::Systematic`]: one uniform `u`, positions `(u + i)/K`.
+//! * [`Scheme::Residual`]: `floor(K w_k)` copies of particle k, then the
+//!   remaining `R` draws multinomially from the residual weights
+//!   `K w_k - floor(K w_k)` (Liu & Chen 1998). The expected count is exactly `K w_k`.
+//!
+//! The selection rule, shared by every scheme: for position `s` in `[0, 1)` the
+//! chosen index is the first `j` whose cumulative weight exceeds `s · sum(w)`.
+//! Weights need not sum to 1: positions are scaled by the sum actually present,
+//! and the walk never passes the last particle of positive weight, so no index is
+//! ever out of range and a zero-weight particle is never chosen.
+//!
+//! Because indices are non-decreasing, resampling a sorted set returns a sorted
+//! set, which the likelihood-sharing filter relies on for its speed (never to skip
+//! its sort, step 3).
+//!
+//! References: Douc, Cappé & Moulines (2005), "Comparison of resampling schemes
+//! for particle filtering"; N. Chopin's `particles.resampling`.
+
+use std::fmt;
+use std::str::FromStr;
+
+use rand::Rng;
+use rand_distr::{Distribution, Exp1};
+
+use crate::{Error, Result};
+
+/// A resampling scheme. Parse one from its name with [`str::parse`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Scheme {
+    /// K iid draws (`"multinomial"`).
+    Multinomial,
+    /// Residual resampling (`"residual"`).
+    Residual,
+    /// One uniform per stratum (`"stratified"`).
+    Stratified,
+    /// One uniform for all positions (`"systematic"`), the default: lowest variance
+    /// in practice and the cheapest.
+    #[default]
+    Systematic,
+}
+
+impl Scheme {
+    /// Every valid name, in the order of the variants.
+    pub const NAMES: &'static [&'static str] =
+        &["multinomial", "residual", "stratified", "systematic"];
+
+    /// The scheme's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Multinomial => "multinomial",
+            Scheme::Residual => "residual",
+            Scheme::Stratified => "stratified",
+            Scheme::Systematic => "systematic",
+        }
+    }
+
+    /// Parses `name`, reporting an error against `argument`.
+    pub fn parse_named(argument: &str, name: &str) -> Result<Self> {
+        name.parse::<Scheme>().map_err(|e| e.renamed(argument))
+    }
+}
+
+impl fmt::Display for Scheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Scheme {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "multinomial" => Ok(Scheme::Multinomial),
+            "residual" => Ok(Scheme::Residual),
+            "stratified" => Ok(Scheme::Stratified),
+            "systematic" => Ok(Scheme::Systematic),
+            _ => Err(Error::UnknownName {
+                argument: "scheme".into(),
+                what: "resampling scheme",
+                given: s.into(),
+                valid: Scheme::NAMES,
+            }),
+        }
+    }
+}
+
+/// The sum of the weights and the index of the last positive one. The caller
+/// guarantees finite, non-negative weights with a positive sum.
+#[inline]
+fn total_and_last_positive(weights: &[f64]) -> (f64, usize) {
+    let mut total = 0.0;
+    let mut last = 0;
+    for (j, &w) in weights.iter().enumerate() {
+        total += w;
+        if w > 0.0 {
+            last = j;
+        }
+    }
+    (total, last)
+}
+
+/// The inverse-CDF walk shared by every scheme. `position(i)` is called once per
+/// `i`, in order; it must be non-decreasing in `i` and lie in `[0, 1)`. Writes
+/// `out.len()` indices.
+#[inline(always)]
+fn inverse_cdf(weights: &[f64], mut position: impl FnMut(usize) -> f64, out: &mut [usize]) {
+    let (total, last_positive) = total_and_last_positive(weights);
+    let mut j = 0;
+    let mut cumulative = weights[0];
+    for (i, a) in out.iter_mut().enumerate() {
+        let target = position(i) * total;
+        // Invariant: cumulative = w_0 + ... + w_j, and j <= last_positive.
+        while cumulative <= target && j < last_positive {
+            j += 1;
+            cumulative += weights[j];
+        }
+        *a = j;
+    }
+}
+
+/// Systematic resampling with a given `u` in `[0, 1)`: positions `(u + i)/K`.
+pub fn systematic_from_uniform(weights: &[f64], u: f64, out: &mut [usize]) {
+    let k = out.len() as f64;
+    inverse_cdf(weights, |i| (u + i as f64) / k, out);
+}
+
+/// Stratified resampling with given `uniforms[i]` in `[0, 1)`: positions `(u_i + i)/K`.
+/// `uniforms` and `out` have the same length.
+pub fn stratified_from_uniforms(weights: &[f64], uniforms: &[f64], out: &mut [usize]) {
+    let k = out.len() as f64;
+    inverse_cdf(weights, |i| (uniforms[i] + i as f64) / k, out);
+}
+
+/// Multinomial selection at the given **sorted** positions in `[0, 1)`.
+pub fn multinomial_from_sorted_uniforms(
+    weights: &[f64],
+    sorted_uniforms: &[f64],
+    out: &mut [usize],
+) {
+    inverse_cdf(weights, |i| sorted_uniforms[i], out);
+}
+
+/// Writes `n` sorted iid uniforms on `[0, 1)` into `out` in O(n): cumulative sums
+/// of `n + 1` standard exponentials, divided by their total.
+fn sorted_uniforms<R: Rng + ?Sized>(rng: &mut R, out: &mut [f64]) {
+    let mut acc = 0.0;
+    for v in out.iter_mut() {
+        let e: f64 = Exp1.sample(rng);
+        acc += e;
+        *v = acc;
+    }
+    let last: f64 = Exp1.sample(rng);
+    let total = acc + last;
+    for v in out.iter_mut() {
+        // acc_i < total, so v < 1 up to rounding; keep the bound strict.
+        *v = (*v / total).min(1.0 - f64::EPSILON / 2.0);
+    }
+}
+
+/// Residual resampling. `residual_positions(r, buf)` fills `buf` (length `r`) with
+/// sorted positions in `[0, 1)` for the `r` multinomial draws of the remainder.
+fn residual(
+    weights: &[f64],
+    out: &mut [usize],
+    residual_positions: impl FnOnce(usize, &mut [f64]),
+) {
+    let k = out.len();
+    let (total, _) = total_and_last_positive(weights);
+    let scale = k as f64 / total;
+    let mut counts = vec![0usize; weights.len()];
+    let mut residuals = vec![0.0; weights.len()];
+    let mut assigned = 0usize;
+    for ((c, r), &w) in counts.iter_mut().zip(residuals.iter_mut()).zip(weights) {
+        let expected = w * scale;
+        let whole = expected.floor();
+        *c = whole as usize;
+        *r = expected - whole;
+        assigned += *c;
+    }
+    // Rounding can push the sum of floors past K by at most a few; trim from the
+    // largest counts so the total is exactly K.
+    while assigned > k {
+        let (j, _) = counts
+            .iter()
+            .enumerate()
+            .max_by_key(|(_, &c)| c)
+            .unwrap_or((0, &0));
+        counts[j] -= 1;
+        assigned -= 1;
+    }
+    let remainder = k - assigned;
+    if remainder > 0 {
+        if residuals.iter().all(|&r| r <= 0.0) {
+            // Only reachable through rounding: give the remainder to the heaviest particle.
+            let (j, _) = weights
+                .iter()
+                .enumerate()
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |b, (j, &w)| if w > b.1 { (j, w) } else { b },
+                );
+            counts[j] += remainder;
+        } else {
+            let mut positions = vec![0.0; remainder];
+            residual_positions(remainder, &mut positions);
+            let mut extra = vec![0usize; remainder];
+            multinomial_from_sorted_uniforms(&residuals, &positions, &mut extra);
+            for j in extra {
+                counts[j] += 1;
+            }
+        }
+    }
+    let mut i = 0;
+    for (j, &c) in counts.iter().enumerate() {
+        out[i..i + c].fill(j);
+        i += c;
+    }
+}
+
+/// Resamples with `scheme`, drawing from `rng`. Writes `out.len()` non-decreasing
+/// ancestor indices into `out`.
+///
+/// The caller guarantees non-empty, finite, non-negative `weights` with a positive
+/// sum (see [`crate::filter::weights::check_weights`]); they need not be normalised.
+pub fn resample<R: Rng + ?Sized>(scheme: Scheme, weights: &[f64], rng: &mut R, out: &mut [usize]) {
+    if out.is_empty() {
+        return;
+    }
+    match scheme {
+        Scheme::Systematic => {
+            let u: f64 = rng.random();
+            systematic_from_uniform(weights, u, out);
+        }
+        Scheme::Stratified => {
+            let k = out.len() as f64;
+            inverse_cdf(weights, |i| (i as f64 + rng.random::<f64>()) / k, out);
+        }
+        Scheme::Multinomial => {
+            let mut positions = vec![0.0; out.len()];
+            sorted_uniforms(rng, &mut positions);
+            multinomial_from_sorted_uniforms(weights, &positions, out);
+        }
+        Scheme::Residual => residual(weights, out, |_, buf| sorted_uniforms(rng, buf)),
+    }
+}
+
+/// Resamples with `scheme` from caller-given uniforms, each in `[0, 1)`:
+///
+/// * systematic: exactly one value `u`; positions `(u + i)/K`;
+/// * stratified: K values `u_i`; positions `(u_i + i)/K`;
+/// * multinomial: K values, used as the positions after sorting;
+/// * residual: K values; the first `R` (the remainder's size), sorted, are the
+///   positions of the remainder's draws.
+///
+/// The caller guarantees valid weights, as for [`resample`].
+pub fn resample_from_uniforms(
+    scheme: Scheme,
+    weights: &[f64],
+    uniforms: &[f64],
+    out: &mut [usize],
+) -> Result<()> {
+    let k = out.len();
+    let expected = if scheme == Scheme::Systematic { 1 } else { k };
+    if uniforms.len() != expected {
+        return Err(Error::shape(
+            "uniforms",
+            format!(
+                "{scheme} resampling of {k} particles takes {expected} uniform(s), got {}",
+                uniforms.len()
+            ),
+        ));
+    }
+    if let Some((i, &u)) = uniforms
+        .iter()
+        .enumerate()
+        .find(|(_, &u)| !(0.0..1.0).contains(&u))
+    {
+        return Err(Error::invalid(
+            "uniforms",
+            format!("each value must lie in [0, 1), got {u} at index {i}"),
+        ));
+    }
+    if k == 0 {
+        return Ok(());
+    }
+    match scheme {
+        Scheme::Systematic => systematic_from_uniform(weights, uniforms[0], out),
+        Scheme::Stratified => stratified_from_uniforms(weights, uniforms, out),
+        Scheme::Multinomial => {
+            let mut sorted = uniforms.to_vec();
+            sorted.sort_unstable_by(f64::total_cmp);
+            multinomial_from_sorted_uniforms(weights, &sorted, out);
+        }
+        Scheme::Residual => residual(weights, out, |r, buf| {
+            buf.copy_from_slice(&uniforms[..r]);
+            buf.sort_unstable_by(f64::total_cmp);
+        }),
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+
+    const ALL: [Scheme; 4] = [
+        Scheme::Multinomial,
+        Scheme::Residual,
+        Scheme::Stratified,
+        Scheme::Systematic,
+    ];
+
+    #[test]
+    fn names_round_trip_and_unknown_lists_valid_names() {
+        for s in ALL {
+            assert_eq!(s.name().parse::<Scheme>(), Ok(s));
+        }
+        let err = "bogus".parse::<Scheme>().unwrap_err().to_string();
+        for name in Scheme::NAMES {
+            assert!(err.contains(name), "{err}");
+        }
+    }
+
+    #[test]
+    fn systematic_follows_the_rule_index_for_index() {
+        let w = [0.1, 0.0, 0.4, 0.2, 0.3];
+        let cdf = [0.1, 0.1, 0.5, 0.7, 1.0];
+        let u = 0.37;
+        let mut out = [0; 5];
+        systematic_from_uniform(&w, u, &mut out);
+        for (i, &a) in out.iter().enumerate() {
+            let s = (u + i as f64) / 5.0;
+            let expected = cdf.iter().position(|&c| c > s).unwrap();
+            assert_eq!(a, expected, "position {s}");
+        }
+    }
+
+    #[test]
+    fn zero_weight_particles_are_never_chosen() {
+        let w = [0.0, 0.5, 0.0, 0.5, 0.0];
+        for s in ALL {
+            let mut r = rng::from_seed(3);
+            for _ in 0..200 {
+                let mut out = [0; 5];
+                resample(s, &w, &mut r, &mut out);
+                assert!(out.iter().all(|&a| a == 1 || a == 3), "{s}: {out:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn indices_in_range_when_weights_do_not_sum_to_one() {
+        for s in ALL {
+            for total in [1.0 - 1e-6, 1.0 + 1e-6] {
+                let w: Vec<f64> = (0..7).map(|_| total / 7.0).collect();
+                let mut out = [0; 7];
+                resample_from_uniforms(
+                    s,
+                    &w,
+                    &vec![1.0 - 1e-12; if s == Scheme::Systematic { 1 } else { 7 }],
+                    &mut out,
+                )
+                .unwrap();
+                assert!(out.iter().all(|&a| a < 7), "{s}: {out:?}");
+                assert!(out.windows(2).all(|p| p[0] <= p[1]));
+            }
+        }
+    }
+}

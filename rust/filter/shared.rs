@@ -1,0 +1,409 @@
+//! The likelihood-sharing filter of Saito & Kobayashi (WCECS 2013), section IV.
+//!
+//! Several sets of K scalar particles share one vector of weights. Set 0 is
+//! observed (the paper's `x̂`, the pole angle `φ̂`); sets 1.. are hidden (the
+//! paper's `ẑ`, the force `f̂`). The paper's steps, and where each one happens:
+//!
+//! 1. **Initial setting**: every set is drawn uniformly in its range
+//!    (eqs 7-8 give `[0, 0.5]` for `φ̂` and `[0, 10]` for `f̂`).      [`SharedLikelihoodFilter::new`]
+//! 2. **Prediction**: Gaussian random-walk noise, each set with its own
+//!    standard deviation (eq 1 with `F = I`).
+//! 3. **Sorting**: every set is sorted ascending, independently of the others.
+//!    Afterwards the sets are *rank-aligned*: particle k of each set is that set's
+//!    k-th smallest value.
+//! 4. **Observation**: `y` observes set 0 only.
+//! 5. **Likelihood**: `π_k = p(y | x̂_k) = N(y; x̂_k, σ_y²)`.
+//! 6. **Likelihood sharing**: particle k of every hidden set gets the same
+//!    weight `π_k`. Here this is literal and free: all sets index one weight vector.
+//! 7. **Resampling**: all sets are resampled with one ancestor vector.
+//! 8. **Update**: `t → t + 1`, back to step 2.
+//!
+//! The estimate of each set is its weighted mean after step 6 and before step 7.
+//!
+//! # What the implementation does to be fast (never skipping a step)
+//!
+//! * The ancestors of step 7 are drawn at the end of a step, but the gather
+//!   `x ← x[a]` is fused with the next step's prediction:
+//!   `x'_i = x_{a_i} + σ ε_i` in one pass. Between steps, [`particles`] and
+//!   [`weights`] therefore describe the same weighted set: the sorted particles of
+//!   the last step and their weights (the filtering distribution at t).
+//! * Every resampling scheme returns non-decreasing ancestors, so a sorted set
+//!   stays sorted through step 7. The sets are still sorted again in step 3
+//!   after the noise of step 2, every step.
+//! * Set 0 is sorted, so the largest log-weight (needed for the log-sum-exp
+//!   normalisation) sits at the particle nearest `y`: a binary search finds it.
+//!   Weights are then `exp(lw_k - max)`, accumulated together with the weighted
+//!   sums of every set in one pass, and normalised lazily.
+//!
+//! [`particles`]: SharedLikelihoodFilter::particles
+//! [`weights`]: SharedLikelihoodFilter::weights
+//!
+//! # Missing and bad observations
+//!
+//! A NaN observation is missing: the particles are predicted and sorted (steps
+//! 2-3), the weights stay uniform, and nothing is resampled. An infinite
+//! observation is an error and changes nothing.
+
+use rand_distr::{Distribution, StandardNormal, Uniform};
+
+use super::resample::{resample, Scheme};
+use super::sort::sort_ascending;
+use crate::rng::{self, Rng};
+use crate::{error, Error, Result};
+
+/// Settings of a [`SharedLikelihoodFilter`]. [`Default`] gives the paper's setting.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedConfig {
+    /// Particles per set, K >= 1. Default 500 (section V-D).
+    pub n_particles: usize,
+    /// The initial range `[low, high]` of each set; set 0 is observed. At least
+    /// two sets. Default `[(0.0, 0.5), (0.0, 10.0)]`: eqs (7)-(8), `φ̂` in rad and
+    /// `f̂` in the paper's force units.
+    pub ranges: Vec<(f64, f64)>,
+    /// The random-walk standard deviation of each set, per step (step 2). Default
+    /// `[0.01, 0.2]`: 2 % of each default range's width, enough to follow a pole
+    /// angle that moves a few hundredths of a radian per control step. The paper
+    /// gives no value.
+    pub process_std: Vec<f64>,
+    /// The standard deviation of the Gaussian likelihood of step 5, in the
+    /// observation's units. Default 0.02 (about 1 degree). The paper gives no value.
+    pub observation_std: f64,
+    /// The resampling scheme of step 7. Default systematic.
+    pub scheme: Scheme,
+}
+
+impl Default for SharedConfig {
+    fn default() -> Self {
+        Self {
+            n_particles: 500,
+            ranges: vec![(0.0, 0.5), (0.0, 10.0)],
+            process_std: vec![0.01, 0.2],
+            observation_std: 0.02,
+            scheme: Scheme::Systematic,
+        }
+    }
+}
+
+impl SharedConfig {
+    /// Validates every field, naming the one at fault.
+    pub fn validate(&self) -> Result<()> {
+        if self.n_particles == 0 {
+            return Err(Error::invalid("n_particles", "must be at least 1, got 0"));
+        }
+        if self.ranges.len() < 2 {
+            return Err(Error::shape(
+                "ranges",
+                format!(
+                    "needs one observed set and at least one hidden set, got {} range(s)",
+                    self.ranges.len()
+                ),
+            ));
+        }
+        for (i, &(low, high)) in self.ranges.iter().enumerate() {
+            let name = format!("ranges[{i}]");
+            if !(low.is_finite() && high.is_finite()) {
+                return Err(Error::invalid(
+                    name,
+                    format!("bounds must be finite, got ({low}, {high})"),
+                ));
+            }
+            if low > high {
+                return Err(Error::invalid(
+                    name,
+                    format!("low must not exceed high, got ({low}, {high})"),
+                ));
+            }
+        }
+        if self.process_std.len() != self.ranges.len() {
+            return Err(Error::shape(
+                "process_std",
+                format!(
+                    "needs one value per set ({}), got {}",
+                    self.ranges.len(),
+                    self.process_std.len()
+                ),
+            ));
+        }
+        for (i, &s) in self.process_std.iter().enumerate() {
+            error::check_non_negative(&format!("process_std[{i}]"), s)?;
+        }
+        error::check_positive("observation_std", self.observation_std)?;
+        self.n_particles
+            .checked_mul(self.ranges.len() * std::mem::size_of::<f64>())
+            .ok_or_else(|| Error::invalid("n_particles", "is too large"))?;
+        Ok(())
+    }
+
+    /// The number of sets (observed plus hidden).
+    pub fn n_sets(&self) -> usize {
+        self.ranges.len()
+    }
+}
+
+/// The filter of section IV. See the module documentation for the steps.
+#[derive(Debug, Clone)]
+pub struct SharedLikelihoodFilter {
+    config: SharedConfig,
+    /// `sets[s][k]`: particle k of set s. Sorted ascending after every step.
+    sets: Vec<Vec<f64>>,
+    /// Unnormalised weights of the current particles; they sum to `weight_total`.
+    weights: Vec<f64>,
+    weight_total: f64,
+    /// Step 7's ancestors, applied at the next prediction when `pending` is set.
+    ancestors: Vec<usize>,
+    pending: bool,
+    scratch: Vec<f64>,
+    sort_buffer: Vec<f64>,
+    estimate: Vec<f64>,
+    loglik: f64,
+    steps: u64,
+    rng: Rng,
+}
+
+impl SharedLikelihoodFilter {
+    /// Validates `config` and performs step 1, drawing from the stream of `seed`.
+    pub fn new(config: SharedConfig, seed: u64) -> Result<Self> {
+        config.validate()?;
+        let k = config.n_particles;
+        let mut rng = rng::from_seed(seed);
+        let sets: Vec<Vec<f64>> = config
+            .ranges
+            .iter()
+            .map(|&(low, high)| {
+                if low == high {
+                    vec![low; k]
+                } else {
+                    // Validated: low < high, both finite.
+                    let u = Uniform::new_inclusive(low, high).expect("validated range");
+                    (0..k).map(|_| u.sample(&mut rng)).collect()
+                }
+            })
+            .collect();
+        let estimate = sets.iter().map(|s| mean(s)).collect();
+        Ok(Self {
+            sets,
+            weights: vec![1.0; k],
+            weight_total: k as f64,
+            ancestors: vec![0; k],
+            pending: false,
+            scratch: vec![0.0; k],
+            sort_buffer: Vec::new(),
+            estimate,
+            loglik: 0.0,
+            steps: 0,
+            rng,
+            config,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SharedConfig {
+        &self.config
+    }
+
+    /// Particles per set.
+    pub fn n_particles(&self) -> usize {
+        self.config.n_particles
+    }
+
+    /// Number of sets.
+    pub fn n_sets(&self) -> usize {
+        self.sets.len()
+    }
+
+    /// The current particles, `sets[s][k]`. After a step, every set is sorted
+    /// ascending and [`Self::weights`] gives their weights.
+    pub fn particles(&self) -> &[Vec<f64>] {
+        &self.sets
+    }
+
+    /// The normalised weights of [`Self::particles`] (uniform before the first
+    /// step and after a missing observation).
+    pub fn weights(&self) -> Vec<f64> {
+        let inv = 1.0 / self.weight_total;
+        self.weights.iter().map(|w| w * inv).collect()
+    }
+
+    /// The estimate of each set at the last step: its weighted mean before resampling.
+    pub fn estimate(&self) -> &[f64] {
+        &self.estimate
+    }
+
+    /// The log-likelihood estimate `sum_t log (1/K) sum_k N(y_t; x̂_t^k, σ_y²)`
+    /// of the observations so far.
+    pub fn loglik(&self) -> f64 {
+        self.loglik
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// One pass of steps 2-7 for observation `y` (NaN: missing). Returns the
+    /// estimate of every set.
+    ///
+    /// # Errors
+    /// If `y` is infinite; the filter is then unchanged.
+    pub fn step(&mut self, y: f64) -> Result<&[f64]> {
+        if y.is_infinite() {
+            return Err(Error::invalid(
+                "y",
+                format!("observation must be finite or NaN (missing), got {y}"),
+            ));
+        }
+        self.step_unchecked(y);
+        Ok(&self.estimate)
+    }
+
+    /// Runs [`Self::step`] over every observation of `ys`, writing the estimates
+    /// row-major `(T, n_sets)` into a new vector. Identical, bit for bit, to calling
+    /// `step` in a loop.
+    ///
+    /// # Errors
+    /// If any observation is infinite; nothing runs then.
+    pub fn run(&mut self, ys: &[f64]) -> Result<Vec<f64>> {
+        if let Some(t) = ys.iter().position(|v| v.is_infinite()) {
+            return Err(Error::invalid(
+                "ys",
+                format!(
+                    "observation must be finite or NaN (missing), got {} at index {t}",
+                    ys[t]
+                ),
+            ));
+        }
+        let mut out = Vec::with_capacity(ys.len() * self.n_sets());
+        for &y in ys {
+            self.step_unchecked(y);
+            out.extend_from_slice(&self.estimate);
+        }
+        Ok(out)
+    }
+
+    fn step_unchecked(&mut self, y: f64) {
+        self.predict();
+        for set in &mut self.sets {
+            // Step 3.
+            sort_ascending(set, &mut self.sort_buffer);
+        }
+        if y.is_nan() {
+            self.weights.fill(1.0);
+            self.weight_total = self.n_particles() as f64;
+            for (e, set) in self.estimate.iter_mut().zip(&self.sets) {
+                *e = mean(set);
+            }
+        } else {
+            self.weigh(y);
+            // Step 7: draw the ancestors; the gather happens in the next predict.
+            resample(
+                self.config.scheme,
+                &self.weights,
+                &mut self.rng,
+                &mut self.ancestors,
+            );
+            self.pending = true;
+        }
+        self.steps += 1;
+    }
+
+    /// Step 2, fused with the gather of the previous step's step 7.
+    fn predict(&mut self) {
+        let normal = StandardNormal;
+        for (set, &std) in self.sets.iter_mut().zip(&self.config.process_std) {
+            if self.pending {
+                for (dst, &a) in self.scratch.iter_mut().zip(&self.ancestors) {
+                    let e: f64 = normal.sample(&mut self.rng);
+                    *dst = set[a] + std * e;
+                }
+                std::mem::swap(set, &mut self.scratch);
+            } else {
+                for v in set.iter_mut() {
+                    let e: f64 = normal.sample(&mut self.rng);
+                    *v += std * e;
+                }
+            }
+        }
+        self.pending = false;
+    }
+
+    /// Steps 4-6: the Gaussian likelihood of `y` under set 0, shared by index
+    /// with every hidden set, and the weighted means.
+    fn weigh(&mut self, y: f64) {
+        let observed = &self.sets[0];
+        let inv_var = 1.0 / (self.config.observation_std * self.config.observation_std);
+        // Set 0 is sorted: the nearest particle to y has the largest log-weight.
+        let nearest = nearest_sorted(observed, y);
+        let max_lw = -0.5 * (y - nearest) * (y - nearest) * inv_var;
+        let n_sets = self.sets.len();
+        let mut sums = [0.0f64; 8];
+        let mut total = 0.0;
+        if n_sets == 2 {
+            let hidden = &self.sets[1];
+            let (mut s0, mut s1) = (0.0, 0.0);
+            for ((w, &x), &z) in self.weights.iter_mut().zip(observed).zip(hidden) {
+                let d = y - x;
+                let e = (-0.5 * d * d * inv_var - max_lw).exp();
+                *w = e;
+                total += e;
+                s0 += e * x;
+                s1 += e * z;
+            }
+            sums[0] = s0;
+            sums[1] = s1;
+            self.estimate[0] = sums[0] / total;
+            self.estimate[1] = sums[1] / total;
+        } else {
+            for (w, &x) in self.weights.iter_mut().zip(observed) {
+                let d = y - x;
+                let e = (-0.5 * d * d * inv_var - max_lw).exp();
+                *w = e;
+                total += e;
+            }
+            for (est, set) in self.estimate.iter_mut().zip(&self.sets) {
+                let s: f64 = self.weights.iter().zip(set).map(|(w, v)| w * v).sum();
+                *est = s / total;
+            }
+        }
+        // total >= 1: the nearest particle contributes exp(0).
+        self.weight_total = total;
+        let k = self.n_particles() as f64;
+        let log_norm = -0.5 * (2.0 * std::f64::consts::PI).ln() - self.config.observation_std.ln();
+        self.loglik += max_lw + total.ln() - k.ln() + log_norm;
+    }
+}
+
+/// The element of the sorted, non-empty `sorted` nearest to `y`.
+fn nearest_sorted(sorted: &[f64], y: f64) -> f64 {
+    let i = sorted.partition_point(|&v| v < y);
+    match (i.checked_sub(1).map(|j| sorted[j]), sorted.get(i)) {
+        (Some(lo), Some(&hi)) => {
+            if y - lo <= hi - y {
+                lo
+            } else {
+                hi
+            }
+        }
+        (Some(lo), None) => lo,
+        (None, Some(&hi)) => hi,
+        (None, None) => y,
+    }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_sorted_finds_the_closest() {
+        let s = [0.0, 1.0, 2.0, 4.0];
+        assert_eq!(nearest_sorted(&s, -3.0), 0.0);
+        assert_eq!(nearest_sorted(&s, 2.9), 2.0);
+        assert_eq!(nearest_sorted(&s, 3.1), 4.0);
+        assert_eq!(nearest_sorted(&s, 9.0), 4.0);
+        assert_eq!(nearest_sorted(&s, 1.0), 1.0);
+    }
+}

@@ -1,0 +1,224 @@
+//! Importance weights, kept on the log scale (section III, step 3).
+//!
+//! A filter stores log-weights and turns them into normalised weights with the
+//! log-sum-exp trick: `w_k = exp(lw_k - max) / sum_j exp(lw_j - max)`, which never
+//! overflows and loses no precision for the largest weights.
+//!
+//! Degenerate cases have fixed, tested behaviour, and none produces a NaN:
+//!
+//! * a NaN log-weight (a likelihood that could not be evaluated) counts as
+//!   `-inf`: that particle gets weight 0;
+//! * if every log-weight is `-inf` (an observation impossible under every
+//!   particle), the weights fall back to uniform, and the log normaliser is
+//!   `-inf`, so a log-likelihood estimate says "impossible" rather than NaN;
+//! * `+inf` log-weights share the whole mass equally.
+
+/// What [`normalise`] found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normalisation {
+    /// `log sum_k exp(lw_k)`: the log of the unnormalised total. `-inf` when every
+    /// weight is zero.
+    pub log_total: f64,
+    /// True when every log-weight was `-inf` or NaN and the weights fell back to uniform.
+    pub degenerate: bool,
+}
+
+/// The largest log-weight, NaN counting as `-inf`.
+#[inline]
+fn max_log_weight(log_weights: &[f64]) -> f64 {
+    log_weights
+        .iter()
+        .fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m })
+}
+
+/// `log sum_k exp(lw_k)`, with NaN counting as `-inf`. Returns `-inf` for an
+/// empty slice or when every entry is `-inf`.
+pub fn log_sum_exp(log_weights: &[f64]) -> f64 {
+    let max = max_log_weight(log_weights);
+    if max == f64::NEG_INFINITY {
+        return f64::NEG_INFINITY;
+    }
+    if max == f64::INFINITY {
+        return f64::INFINITY;
+    }
+    let sum: f64 = log_weights
+        .iter()
+        .map(|&v| if v.is_nan() { 0.0 } else { (v - max).exp() })
+        .sum();
+    max + sum.ln()
+}
+
+/// Writes the normalised weights of `log_weights` into `weights` (same length).
+/// Afterwards every weight is finite, non-negative, and they sum to 1 up to rounding.
+///
+/// # Panics
+/// If the two slices differ in length (a programming error inside the crate).
+pub fn normalise(log_weights: &[f64], weights: &mut [f64]) -> Normalisation {
+    assert_eq!(log_weights.len(), weights.len());
+    let n = log_weights.len();
+    let max = max_log_weight(log_weights);
+    if n == 0 {
+        return Normalisation {
+            log_total: f64::NEG_INFINITY,
+            degenerate: true,
+        };
+    }
+    if max == f64::NEG_INFINITY {
+        weights.fill(1.0 / n as f64);
+        return Normalisation {
+            log_total: f64::NEG_INFINITY,
+            degenerate: true,
+        };
+    }
+    if max == f64::INFINITY {
+        let count = log_weights.iter().filter(|&&v| v == f64::INFINITY).count();
+        for (w, &v) in weights.iter_mut().zip(log_weights) {
+            *w = if v == f64::INFINITY {
+                1.0 / count as f64
+            } else {
+                0.0
+            };
+        }
+        return Normalisation {
+            log_total: f64::INFINITY,
+            degenerate: false,
+        };
+    }
+    let mut sum = 0.0;
+    for (w, &v) in weights.iter_mut().zip(log_weights) {
+        // NaN - max is NaN, and NaN > x is false: NaN maps to 0.
+        let e = (v - max).exp();
+        *w = if e >= 0.0 { e } else { 0.0 };
+        sum += *w;
+    }
+    // sum >= 1: the maximal entry contributes exp(0) = 1.
+    let inv = 1.0 / sum;
+    for w in weights.iter_mut() {
+        *w *= inv;
+    }
+    Normalisation {
+        log_total: max + sum.ln(),
+        degenerate: false,
+    }
+}
+
+/// The effective sample size `(sum w)^2 / sum w^2` of non-negative weights, which
+/// need not be normalised. It lies in `[1, K]` for weights with positive sum, and
+/// is 0 when every weight is 0.
+pub fn effective_sample_size(weights: &[f64]) -> f64 {
+    let (s, s2) = weights
+        .iter()
+        .fold((0.0, 0.0), |(s, s2), &w| (s + w, s2 + w * w));
+    if s2 > 0.0 {
+        s * s / s2
+    } else {
+        0.0
+    }
+}
+
+/// Checks user-supplied weights: non-empty, finite, non-negative, positive sum.
+/// Returns their sum.
+pub fn check_weights(argument: &str, weights: &[f64]) -> crate::Result<f64> {
+    use crate::Error;
+    if weights.is_empty() {
+        return Err(Error::invalid(argument, "must not be empty"));
+    }
+    let mut sum = 0.0;
+    for (i, &w) in weights.iter().enumerate() {
+        if !w.is_finite() || w < 0.0 {
+            return Err(Error::invalid(
+                argument,
+                format!("must be finite and >= 0, got {w} at index {i}"),
+            ));
+        }
+        sum += w;
+    }
+    if !(sum > 0.0 && sum.is_finite()) {
+        return Err(Error::invalid(
+            argument,
+            format!("must have a positive, finite sum, got {sum}"),
+        ));
+    }
+    Ok(sum)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normalise_matches_direct_computation() {
+        let lw = [0.0_f64, 1.0, -2.0, 0.5];
+        let mut w = [0.0; 4];
+        let norm = normalise(&lw, &mut w);
+        let direct: Vec<f64> = lw.iter().map(|v| v.exp()).collect();
+        let total: f64 = direct.iter().sum();
+        for (a, b) in w.iter().zip(&direct) {
+            assert!((a - b / total).abs() < 1e-15);
+        }
+        assert!((norm.log_total - total.ln()).abs() < 1e-14);
+        assert!(!norm.degenerate);
+    }
+
+    #[test]
+    fn huge_log_weights_do_not_overflow() {
+        let lw = [1000.0, 1000.0 + 2f64.ln()];
+        let mut w = [0.0; 2];
+        let norm = normalise(&lw, &mut w);
+        // 1000 + ln 2 is only representable to the ulp of 1000 (1.1e-13).
+        assert!((w[0] - 1.0 / 3.0).abs() < 1e-12 && (w[1] - 2.0 / 3.0).abs() < 1e-12);
+        assert!((norm.log_total - (1000.0 + 3f64.ln())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn all_minus_infinity_falls_back_to_uniform() {
+        let lw = [f64::NEG_INFINITY; 4];
+        let mut w = [9.0; 4];
+        let norm = normalise(&lw, &mut w);
+        assert_eq!(w, [0.25; 4]);
+        assert!(norm.degenerate);
+        assert_eq!(norm.log_total, f64::NEG_INFINITY);
+        assert_eq!(log_sum_exp(&lw), f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn nan_log_weight_gets_zero_weight() {
+        let lw = [0.0, f64::NAN, 0.0];
+        let mut w = [0.0; 3];
+        let norm = normalise(&lw, &mut w);
+        assert_eq!(w, [0.5, 0.0, 0.5]);
+        assert!((norm.log_total - 2f64.ln()).abs() < 1e-15);
+        assert!((log_sum_exp(&lw) - 2f64.ln()).abs() < 1e-15);
+        let all_nan = [f64::NAN; 2];
+        let norm = normalise(&all_nan, &mut w[..2]);
+        assert_eq!(&w[..2], &[0.5, 0.5]);
+        assert!(norm.degenerate);
+    }
+
+    #[test]
+    fn plus_infinity_takes_all_mass() {
+        let lw = [0.0, f64::INFINITY, 3.0, f64::INFINITY];
+        let mut w = [0.0; 4];
+        normalise(&lw, &mut w);
+        assert_eq!(w, [0.0, 0.5, 0.0, 0.5]);
+    }
+
+    #[test]
+    fn ess_bounds() {
+        assert_eq!(effective_sample_size(&[1.0; 10]), 10.0);
+        assert_eq!(effective_sample_size(&[0.0, 0.0, 3.0]), 1.0);
+        assert_eq!(effective_sample_size(&[0.0, 0.0]), 0.0);
+        let e = effective_sample_size(&[0.5, 0.25, 0.25]);
+        assert!((e - 1.0 / (0.25 + 0.0625 + 0.0625)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn check_weights_rejects_bad_input() {
+        assert!(check_weights("w", &[]).is_err());
+        assert!(check_weights("w", &[1.0, f64::NAN]).is_err());
+        assert!(check_weights("w", &[1.0, -0.1]).is_err());
+        assert!(check_weights("w", &[0.0, 0.0]).is_err());
+        assert!(check_weights("w", &[f64::INFINITY]).is_err());
+        assert_eq!(check_weights("w", &[0.0, 2.0]), Ok(2.0));
+    }
+}

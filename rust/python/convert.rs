@@ -1,0 +1,127 @@
+//! Argument conversions shared by the wrappers: numpy array-likes to Rust
+//! vectors and matrices, and Python integers to seeds and counts with errors
+//! that name the argument (pyo3's own would be an `OverflowError`).
+
+use nalgebra::{DMatrix, DVector};
+use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
+
+/// Any float array-like, converted by numpy.
+type FloatsDyn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyBool;
+
+/// Converts any float array-like (numpy array, list, ...) with numpy's
+/// `asarray(dtype=float64)`, naming `argument` in the error.
+fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<'py>> {
+    value.extract::<FloatsDyn<'py>>().map_err(|e| {
+        PyTypeError::new_err(format!(
+            "{argument}: expected an array of floats, got {}: {}",
+            value
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default(),
+            e.value(value.py())
+        ))
+    })
+}
+
+fn expect_ndim(argument: &str, array: &FloatsDyn<'_>, ndim: usize, what: &str) -> PyResult<()> {
+    if array.ndim() == ndim {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{argument}: expected {what}, got shape {:?}",
+            array.shape()
+        )))
+    }
+}
+
+/// A 1-D float array-like, copied into a vector.
+pub fn vec1(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let a = floats(argument, value)?;
+    expect_ndim(argument, &a, 1, "a 1-D array")?;
+    Ok(a.as_array().iter().copied().collect())
+}
+
+/// A 2-D float array-like as row-major values and its shape.
+pub fn rows2(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize, usize)> {
+    let a = floats(argument, value)?;
+    expect_ndim(argument, &a, 2, "a 2-D array")?;
+    let shape = a.shape();
+    let (r, c) = (shape[0], shape[1]);
+    // as_array iterates in logical (row-major) order whatever the strides.
+    Ok((a.as_array().iter().copied().collect(), r, c))
+}
+
+/// A 2-D float array-like as a matrix.
+pub fn matrix(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<DMatrix<f64>> {
+    let (rows, r, c) = rows2(argument, value)?;
+    Ok(DMatrix::from_row_slice(r, c, &rows))
+}
+
+/// A 1-D float array-like as a vector.
+pub fn dvector(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<DVector<f64>> {
+    Ok(DVector::from_vec(vec1(argument, value)?))
+}
+
+/// An observation array of shape `(T, d)`, or `(T,)` when `d == 1`, as row-major values.
+pub fn observations(ys: &Bound<'_, PyAny>, dim: usize) -> PyResult<Vec<f64>> {
+    let a = floats("ys", ys)?;
+    match a.ndim() {
+        2 if a.shape()[1] == dim => Ok(a.as_array().iter().copied().collect()),
+        1 if dim == 1 => Ok(a.as_array().iter().copied().collect()),
+        _ => Err(PyValueError::new_err(format!(
+            "ys: shape mismatch: expected (T, {dim}){}, got {:?}",
+            if dim == 1 { " or (T,)" } else { "" },
+            a.shape()
+        ))),
+    }
+}
+
+/// A seed: a Python int in `[0, 2**64)`.
+pub fn seed(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<u64> {
+    if value.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "{argument}: must be an int, got bool"
+        )));
+    }
+    match value.extract::<u64>() {
+        Ok(v) => Ok(v),
+        Err(_) if value.extract::<i128>().is_ok() || value.hasattr("__index__")? => {
+            Err(PyValueError::new_err(format!(
+                "{argument}: must be an integer in [0, 2**64), got {value}"
+            )))
+        }
+        Err(_) => Err(PyTypeError::new_err(format!(
+            "{argument}: must be an int, got {}",
+            value.get_type().name()?
+        ))),
+    }
+}
+
+/// A count that must be at least `min`.
+pub fn count(argument: &str, value: &Bound<'_, PyAny>, min: usize) -> PyResult<usize> {
+    if value.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "{argument}: must be an int, got bool"
+        )));
+    }
+    let v = value.extract::<i128>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{argument}: must be an int, got {}",
+            value
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        ))
+    })?;
+    if v < min as i128 || v > usize::MAX as i128 {
+        return Err(PyValueError::new_err(format!(
+            "{argument}: must be at least {min}, got {v}"
+        )));
+    }
+    Ok(v as usize)
+}
