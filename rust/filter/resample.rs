@@ -114,8 +114,21 @@ fn total_and_last_positive(weights: &[f64]) -> (f64, usize) {
 /// `i`, in order; it must be non-decreasing in `i` and lie in `[0, 1)`. Writes
 /// `out.len()` indices.
 #[inline(always)]
-fn inverse_cdf(weights: &[f64], mut position: impl FnMut(usize) -> f64, out: &mut [usize]) {
+fn inverse_cdf(weights: &[f64], position: impl FnMut(usize) -> f64, out: &mut [usize]) {
     let (total, last_positive) = total_and_last_positive(weights);
+    inverse_cdf_with(weights, total, last_positive, position, out);
+}
+
+/// [`inverse_cdf`] for a caller that already knows the sum of the weights, as
+/// summed in index order, and the index of the last positive weight.
+#[inline(always)]
+fn inverse_cdf_with(
+    weights: &[f64],
+    total: f64,
+    last_positive: usize,
+    mut position: impl FnMut(usize) -> f64,
+    out: &mut [usize],
+) {
     let mut j = 0;
     let mut cumulative = weights[0];
     for (i, a) in out.iter_mut().enumerate() {
@@ -252,6 +265,37 @@ pub fn resample<R: Rng + ?Sized>(scheme: Scheme, weights: &[f64], rng: &mut R, o
             multinomial_from_sorted_uniforms(weights, &positions, out);
         }
         Scheme::Residual => residual(weights, out, |_, buf| sorted_uniforms(rng, buf)),
+    }
+}
+
+/// [`resample`] for a caller that already has `total`, the sum of the weights
+/// accumulated in index order (`w_0 + w_1 + ...`, so that it equals the walk's
+/// own running sum bit for bit), and `last_positive`, the index of the last
+/// positive weight. Saves one pass over the weights; the result is identical.
+pub fn resample_with_total<R: Rng + ?Sized>(
+    scheme: Scheme,
+    weights: &[f64],
+    total: f64,
+    last_positive: usize,
+    rng: &mut R,
+    out: &mut [usize],
+) {
+    let k = out.len() as f64;
+    match scheme {
+        Scheme::Systematic if !out.is_empty() => {
+            let u: f64 = rng.random();
+            inverse_cdf_with(weights, total, last_positive, |i| (u + i as f64) / k, out);
+        }
+        Scheme::Stratified if !out.is_empty() => {
+            inverse_cdf_with(
+                weights,
+                total,
+                last_positive,
+                |i| (i as f64 + rng.random::<f64>()) / k,
+                out,
+            );
+        }
+        _ => resample(scheme, weights, rng, out),
     }
 }
 

@@ -46,8 +46,8 @@
 
 use rand_distr::{Distribution, StandardNormal, Uniform};
 
-use super::resample::{resample, Scheme};
-use super::sort::sort_ascending;
+use super::resample::{resample_with_total, Scheme};
+use super::sort::{self, SortScratch};
 use crate::rng::{self, Rng};
 use crate::{error, Error, Result};
 
@@ -149,11 +149,13 @@ pub struct SharedLikelihoodFilter {
     /// Unnormalised weights of the current particles; they sum to `weight_total`.
     weights: Vec<f64>,
     weight_total: f64,
+    /// Index of the last positive weight.
+    last_positive: usize,
     /// Step 7's ancestors, applied at the next prediction when `pending` is set.
     ancestors: Vec<usize>,
     pending: bool,
     scratch: Vec<f64>,
-    sort_buffer: Vec<f64>,
+    sort_scratch: SortScratch,
     estimate: Vec<f64>,
     loglik: f64,
     steps: u64,
@@ -184,10 +186,11 @@ impl SharedLikelihoodFilter {
             sets,
             weights: vec![1.0; k],
             weight_total: k as f64,
+            last_positive: k - 1,
             ancestors: vec![0; k],
             pending: false,
             scratch: vec![0.0; k],
-            sort_buffer: Vec::new(),
+            sort_scratch: SortScratch::default(),
             estimate,
             loglik: 0.0,
             steps: 0,
@@ -281,23 +284,22 @@ impl SharedLikelihoodFilter {
     }
 
     fn step_unchecked(&mut self, y: f64) {
-        self.predict();
-        for set in &mut self.sets {
-            // Step 3.
-            sort_ascending(set, &mut self.sort_buffer);
-        }
+        self.predict_and_sort();
         if y.is_nan() {
             self.weights.fill(1.0);
             self.weight_total = self.n_particles() as f64;
+            self.last_positive = self.n_particles() - 1;
             for (e, set) in self.estimate.iter_mut().zip(&self.sets) {
                 *e = mean(set);
             }
         } else {
             self.weigh(y);
             // Step 7: draw the ancestors; the gather happens in the next predict.
-            resample(
+            resample_with_total(
                 self.config.scheme,
                 &self.weights,
+                self.weight_total,
+                self.last_positive,
                 &mut self.rng,
                 &mut self.ancestors,
             );
@@ -306,9 +308,13 @@ impl SharedLikelihoodFilter {
         self.steps += 1;
     }
 
-    /// Step 2, fused with the gather of the previous step's step 7.
-    fn predict(&mut self) {
+    /// Steps 2 and 3: the random walk, fused with the gather of the previous
+    /// step's step 7, then the sort. (Bucketing inside the sampling loop, on
+    /// bounds known in advance, was measured slower: it keeps the sampler's loop
+    /// from being scheduled well. See `benches/README.md`.)
+    fn predict_and_sort(&mut self) {
         let normal = StandardNormal;
+        let k = self.n_particles();
         for (set, &std) in self.sets.iter_mut().zip(&self.config.process_std) {
             if self.pending {
                 for (dst, &a) in self.scratch.iter_mut().zip(&self.ancestors) {
@@ -322,6 +328,12 @@ impl SharedLikelihoodFilter {
                     *v += std * e;
                 }
             }
+            let (lo, hi) = sort::bounds(set);
+            let plan = self.sort_scratch.begin(k, lo, hi);
+            for (i, &v) in set.iter().enumerate() {
+                self.sort_scratch.record(&plan, i, v);
+            }
+            self.sort_scratch.finish(&plan, set);
         }
         self.pending = false;
     }
@@ -334,30 +346,38 @@ impl SharedLikelihoodFilter {
         // Set 0 is sorted: the nearest particle to y has the largest log-weight.
         let nearest = nearest_sorted(observed, y);
         let max_lw = -0.5 * (y - nearest) * (y - nearest) * inv_var;
-        let n_sets = self.sets.len();
-        let mut sums = [0.0f64; 8];
+        // Steps 5 and 6 in one pass: w_k = exp(lw_k - max), their sum in index
+        // order (the resampling walk relies on that order), and every set's
+        // weighted sum with the k-th particle of each set carrying w_k.
         let mut total = 0.0;
-        if n_sets == 2 {
+        let mut last = 0;
+        if self.sets.len() == 2 {
             let hidden = &self.sets[1];
             let (mut s0, mut s1) = (0.0, 0.0);
-            for ((w, &x), &z) in self.weights.iter_mut().zip(observed).zip(hidden) {
+            for (k, ((w, &x), &z)) in self
+                .weights
+                .iter_mut()
+                .zip(observed)
+                .zip(hidden)
+                .enumerate()
+            {
                 let d = y - x;
                 let e = (-0.5 * d * d * inv_var - max_lw).exp();
                 *w = e;
                 total += e;
                 s0 += e * x;
                 s1 += e * z;
+                last = if e > 0.0 { k } else { last };
             }
-            sums[0] = s0;
-            sums[1] = s1;
-            self.estimate[0] = sums[0] / total;
-            self.estimate[1] = sums[1] / total;
+            self.estimate[0] = s0 / total;
+            self.estimate[1] = s1 / total;
         } else {
-            for (w, &x) in self.weights.iter_mut().zip(observed) {
+            for (k, (w, &x)) in self.weights.iter_mut().zip(observed).enumerate() {
                 let d = y - x;
                 let e = (-0.5 * d * d * inv_var - max_lw).exp();
                 *w = e;
                 total += e;
+                last = if e > 0.0 { k } else { last };
             }
             for (est, set) in self.estimate.iter_mut().zip(&self.sets) {
                 let s: f64 = self.weights.iter().zip(set).map(|(w, v)| w * v).sum();
@@ -366,6 +386,7 @@ impl SharedLikelihoodFilter {
         }
         // total >= 1: the nearest particle contributes exp(0).
         self.weight_total = total;
+        self.last_positive = last;
         let k = self.n_particles() as f64;
         let log_norm = -0.5 * (2.0 * std::f64::consts::PI).ln() - self.config.observation_std.ln();
         self.loglik += max_lw + total.ln() - k.ln() + log_norm;

@@ -1,0 +1,196 @@
+"""Side-by-side timings of pfpendulum against named peers, in one process.
+
+    python benches/compare.py            # full run (about two minutes)
+    python benches/compare.py --quick    # smaller sizes and fewer repeats
+
+1. ``SharedLikelihoodFilter.run`` against a plain vectorised numpy implementation
+   of the same steps (section IV: predict, sort, weigh, share, resample).
+2. ``BootstrapFilter.run`` against the bootstrap filter of ``particles``
+   (N. Chopin), on the same 2-D linear-Gaussian model, resampling every step.
+3. ``resample`` against ``particles.resampling`` and ``filterpy.monte_carlo``.
+
+Each figure is the median of several repeats (the machine is shared and noisy),
+single-threaded. Peers that are not installed are skipped (``pip install
+'.[bench]'`` installs them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+
+import pfpendulum as pf
+
+
+def median_time(fn, repeats: int) -> float:
+    """Median wall time of ``fn()`` over ``repeats`` runs, after one warm-up."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+# --- 1. the likelihood-sharing filter -------------------------------------------------
+
+
+class NumpyShared:
+    """The paper's steps 2-7 vectorised with numpy: the peer for section IV."""
+
+    def __init__(self, k, ranges, process_std, observation_std, seed):
+        self.rng = np.random.default_rng(seed)
+        lo = np.array([r[0] for r in ranges])[:, None]
+        hi = np.array([r[1] for r in ranges])[:, None]
+        self.sets = lo + (hi - lo) * self.rng.random((len(ranges), k))
+        self.std = np.asarray(process_std, dtype=float)[:, None]
+        self.sigma = observation_std
+
+    def step(self, y):
+        k = self.sets.shape[1]
+        sets = self.sets + self.std * self.rng.standard_normal(self.sets.shape)  # step 2
+        sets.sort(axis=1)  # step 3
+        lw = -0.5 * ((y - sets[0]) / self.sigma) ** 2  # step 5
+        w = np.exp(lw - lw.max())
+        w /= w.sum()  # step 6: one weight vector for every set
+        estimate = sets @ w
+        positions = (self.rng.random() + np.arange(k)) / k  # step 7, systematic
+        idx = np.searchsorted(np.cumsum(w), positions, side="right")
+        np.minimum(idx, k - 1, out=idx)
+        self.sets = sets[:, idx]
+        return estimate
+
+    def run(self, ys):
+        return np.array([self.step(y) for y in ys])
+
+
+def bench_shared(sizes, repeats):
+    rows = []
+    cfg = dict(ranges=[(0.0, 0.5), (0.0, 10.0)], process_std=[0.01, 0.2], observation_std=0.02)
+    for k in sizes:
+        steps = max(5, min(2000, 2_000_000 // k))
+        ys = 0.25 + 0.2 * np.sin(np.arange(steps) * 0.05)
+        ours = pf.SharedLikelihoodFilter(n_particles=k, seed=1, **cfg)
+        peer = NumpyShared(k, seed=1, **cfg)
+        t_ours = median_time(lambda: ours.run(ys), repeats) / steps
+        t_peer = median_time(lambda: peer.run(ys), repeats) / steps
+        rows.append(("shared step", k, "numpy", t_ours, t_peer))
+    return rows
+
+
+# --- 2. the bootstrap filter ------------------------------------------------------------
+
+
+def lg_model():
+    F = np.array([[1.0, 0.1], [0.0, 1.0]])
+    G = np.eye(2)
+    H = np.array([[1.0, 0.0]])
+    Q = 0.01 * np.eye(2)
+    R = np.array([[0.25]])
+    return F, G, H, Q, R, np.zeros(2), np.eye(2)
+
+
+def bench_bootstrap(sizes, repeats, steps=100):
+    try:
+        import particles
+        from particles import kalman
+        from particles import state_space_models as ssm
+    except ImportError:
+        print("particles is not installed: skipping the bootstrap comparison")
+        return []
+    F, G, H, Q, R, m0, P0 = lg_model()
+    model = pf.LinearGaussianModel(F, G, H, Q, R, m0, P0)
+    _, ys = model.simulate(steps, seed=9)
+    peer_model = kalman.MVLinearGauss(F=F, G=H, covX=G @ Q @ G.T, covY=R, mu0=m0, cov0=P0)
+    data = [y for y in ys]
+    rows = []
+    for k in sizes:
+        ours = pf.BootstrapFilter(model, n_particles=k, ess_threshold=1.0, seed=1)
+        fk = ssm.Bootstrap(ssm=peer_model, data=data)
+
+        def peer():
+            alg = particles.SMC(
+                fk=fk, N=k, resampling="systematic", ESSrmin=1.0, store_history=False,
+                collect=None, verbose=False,
+            )
+            alg.run()
+            return alg.logLt
+
+        t_ours = median_time(lambda: ours.run(ys), repeats) / steps
+        t_peer = median_time(peer, repeats) / steps
+        rows.append(("bootstrap step", k, "particles", t_ours, t_peer))
+    return rows
+
+
+# --- 3. resampling ----------------------------------------------------------------------
+
+
+def bench_resample(sizes, repeats):
+    peers = {}
+    try:
+        from particles import resampling as pr
+
+        peers["particles"] = {
+            "systematic": pr.systematic, "stratified": pr.stratified,
+            "multinomial": pr.multinomial, "residual": pr.residual,
+        }
+    except ImportError:
+        print("particles is not installed: skipping its resampling")
+    try:
+        from filterpy import monte_carlo as fm
+
+        peers["filterpy"] = {
+            "systematic": fm.systematic_resample, "stratified": fm.stratified_resample,
+            "multinomial": fm.multinomial_resample, "residual": fm.residual_resample,
+        }
+    except ImportError:
+        print("filterpy is not installed: skipping its resampling")
+    rows = []
+    rng = np.random.default_rng(0)
+    for k in sizes:
+        w = rng.random(k)
+        w /= w.sum()
+        for scheme in ("systematic", "stratified", "multinomial", "residual"):
+            t_ours = median_time(lambda: pf.resample(w, scheme, seed=1), repeats)
+            for name, fns in peers.items():
+                t_peer = median_time(lambda: fns[scheme](w), repeats)
+                rows.append((f"resample {scheme}", k, name, t_ours, t_peer))
+    return rows
+
+
+def fmt(seconds: float) -> str:
+    for unit, scale in (("s", 1.0), ("ms", 1e-3), ("µs", 1e-6), ("ns", 1e-9)):
+        if seconds >= scale:
+            return f"{seconds / scale:.3g} {unit}"
+    return f"{seconds / 1e-9:.3g} ns"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--repeats", type=int, default=None)
+    args = parser.parse_args()
+    repeats = args.repeats or (3 if args.quick else 7)
+    shared_sizes = [500, 10_000] if args.quick else [50, 100, 500, 10_000, 1_000_000]
+    boot_sizes = [1000] if args.quick else [1000, 100_000]
+    res_sizes = [500] if args.quick else [500, 1_000_000]
+    print(f"pfpendulum {pf.__version__}, numpy {np.__version__}, python {platform.python_version()}")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cpus")
+    rows = bench_shared(shared_sizes, repeats)
+    rows += bench_bootstrap(boot_sizes, repeats)
+    rows += bench_resample(res_sizes, repeats)
+    print()
+    print(f"| what | K | peer | pfpendulum | peer time | speed-up |")
+    print("|---|---:|---|---:|---:|---:|")
+    for what, k, peer, t_ours, t_peer in rows:
+        print(f"| {what} | {k:,} | {peer} | {fmt(t_ours)} | {fmt(t_peer)} | {t_peer / t_ours:.1f}× |")
+
+
+if __name__ == "__main__":
+    main()
