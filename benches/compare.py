@@ -72,14 +72,14 @@ class NumpyShared:
 
 def bench_shared(sizes, repeats):
     rows = []
-    cfg = dict(ranges=[(0.0, 0.5), (0.0, 10.0)], process_std=[0.01, 0.2], observation_std=0.02)
+    cfg = {"ranges": [(0.0, 0.5), (0.0, 10.0)], "process_std": [0.01, 0.2], "observation_std": 0.02}
     for k in sizes:
         steps = max(5, min(2000, 2_000_000 // k))
         ys = 0.25 + 0.2 * np.sin(np.arange(steps) * 0.05)
         ours = pf.SharedLikelihoodFilter(n_particles=k, seed=1, **cfg)
         peer = NumpyShared(k, seed=1, **cfg)
-        t_ours = median_time(lambda: ours.run(ys), repeats) / steps
-        t_peer = median_time(lambda: peer.run(ys), repeats) / steps
+        t_ours = median_time(lambda f=ours, ys=ys: f.run(ys), repeats) / steps
+        t_peer = median_time(lambda f=peer, ys=ys: f.run(ys), repeats) / steps
         rows.append(("shared step", k, "numpy", t_ours, t_peer))
     return rows
 
@@ -108,21 +108,26 @@ def bench_bootstrap(sizes, repeats, steps=100):
     model = pf.LinearGaussianModel(F, G, H, Q, R, m0, P0)
     _, ys = model.simulate(steps, seed=9)
     peer_model = kalman.MVLinearGauss(F=F, G=H, covX=G @ Q @ G.T, covY=R, mu0=m0, cov0=P0)
-    data = [y for y in ys]
+    data = list(ys)
     rows = []
     for k in sizes:
         ours = pf.BootstrapFilter(model, n_particles=k, ess_threshold=1.0, seed=1)
         fk = ssm.Bootstrap(ssm=peer_model, data=data)
 
-        def peer():
+        def peer(fk=fk, k=k):
             alg = particles.SMC(
-                fk=fk, N=k, resampling="systematic", ESSrmin=1.0, store_history=False,
-                collect=None, verbose=False,
+                fk=fk,
+                N=k,
+                resampling="systematic",
+                ESSrmin=1.0,
+                store_history=False,
+                collect=None,
+                verbose=False,
             )
             alg.run()
             return alg.logLt
 
-        t_ours = median_time(lambda: ours.run(ys), repeats) / steps
+        t_ours = median_time(lambda f=ours: f.run(ys), repeats) / steps
         t_peer = median_time(peer, repeats) / steps
         rows.append(("bootstrap step", k, "particles", t_ours, t_peer))
     return rows
@@ -137,8 +142,10 @@ def bench_resample(sizes, repeats):
         from particles import resampling as pr
 
         peers["particles"] = {
-            "systematic": pr.systematic, "stratified": pr.stratified,
-            "multinomial": pr.multinomial, "residual": pr.residual,
+            "systematic": pr.systematic,
+            "stratified": pr.stratified,
+            "multinomial": pr.multinomial,
+            "residual": pr.residual,
         }
     except ImportError:
         print("particles is not installed: skipping its resampling")
@@ -146,8 +153,10 @@ def bench_resample(sizes, repeats):
         from filterpy import monte_carlo as fm
 
         peers["filterpy"] = {
-            "systematic": fm.systematic_resample, "stratified": fm.stratified_resample,
-            "multinomial": fm.multinomial_resample, "residual": fm.residual_resample,
+            "systematic": fm.systematic_resample,
+            "stratified": fm.stratified_resample,
+            "multinomial": fm.multinomial_resample,
+            "residual": fm.residual_resample,
         }
     except ImportError:
         print("filterpy is not installed: skipping its resampling")
@@ -157,9 +166,9 @@ def bench_resample(sizes, repeats):
         w = rng.random(k)
         w /= w.sum()
         for scheme in ("systematic", "stratified", "multinomial", "residual"):
-            t_ours = median_time(lambda: pf.resample(w, scheme, seed=1), repeats)
+            t_ours = median_time(lambda w=w, s=scheme: pf.resample(w, s, seed=1), repeats)
             for name, fns in peers.items():
-                t_peer = median_time(lambda: fns[scheme](w), repeats)
+                t_peer = median_time(lambda w=w, fn=fns[scheme]: fn(w), repeats)
                 rows.append((f"resample {scheme}", k, name, t_ours, t_peer))
     return rows
 
@@ -180,16 +189,20 @@ def main():
     shared_sizes = [500, 10_000] if args.quick else [50, 100, 500, 10_000, 1_000_000]
     boot_sizes = [1000] if args.quick else [1000, 100_000]
     res_sizes = [500] if args.quick else [500, 1_000_000]
-    print(f"pfpendulum {pf.__version__}, numpy {np.__version__}, python {platform.python_version()}")
+    print(
+        f"pfpendulum {pf.__version__}, numpy {np.__version__}, python {platform.python_version()}"
+    )
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cpus")
     rows = bench_shared(shared_sizes, repeats)
     rows += bench_bootstrap(boot_sizes, repeats)
     rows += bench_resample(res_sizes, repeats)
     print()
-    print(f"| what | K | peer | pfpendulum | peer time | speed-up |")
+    print("| what | K | peer | pfpendulum | peer time | speed-up |")
     print("|---|---:|---|---:|---:|---:|")
     for what, k, peer, t_ours, t_peer in rows:
-        print(f"| {what} | {k:,} | {peer} | {fmt(t_ours)} | {fmt(t_peer)} | {t_peer / t_ours:.1f}× |")
+        print(
+            f"| {what} | {k:,} | {peer} | {fmt(t_ours)} | {fmt(t_peer)} | {t_peer / t_ours:.1f}× |"
+        )
 
 
 if __name__ == "__main__":

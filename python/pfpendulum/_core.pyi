@@ -1,7 +1,6 @@
-"""Stubs of the compiled core, ``pfpendulum._core``. Keep in step with rust/python/."""
-
+# Stubs of the compiled core, pfpendulum._core. Keep in step with rust/python/.
 from collections.abc import Sequence
-from typing import Literal
+from typing import Literal, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -9,7 +8,7 @@ from numpy.typing import ArrayLike, NDArray
 __version__: str
 RESAMPLING_SCHEMES: list[str]
 
-Scheme = Literal["multinomial", "residual", "stratified", "systematic"]
+Scheme: TypeAlias = Literal["multinomial", "residual", "stratified", "systematic"]
 
 def resample(
     weights: ArrayLike,

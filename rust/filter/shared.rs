@@ -346,6 +346,20 @@ impl SharedLikelihoodFilter {
         // Set 0 is sorted: the nearest particle to y has the largest log-weight.
         let nearest = nearest_sorted(observed, y);
         let max_lw = -0.5 * (y - nearest) * (y - nearest) * inv_var;
+        if max_lw == f64::NEG_INFINITY {
+            // Even the nearest particle's log-likelihood overflows (|y - x| beyond
+            // about 1e154 σ): every log-weight is -inf. As `weights::normalise`
+            // does, fall back to uniform weights and record an impossible
+            // observation in the log-likelihood, rather than exp(-inf + inf) = NaN.
+            self.weights.fill(1.0);
+            self.weight_total = self.n_particles() as f64;
+            self.last_positive = self.n_particles() - 1;
+            for (e, set) in self.estimate.iter_mut().zip(&self.sets) {
+                *e = mean(set);
+            }
+            self.loglik = f64::NEG_INFINITY;
+            return;
+        }
         // Steps 5 and 6 in one pass: w_k = exp(lw_k - max), their sum in index
         // order (the resampling walk relies on that order), and every set's
         // weighted sum with the k-th particle of each set carrying w_k.

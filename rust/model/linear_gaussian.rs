@@ -66,7 +66,10 @@ fn check_shape(argument: &str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Re
     } else {
         Err(Error::shape(
             argument,
-            format!("expected ({rows}, {cols}), got {:?}", m.shape()),
+            format!(
+                "expected ({rows}, {cols}), got {:?} (n is F's size, q G's columns, d H's rows)",
+                m.shape()
+            ),
         ))
     }
 }

@@ -1,0 +1,151 @@
+//! Resampling schemes: unbiasedness, the selection rule, and index ranges.
+
+use pfpendulum::filter::{resample, resample_from_uniforms, Scheme};
+use pfpendulum::rng;
+use rand::Rng;
+
+const SCHEMES: [Scheme; 4] = [
+    Scheme::Multinomial,
+    Scheme::Residual,
+    Scheme::Stratified,
+    Scheme::Systematic,
+];
+
+/// Every scheme is unbiased: over R seeded draws, the mean number of offspring
+/// of particle j is K·w_j. Each scheme's count variance is at most the
+/// multinomial one, K·w·(1 - w), so the mean of R counts has a standard error of
+/// at most sqrt(K·w·(1 - w) / R); five of those (plus 1/R for counts that can
+/// only be floor or ceil of K·w) is the tolerance. A biased scheme (filterpy's
+/// residual resampling, its issue #290, draws the remainder from the wrong
+/// weights) misses by far more on these weights, whose residuals are uneven.
+#[test]
+fn every_scheme_is_unbiased() {
+    let k = 50;
+    let mut r = rng::from_seed(11);
+    let mut w: Vec<f64> = (0..k).map(|_| r.random::<f64>().powi(3)).collect();
+    w[7] = 0.0;
+    let total: f64 = w.iter().sum();
+    w.iter_mut().for_each(|v| *v /= total);
+    let draws = 20_000;
+    for scheme in SCHEMES {
+        let mut counts = vec![0u64; k];
+        let mut out = vec![0usize; k];
+        let mut r = rng::from_seed(5);
+        for _ in 0..draws {
+            resample(scheme, &w, &mut r, &mut out);
+            for &a in &out {
+                counts[a] += 1;
+            }
+        }
+        for j in 0..k {
+            let mean = counts[j] as f64 / draws as f64;
+            let expected = k as f64 * w[j];
+            let se = (k as f64 * w[j] * (1.0 - w[j]) / draws as f64).sqrt();
+            let tol = 5.0 * se + 1.0 / draws as f64;
+            assert!(
+                (mean - expected).abs() <= tol,
+                "{scheme}: particle {j} has {mean} offspring on average, expected {expected} ± {tol}"
+            );
+        }
+        assert_eq!(counts[7], 0, "{scheme} chose a zero-weight particle");
+    }
+}
+
+/// Systematic and stratified resampling with given uniforms follow the rule
+/// "first j whose cumulative weight exceeds the position", index for index.
+#[test]
+fn given_uniforms_follow_the_rule() {
+    let mut r = rng::from_seed(2);
+    for trial in 0..50 {
+        let k = 1 + trial * 7;
+        let mut w: Vec<f64> = (0..k).map(|_| r.random::<f64>()).collect();
+        if k > 3 {
+            w[k / 2] = 0.0;
+        }
+        let total: f64 = w.iter().sum();
+        w.iter_mut().for_each(|v| *v /= total);
+        let cdf: Vec<f64> = w
+            .iter()
+            .scan(0.0, |acc, v| {
+                *acc += v;
+                Some(*acc)
+            })
+            .collect();
+        let rule = |s: f64| cdf.iter().position(|&c| c > s).unwrap_or(k - 1);
+        let u: f64 = r.random();
+        let mut out = vec![0; k];
+        resample_from_uniforms(Scheme::Systematic, &w, &[u], &mut out).unwrap();
+        for (i, &a) in out.iter().enumerate() {
+            assert_eq!(
+                a,
+                rule((u + i as f64) / k as f64),
+                "systematic, K={k}, i={i}"
+            );
+        }
+        let us: Vec<f64> = (0..k).map(|_| r.random()).collect();
+        resample_from_uniforms(Scheme::Stratified, &w, &us, &mut out).unwrap();
+        for (i, &a) in out.iter().enumerate() {
+            assert_eq!(
+                a,
+                rule((us[i] + i as f64) / k as f64),
+                "stratified, K={k}, i={i}"
+            );
+        }
+    }
+}
+
+/// No scheme returns an index out of range, or decreasing indices, when the
+/// weights sum to 1 ± 1e-6, with uniforms at the extremes of [0, 1).
+#[test]
+fn indices_stay_in_range_when_weights_do_not_sum_to_one() {
+    let mut r = rng::from_seed(8);
+    for &k in &[1usize, 2, 10, 1000] {
+        for &total in &[1.0 - 1e-6, 1.0 + 1e-6] {
+            let mut w: Vec<f64> = (0..k).map(|_| r.random::<f64>()).collect();
+            let s: f64 = w.iter().sum();
+            w.iter_mut().for_each(|v| *v *= total / s);
+            for scheme in SCHEMES {
+                let mut out = vec![usize::MAX; k];
+                for u in [0.0, 0.5, 1.0 - f64::EPSILON] {
+                    let n = if scheme == Scheme::Systematic { 1 } else { k };
+                    resample_from_uniforms(scheme, &w, &vec![u; n], &mut out).unwrap();
+                    assert!(out.iter().all(|&a| a < k), "{scheme}: {out:?}");
+                    assert!(out.windows(2).all(|p| p[0] <= p[1]), "{scheme} not sorted");
+                }
+                resample(scheme, &w, &mut r, &mut out);
+                assert!(out.iter().all(|&a| a < k));
+                assert!(out.windows(2).all(|p| p[0] <= p[1]));
+            }
+        }
+    }
+}
+
+/// Bad uniforms are errors naming the argument, never panics.
+#[test]
+fn bad_uniforms_are_errors() {
+    let w = [0.5, 0.5];
+    let mut out = [0; 2];
+    for (scheme, u) in [
+        (Scheme::Systematic, vec![1.0]),
+        (Scheme::Systematic, vec![-0.1]),
+        (Scheme::Systematic, vec![f64::NAN]),
+        (Scheme::Systematic, vec![0.1, 0.2]),
+        (Scheme::Stratified, vec![0.1]),
+        (Scheme::Multinomial, vec![0.1, 2.0]),
+    ] {
+        let err = resample_from_uniforms(scheme, &w, &u, &mut out).unwrap_err();
+        assert!(err.to_string().starts_with("uniforms"), "{err}");
+    }
+}
+
+/// Seeded resampling is a pure function of (weights, seed).
+#[test]
+fn seeded_resampling_is_reproducible() {
+    let w: Vec<f64> = (1..=100).map(|i| i as f64).collect();
+    for scheme in SCHEMES {
+        let (mut a, mut b) = (vec![0; 100], vec![0; 100]);
+        resample(scheme, &w, &mut rng::from_seed(3), &mut a);
+        resample(scheme, &w, &mut rng::from_seed(3), &mut b);
+        assert_eq!(a, b, "{scheme}");
+    }
+}

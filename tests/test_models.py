@@ -1,0 +1,141 @@
+"""LinearGaussianModel (eqs 1-2), kalman_filter and BootstrapFilter from Python."""
+
+import numpy as np
+import pytest
+
+import pfpendulum as pf
+
+F = [[1.0, 0.1], [0.0, 1.0]]
+G = np.eye(2)
+H = [[1.0, 0.0]]
+Q = np.diag([0.01, 0.04])
+R = [[0.25]]
+M0 = [0.0, 1.0]
+P0 = np.eye(2)
+
+
+def model():
+    return pf.LinearGaussianModel(F, G, H, Q, R, M0, P0)
+
+
+def joint_loglik(ys):
+    """log p(y_0..y_{T-1}) from the joint Gaussian law of all observations,
+    built directly from eqs (1)-(2): an independent check of the Kalman filter."""
+    Fm, Hm, Qm = np.array(F), np.array(H), np.array(Q)
+    T = len(ys)
+    # x_t = F^t x_0 + sum_{s<=t} F^{t-s} v_s, with v_0 = 0.
+    powers = [np.linalg.matrix_power(Fm, t) for t in range(T)]
+    cov_x = np.zeros((T, T, 2, 2))
+    for t in range(T):
+        for u in range(T):
+            c = powers[t] @ P0 @ powers[u].T
+            for s in range(1, min(t, u) + 1):
+                c = c + powers[t - s] @ Qm @ powers[u - s].T
+            cov_x[t, u] = c
+    mean_y = np.array([(Hm @ powers[t] @ M0)[0] for t in range(T)])
+    cov_y = np.array([[(Hm @ cov_x[t, u] @ Hm.T)[0, 0] for u in range(T)] for t in range(T)])
+    cov_y += R[0][0] * np.eye(T)
+    d = ys[:, 0] - mean_y
+    _, logdet = np.linalg.slogdet(cov_y)
+    return -0.5 * (T * np.log(2 * np.pi) + logdet + d @ np.linalg.solve(cov_y, d))
+
+
+def test_model_properties_round_trip():
+    m = model()
+    assert m.state_dim == 2 and m.observation_dim == 1
+    assert np.array_equal(m.F, np.array(F)) and np.array_equal(m.Q, Q)
+    assert np.array_equal(m.m0, np.array(M0))
+
+
+def test_simulate_shapes_and_seed():
+    xs, ys = model().simulate(50, seed=3)
+    assert xs.shape == (50, 2) and ys.shape == (50, 1)
+    _, ys2 = model().simulate(50, seed=3)
+    assert np.array_equal(ys, ys2)
+
+
+def test_kalman_loglik_matches_the_joint_gaussian_density():
+    _, ys = model().simulate(25, seed=5)
+    kf = pf.kalman_filter(model(), ys)
+    assert kf.mean.shape == (25, 2) and kf.cov.shape == (25, 2, 2) and kf.ess is None
+    assert kf.loglik == pytest.approx(joint_loglik(ys), rel=1e-10)
+
+
+def test_kalman_first_step_is_the_conditional_of_x0_given_y0():
+    """y_0 observes x_0 (no transition first): the first filtered mean is the
+    Gaussian conditional E[x_0 | y_0]."""
+    ys = np.array([[0.7]])
+    kf = pf.kalman_filter(model(), ys)
+    gain = P0 @ np.array(H).T / (np.array(H) @ P0 @ np.array(H).T + R)
+    expected = np.array(M0) + (gain * (0.7 - M0[0])).ravel()
+    assert np.allclose(kf.mean[0], expected)
+
+
+def test_bootstrap_agrees_with_kalman():
+    _, ys = model().simulate(60, seed=6)
+    kf = pf.kalman_filter(model(), ys)
+    res = pf.BootstrapFilter(model(), n_particles=20000, seed=1).run(ys)
+    assert res.mean.shape == (60, 2) and res.cov.shape == (60, 2, 2) and res.ess.shape == (60,)
+    # Monte Carlo error of a mean: a few sqrt(P/ESS) (see tests/bootstrap_vs_kalman.rs
+    # for the calibrated version of this check).
+    se = np.sqrt(np.diagonal(kf.cov, axis1=1, axis2=2) / res.ess[:, None])
+    assert np.sqrt(np.mean(((res.mean - kf.mean) / se) ** 2)) < 3.5
+    assert abs(res.loglik - kf.loglik) < 1.0
+
+
+def test_bootstrap_run_is_a_pure_function_of_the_seed():
+    _, ys = model().simulate(20, seed=7)
+    f = pf.BootstrapFilter(model(), n_particles=500, seed=3)
+    a, b = f.run(ys), f.run(ys)
+    assert np.array_equal(a.mean, b.mean) and a.loglik == b.loglik
+    c = pf.BootstrapFilter(model(), n_particles=500, seed=4).run(ys)
+    assert not np.array_equal(a.mean, c.mean)
+
+
+def test_one_dimensional_observations_may_be_flat():
+    m = pf.LinearGaussianModel([[1.0]], [[1.0]], [[1.0]], [[0.1]], [[0.5]], [0.0], [[1.0]])
+    ys = np.array([0.1, 0.2, np.nan, 0.4])
+    flat = pf.kalman_filter(m, ys)
+    column = pf.kalman_filter(m, ys[:, None])
+    assert np.array_equal(flat.mean, column.mean)
+    assert np.all(np.isfinite(flat.mean))
+    assert np.all(np.isfinite(pf.BootstrapFilter(m, seed=1).run(ys).mean))
+
+
+@pytest.mark.parametrize(
+    "which, value",
+    [
+        ("F", np.ones((2, 3))),
+        ("G", np.eye(3)),
+        ("H", [[1.0, 0.0, 0.0]]),
+        ("Q", -np.eye(2)),
+        ("Q", [[1.0, 0.5], [0.0, 1.0]]),
+        ("R", [[0.0]]),
+        ("R", [[np.nan]]),
+        ("m0", [0.0]),
+        ("P0", np.ones((2, 3))),
+        ("F", [[np.inf, 0.0], [0.0, 1.0]]),
+    ],
+)
+def test_bad_model_arguments_name_the_matrix(which, value):
+    args = {"F": F, "G": G, "H": H, "Q": Q, "R": R, "m0": M0, "P0": P0}
+    args[which] = value
+    with pytest.raises(ValueError, match=f"^{which}"):
+        pf.LinearGaussianModel(**args)
+
+
+def test_bad_filter_arguments():
+    with pytest.raises(ValueError, match=r"^n_particles"):
+        pf.BootstrapFilter(model(), n_particles=0)
+    with pytest.raises(ValueError, match=r"^ess_threshold"):
+        pf.BootstrapFilter(model(), ess_threshold=1.5)
+    with pytest.raises(ValueError, match=r"^resampling"):
+        pf.BootstrapFilter(model(), resampling="x")
+    with pytest.raises(TypeError):
+        pf.BootstrapFilter("not a model")
+    with pytest.raises(ValueError, match=r"^ys"):
+        pf.kalman_filter(model(), np.zeros((5, 2)))
+    with pytest.raises(ValueError, match=r"^ys"):
+        pf.kalman_filter(model(), [[np.inf]])
+    with pytest.raises(ValueError, match=r"^ys"):
+        pf.BootstrapFilter(model()).run([[0.0], [np.inf]])

@@ -1,0 +1,131 @@
+"""resample() and effective_sample_size() from Python."""
+
+import numpy as np
+import pytest
+
+import pfpendulum as pf
+
+SCHEMES = ["multinomial", "residual", "stratified", "systematic"]
+
+
+def rule(w, positions):
+    """The documented rule: the first j whose cumulative weight exceeds the position."""
+    cdf = np.cumsum(np.asarray(w, float) / np.sum(w))
+    return np.minimum(np.searchsorted(cdf, positions, side="right"), len(w) - 1)
+
+
+def test_schemes_are_listed():
+    assert sorted(pf.RESAMPLING_SCHEMES) == SCHEMES
+
+
+@pytest.mark.parametrize("k", [1, 2, 5, 100, 1000])
+def test_systematic_and_stratified_follow_the_rule_index_for_index(k):
+    rng = np.random.default_rng(k)
+    w = rng.random(k) ** 2
+    u = rng.random()
+    out = pf.resample(w, "systematic", uniforms=[u])
+    assert out.dtype == np.int64 and out.shape == (k,)
+    assert np.array_equal(out, rule(w, (u + np.arange(k)) / k))
+    us = rng.random(k)
+    out = pf.resample(w, "stratified", uniforms=us)
+    assert np.array_equal(out, rule(w, (us + np.arange(k)) / k))
+
+
+def test_multinomial_with_uniforms_uses_them_sorted():
+    w = np.array([0.2, 0.3, 0.5])
+    out = pf.resample(w, "multinomial", uniforms=[0.9, 0.1, 0.45])
+    assert out.tolist() == rule(w, [0.1, 0.45, 0.9]).tolist() == [0, 1, 2]
+
+
+def test_weights_are_normalised_first():
+    w = np.array([1.0, 2.0, 7.0])
+    assert np.array_equal(pf.resample(w, uniforms=[0.5]), pf.resample(w / 10, uniforms=[0.5]))
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_every_scheme_is_unbiased(scheme):
+    """Mean offspring counts over R seeded draws equal K·w within five standard
+    errors; the multinomial variance K·w·(1-w) bounds every scheme's."""
+    k, draws = 20, 4000
+    rng = np.random.default_rng(1)
+    w = rng.random(k) ** 3
+    w /= w.sum()
+    counts = np.zeros(k)
+    for s in range(draws):
+        counts += np.bincount(pf.resample(w, scheme, seed=s), minlength=k)
+    mean = counts / draws
+    se = np.sqrt(k * w * (1 - w) / draws)
+    assert np.all(np.abs(mean - k * w) <= 5 * se + 1.0 / draws)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_seeded_is_reproducible_and_sorted(scheme):
+    w = np.linspace(0.0, 1.0, 200)
+    a = pf.resample(w, scheme, seed=7)
+    assert np.array_equal(a, pf.resample(w, scheme, seed=7))
+    assert np.all(np.diff(a) >= 0) and a.min() >= 1 and a.max() < 200  # w[0] = 0
+
+
+def test_unseeded_draws_differ():
+    w = np.ones(1000)
+    draws = {tuple(pf.resample(w, "multinomial")) for _ in range(3)}
+    assert len(draws) == 3
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_indices_in_range_when_weights_sum_to_one_plus_minus_1e6(scheme):
+    for total in (1 - 1e-6, 1 + 1e-6):
+        w = np.full(1000, total / 1000)
+        n = 1 if scheme == "systematic" else 1000
+        out = pf.resample(w, scheme, uniforms=np.full(n, np.nextafter(1.0, 0.0)))
+        assert out.min() >= 0 and out.max() <= 999
+
+
+def test_effective_sample_size():
+    assert pf.effective_sample_size([1.0, 1.0, 1.0, 1.0]) == pytest.approx(4.0)
+    assert pf.effective_sample_size([0.0, 5.0]) == pytest.approx(1.0)
+    w = np.array([0.5, 0.25, 0.25])
+    assert pf.effective_sample_size(w) == pytest.approx(1 / np.sum(w**2))
+
+
+@pytest.mark.parametrize(
+    "weights",
+    [[], [[0.5, 0.5]], [0.5, np.nan], [0.5, -0.1], [0.0, 0.0], [np.inf, 1.0]],
+    ids=["empty", "2-D", "nan", "negative", "all-zero", "inf"],
+)
+def test_bad_weights_are_value_errors_naming_weights(weights):
+    with pytest.raises(ValueError, match=r"^weights"):
+        pf.resample(weights)
+    with pytest.raises(ValueError, match=r"^weights"):
+        pf.effective_sample_size(weights)
+
+
+def test_bad_scheme_lists_the_valid_names():
+    with pytest.raises(ValueError, match=r"^scheme.*'?\"?multinomial.*systematic"):
+        pf.resample([1.0, 2.0], "bogus")
+
+
+@pytest.mark.parametrize(
+    "uniforms",
+    [[1.0], [-0.1], [np.nan], [0.1, 0.2]],
+    ids=["one", "negative", "nan", "two-for-systematic"],
+)
+def test_bad_uniforms(uniforms):
+    with pytest.raises(ValueError, match=r"^uniforms"):
+        pf.resample([0.5, 0.5], "systematic", uniforms=uniforms)
+
+
+def test_uniforms_and_seed_together_is_an_error():
+    with pytest.raises(ValueError, match=r"^uniforms"):
+        pf.resample([0.5, 0.5], uniforms=[0.5], seed=1)
+
+
+@pytest.mark.parametrize("seed, exc", [(-1, ValueError), (2**64, ValueError), (1.5, TypeError)])
+def test_bad_seed(seed, exc):
+    with pytest.raises(exc, match=r"^seed"):
+        pf.resample([0.5, 0.5], seed=seed)
+
+
+def test_non_numeric_weights_are_type_errors():
+    with pytest.raises(TypeError, match=r"^weights"):
+        pf.resample(["a", "b"])

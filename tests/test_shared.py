@@ -1,0 +1,141 @@
+"""SharedLikelihoodFilter from Python: section IV of the paper."""
+
+import numpy as np
+import pytest
+
+import pfpendulum as pf
+
+
+def test_defaults_are_the_papers_setting():
+    f = pf.SharedLikelihoodFilter()
+    assert f.n_particles == 500 and f.n_sets == 2
+    p = f.particles
+    assert p.shape == (500, 2)
+    # Step 1, eqs (7)-(8): uniform in [0, 0.5] and [0, 10].
+    assert 0.0 <= p[:, 0].min() and p[:, 0].max() <= 0.5
+    assert 0.0 <= p[:, 1].min() and p[:, 1].max() <= 10.0
+    assert np.allclose(f.weights, 1 / 500)
+
+
+def test_step_and_run_shapes_and_equivalence():
+    ys = 0.2 + 0.05 * np.sin(np.arange(60) * 0.1)
+    a = pf.SharedLikelihoodFilter(seed=4)
+    b = pf.SharedLikelihoodFilter(seed=4)
+    est = a.run(ys)
+    assert est.shape == (60, 2) and est.dtype == np.float64
+    stepped = np.array([b.step(y) for y in ys])
+    assert np.array_equal(est, stepped)
+    assert a.steps == 60
+    assert np.array_equal(a.particles, b.particles)
+    assert np.array_equal(a.weights, b.weights)
+
+
+def test_particles_and_weights_describe_the_estimate():
+    """After a step the columns are sorted (rank-aligned sets), the weights are
+    the likelihood of y under set 0, and each estimate is weights @ column."""
+    f = pf.SharedLikelihoodFilter(n_particles=1000, observation_std=0.03, seed=2)
+    for y in [0.1, 0.15, 0.2, 0.22]:
+        est = f.step(y)
+        p, w = f.particles, f.weights
+        assert np.all(np.diff(p, axis=0) >= 0)
+        lik = np.exp(-0.5 * ((y - p[:, 0]) / 0.03) ** 2)
+        assert np.allclose(w, lik / lik.sum(), rtol=1e-9, atol=1e-15)
+        assert np.allclose(w @ p, est, rtol=1e-12)
+
+
+def test_tracks_a_slowly_varying_observation():
+    """With σ_p = 0.01 and σ_y = 0.02 the steady-state filtered sd of a random
+    walk is about 0.009; an estimate of a smooth, noiseless signal must stay
+    within a few of those, once the uniform prior is forgotten."""
+    t = np.arange(400)
+    ys = 0.25 + 0.1 * np.sin(t * 0.02)
+    est = pf.SharedLikelihoodFilter(seed=0).run(ys)
+    err = np.abs(est[50:, 0] - ys[50:])
+    assert err.max() < 0.03 and err.mean() < 0.01
+
+
+def test_hidden_estimate_is_the_hidden_quantile_at_the_observed_rank():
+    """Section IV: f̂ is estimated through the shared weights alone. The weights
+    peak at y's rank among the φ̂ (uniform on [0, 0.5] at first); sharing puts
+    them on the same rank of f̂ (uniform on [0, 10]), so y = 0.4 (rank 0.8)
+    gives f̂ near 8 and y = 0.1 (rank 0.2) near 2, within ±1 (the weights span
+    ranks ±2σ_y/0.5 = ±0.08 and the noise of f̂ is 0.2)."""
+    for seed in range(5):
+        hi = pf.SharedLikelihoodFilter(n_particles=5000, seed=seed).step(0.4)[1]
+        lo = pf.SharedLikelihoodFilter(n_particles=5000, seed=seed).step(0.1)[1]
+        assert abs(hi - 8.0) < 1.0 and abs(lo - 2.0) < 1.0
+
+
+def test_missing_and_far_off_observations_stay_finite():
+    f = pf.SharedLikelihoodFilter(seed=1)
+    out = f.run([0.2, np.nan, np.nan, 1e6, -1e300, 0.2])
+    assert np.all(np.isfinite(out))
+    assert np.all(np.isfinite(f.particles)) and np.all(np.isfinite(f.weights))
+    g = pf.SharedLikelihoodFilter(seed=1)
+    g.step(0.2)
+    g.step(np.nan)
+    assert np.allclose(g.weights, 1 / 500)
+
+
+def test_infinite_observation_is_an_error_and_changes_nothing():
+    f = pf.SharedLikelihoodFilter(seed=1)
+    f.run([0.2, 0.21])
+    before = f.particles, f.weights, f.steps
+    with pytest.raises(ValueError, match=r"^y"):
+        f.step(np.inf)
+    with pytest.raises(ValueError, match=r"^ys"):
+        f.run([0.2, -np.inf])
+    assert np.array_equal(f.particles, before[0]) and f.steps == before[2]
+
+
+def test_determinism_and_seeds():
+    ys = np.full(30, 0.3)
+    a = pf.SharedLikelihoodFilter(seed=11).run(ys)
+    assert np.array_equal(a, pf.SharedLikelihoodFilter(seed=11).run(ys))
+    assert not np.array_equal(a, pf.SharedLikelihoodFilter(seed=12).run(ys))
+
+
+def test_more_hidden_sets():
+    f = pf.SharedLikelihoodFilter(
+        n_particles=200, ranges=[(0, 1), (0, 10), (-1, 1)], process_std=[0.01, 0.1, 0.1]
+    )
+    assert f.step(0.5).shape == (3,)
+    assert f.particles.shape == (200, 3)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"n_particles": 0}, "n_particles"),
+        ({"n_particles": -5}, "n_particles"),
+        ({"ranges": [(1.0, 0.0), (0.0, 1.0)]}, "ranges[0]"),
+        ({"ranges": [(0.0, np.nan), (0.0, 1.0)]}, "ranges[0]"),
+        ({"ranges": [(0.0, 1.0), (0.0, np.inf)]}, "ranges[1]"),
+        ({"ranges": [(0.0, 1.0)], "process_std": [0.1]}, "ranges"),
+        ({"ranges": [(0, 1), (0, 1), (0, 1)]}, "process_std"),
+        ({"process_std": [0.1]}, "process_std"),
+        ({"process_std": [0.1, -1.0]}, "process_std[1]"),
+        ({"process_std": [np.nan, 0.1]}, "process_std[0]"),
+        ({"observation_std": 0.0}, "observation_std"),
+        ({"observation_std": np.nan}, "observation_std"),
+        ({"resampling": "nope"}, "resampling"),
+        ({"seed": -1}, "seed"),
+    ],
+)
+def test_bad_arguments_are_value_errors_naming_the_argument(kwargs, name):
+    pattern = "^" + name.replace("[", r"\[").replace("]", r"\]")
+    with pytest.raises(ValueError, match=pattern):
+        pf.SharedLikelihoodFilter(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"n_particles": 2.5}, "n_particles"),
+        ({"seed": "x"}, "seed"),
+        ({"process_std": "ab"}, "process_std"),
+    ],
+)
+def test_wrong_types_are_type_errors_naming_the_argument(kwargs, name):
+    with pytest.raises(TypeError, match="^" + name):
+        pf.SharedLikelihoodFilter(**kwargs)

@@ -1,0 +1,45 @@
+"""The stubs in _core.pyi describe the compiled module: same names, same members."""
+
+import ast
+import inspect
+from pathlib import Path
+
+import pfpendulum
+from pfpendulum import _core
+
+STUB = Path(pfpendulum.__file__).with_name("_core.pyi")
+
+
+def stub_names():
+    tree = ast.parse(STUB.read_text())
+    top, members = set(), {}
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef | ast.ClassDef):
+            top.add(node.name)
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            top.add(node.target.id)
+        if isinstance(node, ast.ClassDef):
+            members[node.name] = {
+                n.name for n in node.body if isinstance(n, ast.FunctionDef) and n.name != "__init__"
+            }
+    return top, members
+
+
+def test_stub_file_is_installed_with_the_package():
+    assert STUB.is_file()
+    assert STUB.with_name("py.typed").is_file()
+
+
+def test_every_public_name_is_stubbed_and_exists():
+    top, members = stub_names()
+    runtime = {n for n in dir(_core) if not n.startswith("_") or n == "__version__"}
+    top.discard("Scheme")  # a typing alias of the stub only
+    assert runtime == top
+    for cls, names in members.items():
+        obj = getattr(_core, cls)
+        public = {
+            n
+            for n, _ in inspect.getmembers(obj)
+            if not n.startswith("_") and n not in {"mro"}
+        }
+        assert public == names, cls
