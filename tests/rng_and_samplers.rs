@@ -62,7 +62,7 @@ fn multinomial_counts_have_binomial_variance() {
     let total: f64 = w.iter().sum();
     let draws = 4000;
     let mut r = rng::from_seed(12);
-    let mut counts = vec![Vec::with_capacity(draws); k];
+    let mut counts: Vec<Vec<f64>> = (0..k).map(|_| Vec::with_capacity(draws)).collect();
     let mut out = vec![0; k];
     for _ in 0..draws {
         resample(Scheme::Multinomial, &w, &mut r, &mut out);
