@@ -264,21 +264,39 @@ pub fn bounds(values: &[f64]) -> (f64, f64) {
 }
 
 /// Insertion sort; linear in the number of inversions, which after bucketing
-/// are few and local. (Branch-free variants were slower on the filter's data.)
+/// are few (about 0.3 a value) and local.
+///
+/// The plain form mispredicts its first comparison on most of those
+/// inversions, with fresh data every step (a benchmark that sorts the same
+/// input again and again hides this: the predictor learns it). So the first
+/// step of each insertion is a branch-free compare-exchange of the new value
+/// with the running maximum, kept in a register; only a value that must move
+/// two or more places takes the loop. 10 % faster per filter step at K = 500,
+/// measured in the filter (`examples/profile_step.rs`).
 #[inline]
 fn insertion_sort(a: &mut [f64]) {
+    let Some(&first) = a.first() else {
+        return;
+    };
+    // Invariant at iteration i: a[..i - 1] is sorted and `top` is the largest
+    // of a[..i] (its slot, a[i - 1], is stale until written back).
+    let mut top = first;
     for i in 1..a.len() {
         let v = a[i];
-        if a[i - 1] <= v {
-            continue;
+        let (lo, hi) = if v < top { (v, top) } else { (top, v) };
+        a[i - 1] = lo;
+        if i >= 2 && a[i - 2] > lo {
+            let mut j = i - 1;
+            while j > 0 && a[j - 1] > lo {
+                a[j] = a[j - 1];
+                j -= 1;
+            }
+            a[j] = lo;
         }
-        let mut j = i;
-        while j > 0 && a[j - 1] > v {
-            a[j] = a[j - 1];
-            j -= 1;
-        }
-        a[j] = v;
+        top = hi;
     }
+    let n = a.len();
+    a[n - 1] = top;
 }
 
 #[cfg(test)]
