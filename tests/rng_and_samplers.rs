@@ -113,8 +113,9 @@ fn systematic_counts_are_floor_or_ceil() {
 /// seed, pinned. It changes only if the algorithm or a random stream changes;
 /// such a change must be deliberate, and its commit must say so and update this
 /// value. (Correctness is tested elsewhere; this pins reproducibility.) The
-/// weights use the platform's `exp`, so the pin holds for one platform's libm:
-/// x86-64 Linux with glibc, the kind CI runs on.
+/// weights use the crate's own `exp`, but the ziggurat's rare slow path calls
+/// the platform's, so the pin holds for one libm: x86-64 Linux with glibc, the
+/// kind CI runs on.
 #[cfg(all(target_os = "linux", target_arch = "x86_64", target_env = "gnu"))]
 #[test]
 fn shared_filter_output_is_value_stable() {
@@ -131,4 +132,4 @@ fn shared_filter_output_is_value_stable() {
 }
 
 #[cfg(all(target_os = "linux", target_arch = "x86_64", target_env = "gnu"))]
-const PINNED: u64 = 0x2309_9d82_269a_d871;
+const PINNED: u64 = 0xc30e_1daa_15fa_6cc4;

@@ -46,6 +46,7 @@
 
 use rand_distr::{Distribution, StandardNormal, Uniform};
 
+use super::exp::gaussian_weights;
 use super::resample::{resample_with_total, Scheme};
 use super::sort::{self, SortScratch};
 use crate::rng::{self, Rng};
@@ -360,38 +361,28 @@ impl SharedLikelihoodFilter {
             self.loglik = f64::NEG_INFINITY;
             return;
         }
-        // Steps 5 and 6 in one pass: w_k = exp(lw_k - max), their sum in index
-        // order (the resampling walk relies on that order), and every set's
-        // weighted sum with the k-th particle of each set carrying w_k.
+        // Step 5: w_k = exp(lw_k - max), in a loop of its own that vectorises.
+        gaussian_weights(&mut self.weights, observed, y, inv_var, max_lw);
+        // Their sum in index order (the resampling walk relies on that order),
+        // and step 6: every set's weighted sum, the k-th particle of each set
+        // carrying w_k; one pass for the usual two sets.
         let mut total = 0.0;
         let mut last = 0;
         if self.sets.len() == 2 {
-            let hidden = &self.sets[1];
             let (mut s0, mut s1) = (0.0, 0.0);
-            for (k, ((w, &x), &z)) in self
-                .weights
-                .iter_mut()
-                .zip(observed)
-                .zip(hidden)
-                .enumerate()
-            {
-                let d = y - x;
-                let e = (-0.5 * d * d * inv_var - max_lw).exp();
-                *w = e;
-                total += e;
-                s0 += e * x;
-                s1 += e * z;
-                last = if e > 0.0 { k } else { last };
+            let zipped = self.weights.iter().zip(observed).zip(&self.sets[1]);
+            for (k, ((&w, &x), &z)) in zipped.enumerate() {
+                total += w;
+                s0 += w * x;
+                s1 += w * z;
+                last = if w > 0.0 { k } else { last };
             }
             self.estimate[0] = s0 / total;
             self.estimate[1] = s1 / total;
         } else {
-            for (k, (w, &x)) in self.weights.iter_mut().zip(observed).enumerate() {
-                let d = y - x;
-                let e = (-0.5 * d * d * inv_var - max_lw).exp();
-                *w = e;
-                total += e;
-                last = if e > 0.0 { k } else { last };
+            for (k, &w) in self.weights.iter().enumerate() {
+                total += w;
+                last = if w > 0.0 { k } else { last };
             }
             for (est, set) in self.estimate.iter_mut().zip(&self.sets) {
                 let s: f64 = self.weights.iter().zip(set).map(|(w, v)| w * v).sum();

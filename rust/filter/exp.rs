@@ -1,0 +1,157 @@
+//! The likelihood weights of step 5, `w_k = exp(lw_k - max)`, computed with an
+//! `exp` of our own so that the loop vectorises and gives the same bits on
+//! every machine.
+//!
+//! The C library's `exp` is a call per value that LLVM cannot vectorise, and its
+//! last bit differs between libm implementations (glibc, musl, macOS), which
+//! would make a seeded run differ across platforms. [`exp_nonpositive`] has no
+//! branches and no calls: range reduction `x = n ln 2 + r`, `|r| <= ln 2 / 2`,
+//! with a two-part `ln 2` (Cody & Waite), a degree-13 Taylor polynomial for `e^r`
+//! (truncation error below 1e-17 relative), and `2^n` assembled from its bits in
+//! two halves so that subnormal results round once. It is within 2 ulp of a
+//! correctly rounded `exp` over the whole domain (tested against `f64::exp`).
+//!
+//! On x86-64 CPUs with AVX2 the weight loop is compiled a second time for
+//! AVX2 and chosen at run time; Rust never fuses a multiply and an add on its
+//! own, so both versions give identical bits.
+
+const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LOG2_E: f64 = std::f64::consts::LOG2_E;
+/// Below this, `exp(x)` rounds to 0.
+const MIN_ARG: f64 = -745.2;
+/// 1.5 · 2^52: adding it rounds to an integer, which then sits in the low
+/// mantissa bits.
+const SHIFT: f64 = 6_755_399_441_055_744.0;
+
+/// `2^n` for an integer `n` in `[-1022, 1023]`, built from its bits.
+#[inline(always)]
+fn pow2(n: i64) -> f64 {
+    f64::from_bits(((n + 1023) as u64) << 52)
+}
+
+/// `exp(x)` for `x <= 0` (NaN gives NaN, `x < -745.2` gives 0). Small positive
+/// `x`, up to about 700, are exact too, which covers rounding ties at the maximum.
+#[inline(always)]
+pub fn exp_nonpositive(x: f64) -> f64 {
+    let clamped = if x < MIN_ARG { MIN_ARG } else { x };
+    let shifted = clamped * LOG2_E + SHIFT;
+    let n = shifted - SHIFT;
+    let n_int = shifted.to_bits() as i64 - SHIFT.to_bits() as i64;
+    let r = (clamped - n * LN2_HI) - n * LN2_LO;
+    // e^r by Horner, coefficients 1/k!.
+    let mut p = 1.0 / 6_227_020_800.0;
+    p = p * r + 1.0 / 479_001_600.0;
+    p = p * r + 1.0 / 39_916_800.0;
+    p = p * r + 1.0 / 3_628_800.0;
+    p = p * r + 1.0 / 362_880.0;
+    p = p * r + 1.0 / 40_320.0;
+    p = p * r + 1.0 / 5_040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    // n is in [-1076, 1023]: both halves are normal powers of two.
+    let half = n_int >> 1;
+    let value = p * pow2(half) * pow2(n_int - half);
+    let value = if x < MIN_ARG { 0.0 } else { value };
+    // The comparisons above are false for NaN; keep NaN a NaN.
+    if x.is_nan() {
+        f64::NAN
+    } else {
+        value
+    }
+}
+
+/// `weights[k] = exp(-(y - x_k)^2 · inv_var / 2 - max_lw)` for every particle
+/// `x_k` of `observed`.
+pub fn gaussian_weights(weights: &mut [f64], observed: &[f64], y: f64, inv_var: f64, max_lw: f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { gaussian_weights_avx2(weights, observed, y, inv_var, max_lw) };
+            return;
+        }
+    }
+    gaussian_weights_portable(weights, observed, y, inv_var, max_lw);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gaussian_weights_avx2(
+    weights: &mut [f64],
+    observed: &[f64],
+    y: f64,
+    inv_var: f64,
+    max_lw: f64,
+) {
+    gaussian_weights_portable(weights, observed, y, inv_var, max_lw);
+}
+
+#[inline(always)]
+fn gaussian_weights_portable(
+    weights: &mut [f64],
+    observed: &[f64],
+    y: f64,
+    inv_var: f64,
+    max_lw: f64,
+) {
+    for (w, &x) in weights.iter_mut().zip(observed) {
+        let d = y - x;
+        *w = exp_nonpositive(-0.5 * d * d * inv_var - max_lw);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ulps(a: f64, b: f64) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn matches_std_exp_within_two_ulp() {
+        let mut worst = 0;
+        let mut x = 0.0f64;
+        // Dense near 0, then over the whole domain down to underflow.
+        while x > -746.0 {
+            let (ours, std) = (exp_nonpositive(x), x.exp());
+            if std >= f64::MIN_POSITIVE {
+                worst = worst.max(ulps(ours, std));
+            } else {
+                // Subnormal results: a few subnormal steps of absolute error.
+                assert!(
+                    (ours - std).abs() <= 4.0 * 4.9e-324,
+                    "x = {x}: {ours} vs {std}"
+                );
+            }
+            x -= if x > -1.0 { 1e-4 } else { 7.3e-3 };
+        }
+        assert!(worst <= 2, "worst error {worst} ulp");
+    }
+
+    #[test]
+    fn edge_cases() {
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert_eq!(exp_nonpositive(-0.0), 1.0);
+        assert_eq!(exp_nonpositive(-800.0), 0.0);
+        assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
+        assert!(exp_nonpositive(f64::NAN).is_nan());
+        assert!(exp_nonpositive(-745.0) > 0.0);
+        assert!((exp_nonpositive(1e-12) - 1.0).abs() < 1e-11);
+    }
+
+    #[test]
+    fn dispatched_and_portable_loops_agree_bit_for_bit() {
+        let xs: Vec<f64> = (0..1001).map(|i| i as f64 * 1e-3).collect();
+        let (mut a, mut b) = (vec![0.0; 1001], vec![0.0; 1001]);
+        gaussian_weights(&mut a, &xs, 0.3, 1.0 / 0.0004, 0.0);
+        gaussian_weights_portable(&mut b, &xs, 0.3, 1.0 / 0.0004, 0.0);
+        assert_eq!(a, b);
+    }
+}
