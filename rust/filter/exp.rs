@@ -15,8 +15,10 @@
 //! AVX2 and chosen at run time; Rust never fuses a multiply and an add on its
 //! own, so both versions give identical bits.
 
-const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+/// ln 2 split as in fdlibm: the high part has 32 trailing zero bits, so
+/// `n * LN2_HI` is exact for every `n` here.
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
 /// Below this, `exp(x)` rounds to 0.
 const MIN_ARG: f64 = -745.2;
