@@ -7,7 +7,7 @@
 //! would make a seeded run differ across platforms. [`exp_nonpositive`] has no
 //! branches and no calls: range reduction `x = n ln 2 + r`, `|r| <= ln 2 / 2`,
 //! with a two-part `ln 2` (Cody & Waite), a degree-13 Taylor polynomial for `e^r`
-//! (truncation error below 1e-17 relative), and `2^n` assembled from its bits in
+//! (truncation error below 1e-17 relative) evaluated by Estrin's scheme, and `2^n` assembled from its bits in
 //! two halves so that subnormal results round once. It is within 2 ulp of a
 //! correctly rounded `exp` over the whole domain (tested against `f64::exp`).
 //!
@@ -41,21 +41,25 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     let n = shifted - SHIFT;
     let n_int = shifted.to_bits() as i64 - SHIFT.to_bits() as i64;
     let r = (clamped - n * LN2_HI) - n * LN2_LO;
-    // e^r by Horner, coefficients 1/k!.
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    // e^r = sum of r^k / k!, k <= 13, by Estrin's scheme: a dependency chain
+    // of 4 multiply-adds instead of Horner's 13, so that the vectorised loop is
+    // not latency-bound.
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let p01 = 1.0 + r;
+    let p23 = 0.5 + r * (1.0 / 6.0);
+    let p45 = 1.0 / 24.0 + r * (1.0 / 120.0);
+    let p67 = 1.0 / 720.0 + r * (1.0 / 5_040.0);
+    let p89 = 1.0 / 40_320.0 + r * (1.0 / 362_880.0);
+    let p1011 = 1.0 / 3_628_800.0 + r * (1.0 / 39_916_800.0);
+    let p1213 = 1.0 / 479_001_600.0 + r * (1.0 / 6_227_020_800.0);
+    let q0 = p01 + r2 * p23;
+    let q1 = p45 + r2 * p67;
+    let q2 = p89 + r2 * p1011;
+    let s0 = q0 + r4 * q1;
+    let s1 = q2 + r4 * p1213;
+    let p = s0 + r8 * s1;
     // n is in [-1076, 1023]: both halves are normal powers of two.
     let half = n_int >> 1;
     let value = p * pow2(half) * pow2(n_int - half);
