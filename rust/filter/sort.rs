@@ -9,7 +9,8 @@
 //! 1. while the values are produced, each one's bucket
 //!    `b(x) = floor((x - lo) · B / (hi - lo))` is recorded and counted
 //!    ([`SortScratch::begin`], [`SortScratch::record`]): no extra pass;
-//! 2. each value moves to its bucket's slot in a second buffer;
+//! 2. each value moves to its bucket's slot in a second buffer (B = 2K buckets
+//!    for K up to [`LEVEL2`]);
 //! 3. for K above [`LEVEL2`], the B = K/2048 buckets are cache-sized, and each is
 //!    sorted in cache by steps 1-2 again with one bucket per value;
 //! 4. one insertion sort finishes each run of fine buckets.
@@ -102,7 +103,14 @@ impl SortScratch {
     /// the counters. Then [`record`](Self::record) every value, and
     /// [`finish`](Self::finish).
     pub fn begin(&mut self, n: usize, lo: f64, hi: f64) -> Presort {
-        let buckets = if n > LEVEL2 { n.div_ceil(COARSE) } else { n };
+        // Two buckets a value: half the collisions of one, so fewer inversions
+        // for the insertion finish (3 % per filter step at K = 500; four a value
+        // gained nothing more).
+        let buckets = if n > LEVEL2 {
+            n.div_ceil(COARSE)
+        } else {
+            2 * n
+        };
         let plan = plan(n, lo, hi, buckets);
         if plan.bucketed {
             self.counts.clear();
@@ -164,7 +172,7 @@ impl SortScratch {
             let fine = plan_fine(m, lo, lo + width);
             if fine.bucketed {
                 fine_counts.clear();
-                fine_counts.resize(m + 1, 0);
+                fine_counts.resize(fine.buckets + 1, 0);
                 if fine_ids.len() < m {
                     fine_ids.resize(m, 0);
                 }
@@ -174,7 +182,7 @@ impl SortScratch {
                     fine_counts[f + 1] += 1;
                 }
                 let largest = scatter(src, &fine_ids[..m], fine_counts, dst);
-                finish_fine(dst, fine_counts, m, largest);
+                finish_fine(dst, fine_counts, fine.buckets, largest);
             } else {
                 dst.copy_from_slice(src);
                 dst.sort_unstable_by(f64::total_cmp);
