@@ -52,6 +52,11 @@ use super::sort::{self, SortScratch};
 use crate::rng::{self, Rng};
 use crate::{error, Error, Result};
 
+/// Half-width, in process standard deviations, of the sort's bounds around the
+/// gathered values when the first sort pass is fused into the noise loop. The
+/// largest of 10^6 normal draws exceeds 5 σ about once in three steps.
+const FUSED_BOUND_SIGMAS: f64 = 6.0;
+
 /// Settings of a [`SharedLikelihoodFilter`]. [`Default`] gives the paper's setting.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SharedConfig {
@@ -317,6 +322,27 @@ impl SharedLikelihoodFilter {
         let normal = StandardNormal;
         let k = self.n_particles();
         for (set, &std) in self.sets.iter_mut().zip(&self.config.process_std) {
+            if self.pending && k > sort::LEVEL2 {
+                // Large sets: the sort's first pass runs inside the noise loop,
+                // on bounds known before the draws (the gathered values are
+                // sorted, so they span [set[a_0], set[a_{K-1}]], and the noise
+                // adds a few σ; a value beyond is clamped into an end bucket,
+                // which costs speed, never order). That saves two passes over
+                // memory; for sets that fit in cache it is slower (it crowds the
+                // sampler's loop), so small sets take the path below.
+                let lo = set[self.ancestors[0]] - FUSED_BOUND_SIGMAS * std;
+                let hi = set[self.ancestors[k - 1]] + FUSED_BOUND_SIGMAS * std;
+                let plan = self.sort_scratch.begin(k, lo, hi);
+                for (i, (dst, &a)) in self.scratch.iter_mut().zip(&self.ancestors).enumerate() {
+                    let e: f64 = normal.sample(&mut self.rng);
+                    let v = set[a] + std * e;
+                    *dst = v;
+                    self.sort_scratch.record(&plan, i, v);
+                }
+                std::mem::swap(set, &mut self.scratch);
+                self.sort_scratch.finish(&plan, set);
+                continue;
+            }
             if self.pending {
                 for (dst, &a) in self.scratch.iter_mut().zip(&self.ancestors) {
                     let e: f64 = normal.sample(&mut self.rng);
