@@ -1,0 +1,189 @@
+//! The cart-pole plant of section V, in two forms behind one [`Plant`] trait:
+//!
+//! * [`analytic`]: eqs (3)-(4) integrated by Euler, semi-implicit Euler or RK4;
+//! * [`world`]: a rapier2d rigid-body world (the paper used PhysX) in which the
+//!   cart can run over seeded [`debris`].
+//!
+//! Conventions shared by both (DESIGN.md): SI units; the state is
+//! `[p, ṗ, φ, φ̇]`, cart position (m) and velocity (m/s), pole angle from
+//! upright (rad) and its rate (rad/s); φ > 0 leans toward +x; a positive force
+//! pushes the cart toward +x, so in eq (3) it gives a negative φ̈. `l` is the
+//! pivot-to-centre-of-mass distance, half the rod.
+
+pub mod analytic;
+pub mod debris;
+pub mod sensor;
+pub mod world;
+
+pub use analytic::{CartPole, Integrator};
+pub use debris::{DebrisConfig, MAX_DEBRIS};
+pub use sensor::Sensor;
+pub use world::{BodyKind, BodyPose, World, WorldBuilder};
+
+use crate::error::{check_non_negative, check_positive};
+use crate::Result;
+
+/// The plant state `[p, ṗ, φ, φ̇]` in m, m/s, rad, rad/s.
+pub type State = [f64; 4];
+
+/// Index of the cart position p in a [`State`].
+pub const P: usize = 0;
+/// Index of the cart velocity ṗ in a [`State`].
+pub const P_DOT: usize = 1;
+/// Index of the pole angle φ in a [`State`].
+pub const PHI: usize = 2;
+/// Index of the pole rate φ̇ in a [`State`].
+pub const PHI_DOT: usize = 3;
+
+/// A cart-pole that a controller can push: the analytic model or the rapier world.
+pub trait Plant {
+    /// The current state `[p, ṗ, φ, φ̇]`.
+    fn state(&self) -> State;
+
+    /// Holds the horizontal force `force` (N, +x positive) on the cart for `dt`
+    /// seconds and advances the plant. The caller passes a finite force and a
+    /// positive, finite `dt`.
+    fn step(&mut self, force: f64, dt: f64);
+
+    /// The number of debris pieces touching the cart after the last step (always
+    /// 0 for a plant without debris).
+    fn debris_contacts(&self) -> usize {
+        0
+    }
+
+    /// The physical parameters.
+    fn params(&self) -> &CartPoleParams;
+}
+
+/// The physical parameters of the cart-pole. [`Default`] gives section V-A's values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartPoleParams {
+    /// l, pivot to the pole's centre of mass, m; the rod is 2l long. Default 0.5.
+    pub pole_half_length: f64,
+    /// m, the pole's mass, kg. Default 0.3.
+    pub pole_mass: f64,
+    /// m_c, the cart's mass, kg. Default 3.0.
+    pub cart_mass: f64,
+    /// g, m/s². Default 9.8.
+    pub gravity: f64,
+    /// Viscous damping torque of the hinge, N·m·s/rad (torque `-b_h φ̇` on the
+    /// pole). Default 0: eqs (3)-(4) have none.
+    pub hinge_damping: f64,
+    /// Viscous damping force on the cart, N·s/m (force `-b_c ṗ`). Default 0.
+    pub cart_damping: f64,
+}
+
+impl Default for CartPoleParams {
+    fn default() -> Self {
+        Self {
+            pole_half_length: 0.5,
+            pole_mass: 0.3,
+            cart_mass: 3.0,
+            gravity: 9.8,
+            hinge_damping: 0.0,
+            cart_damping: 0.0,
+        }
+    }
+}
+
+impl CartPoleParams {
+    /// Validates every field, naming the one at fault.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("pole_half_length", self.pole_half_length)?;
+        check_positive("pole_mass", self.pole_mass)?;
+        check_positive("cart_mass", self.cart_mass)?;
+        check_positive("gravity", self.gravity)?;
+        check_non_negative("hinge_damping", self.hinge_damping)?;
+        check_non_negative("cart_damping", self.cart_damping)?;
+        Ok(())
+    }
+
+    /// m + m_c, kg.
+    pub fn total_mass(&self) -> f64 {
+        self.pole_mass + self.cart_mass
+    }
+
+    /// The horizontal offset of the pole's centre of mass from the pivot, `l·sin φ`
+    /// (m): the quantity the paper's Figs 7, 9, 11, 16 and 19 plot as "position".
+    pub fn pole_offset(&self, phi: f64) -> f64 {
+        self.pole_half_length * phi.sin()
+    }
+
+    /// The total mechanical energy (J) of `state` with the cart's rest height as
+    /// the zero of potential energy: conserved by the frictionless, unforced plant.
+    pub fn energy(&self, state: &State) -> f64 {
+        let (m, mc, l, g) = (
+            self.pole_mass,
+            self.cart_mass,
+            self.pole_half_length,
+            self.gravity,
+        );
+        let (pd, phi, w) = (state[P_DOT], state[PHI], state[PHI_DOT]);
+        // Centre-of-mass velocity of the pole: (ṗ + l φ̇ cos φ, -l φ̇ sin φ).
+        let vx = pd + l * w * phi.cos();
+        let vy = -l * w * phi.sin();
+        let pole_inertia = m * l * l / 3.0;
+        0.5 * mc * pd * pd
+            + 0.5 * m * (vx * vx + vy * vy)
+            + 0.5 * pole_inertia * w * w
+            + m * g * l * phi.cos()
+    }
+}
+
+/// Declares `enum $name` of unit variants with string names, `NAMES`, `name()`,
+/// `FromStr` and `parse_named(argument, name)`, in the pattern of
+/// [`crate::filter::Scheme`]: an unknown name is an error that lists the valid ones.
+macro_rules! named_enum {
+    (
+        $(#[$meta:meta])*
+        $vis:vis enum $name:ident ($what:literal) {
+            $( $(#[$vmeta:meta])* $variant:ident = $text:literal, )+
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        $vis enum $name {
+            $( $(#[$vmeta])* $variant, )+
+        }
+
+        impl $name {
+            /// Every valid name, in declaration order.
+            pub const NAMES: &'static [&'static str] = &[$($text),+];
+
+            /// The variant's name.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $( $name::$variant => $text, )+
+                }
+            }
+
+            /// Parses `name`, reporting an error against `argument`.
+            pub fn parse_named(argument: &str, name: &str) -> $crate::Result<Self> {
+                name.parse::<$name>().map_err(|e| e.renamed(argument))
+            }
+        }
+
+        impl ::std::fmt::Display for $name {
+            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl ::std::str::FromStr for $name {
+            type Err = $crate::Error;
+
+            fn from_str(s: &str) -> $crate::Result<Self> {
+                match s {
+                    $( $text => Ok($name::$variant), )+
+                    _ => Err($crate::Error::UnknownName {
+                        argument: stringify!($name).into(),
+                        what: $what,
+                        given: s.into(),
+                        valid: $name::NAMES,
+                    }),
+                }
+            }
+        }
+    };
+}
+pub(crate) use named_enum;

@@ -1,0 +1,560 @@
+//! The rigid-body world: a cart-pole on a ground strewn with debris, simulated by
+//! rapier2d (f64). It stands in for the paper's PhysX scene (Figs 3-4, 13-14).
+//!
+//! # Bodies
+//!
+//! * **Ground**: a fixed box 1000 m long whose top face is `y = 0`, so the cart
+//!   never runs off it; the episode decides where the track ends.
+//! * **Cart**: a *sliding box* of `cart_mass` kg, a 0.4 m × 0.15 m body with two
+//!   round skids (discs of radius 4 cm under its bottom corners, 0.3 m apart). The
+//!   skids make the cart ride up and over debris instead of shoving it like a
+//!   plough blade. No wheels: wheels on revolute joints add rotational inertia
+//!   (`I/r²` of extra apparent mass) and need ground friction to roll, and either
+//!   would break the debris-free match with eqs (3)-(4), which have a frictionless,
+//!   massless track. The cart may pitch and lift: that is how debris disturbs it.
+//! * **Pole**: a uniform rod of `pole_mass` kg and length `2l`, with its mass
+//!   properties set exactly (`I = m (2l)²/12` about its centre, as eq (3)
+//!   assumes), on a revolute joint at the middle of the cart's top face. Hinge
+//!   damping, when positive, is a force-based joint motor with target speed 0,
+//!   giving the torque `-b_h` times the pole's rate relative to the cart.
+//!   Cart-pole contacts are off; the pole can still hit the ground and debris.
+//! * **Debris**: [`DebrisConfig`] squares resting on the ground, laid out by a
+//!   seeded stream; none starts under a skid.
+//!
+//! # Friction
+//!
+//! The cart's colliders use friction `cart_friction` (default 0) with rapier's
+//! `Min` combine rule, which outranks the others' `Average`: the cart's friction
+//! against anything is `min(cart_friction, other)`, so the default cart is
+//! frictionless against the ground and the debris, as eqs (3)-(4) assume. The
+//! ground has `ground_friction` (default 0.5) and the debris `friction` (default
+//! 0.5); a piece grips the ground with their average. Restitution is 0 throughout.
+//!
+//! # Stepping
+//!
+//! [`Plant::step`] holds the force for the control period `dt` and takes
+//! `substeps` rapier steps of `dt / substeps` (default 4: 5 ms at dt = 20 ms).
+//! Rapier keeps user forces until they are reset, so each substep resets them
+//! and adds `force - b_c ṗ` at the cart's centre of mass, horizontally.
+//!
+//! Rapier's default allowed penetration is 5 mm (0.005 × its length unit of 1 m),
+//! as large as the smallest debris: a skid would sink through a 5 mm piece instead
+//! of climbing it. It is set to 0.1 mm here, and contacts are predicted 2 cm
+//! ahead (rapier's default), four times the 5 mm a skid moves in one substep at
+//! 1 m/s. The integration test `world_debris.rs` checks the result: driving the
+//! cart at 1.5 m/s over one 5 mm piece lifts it by about the piece's side.
+//!
+//! # Angles
+//!
+//! φ is the pole's angle from the world vertical, not from the cart (they differ
+//! while the cart pitches): `φ = -θ`, with θ rapier's counter-clockwise rotation.
+
+use rapier2d_f64::prelude::*;
+
+use super::debris::DebrisConfig;
+use super::{CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
+use crate::plant::analytic::check_state;
+use crate::{rng, Error, Result};
+
+/// Half-width of the cart's body, m.
+pub const CART_HALF_WIDTH: f64 = 0.2;
+/// Half-height of the cart's body, m.
+pub const CART_HALF_HEIGHT: f64 = 0.075;
+/// Radius of the cart's two skids, m.
+pub const SKID_RADIUS: f64 = 0.05;
+/// Horizontal distance of each skid's centre from the cart's centre, m.
+pub const SKID_OFFSET: f64 = 0.15;
+/// Half-width of the pole's collider (it is drawn and collides as a 2 cm wide
+/// rod; its inertia is a thin rod's), m.
+pub const POLE_HALF_WIDTH: f64 = 0.01;
+/// Height of the cart's centre of mass above the ground at rest, m.
+pub const CART_REST_HEIGHT: f64 = CART_HALF_HEIGHT + SKID_RADIUS;
+
+/// Which body a [`BodyPose`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyKind {
+    /// The cart (a box; its skids hang below it).
+    Cart,
+    /// The pole.
+    Pole,
+    /// A debris piece.
+    Debris,
+}
+
+/// Where a body is, for drawing a frame: its centre (m), its counter-clockwise
+/// rotation (rad, rapier's convention) and the half-extents of its box (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyPose {
+    /// The body.
+    pub kind: BodyKind,
+    /// Centre x, m.
+    pub x: f64,
+    /// Centre y, m (the ground's top is y = 0).
+    pub y: f64,
+    /// Counter-clockwise rotation, rad.
+    pub angle: f64,
+    /// Half-width of the body's box, m.
+    pub half_width: f64,
+    /// Half-height of the body's box, m.
+    pub half_height: f64,
+}
+
+/// Builds a [`World`]. Every setter states its unit and default; [`Self::build`]
+/// validates everything at once.
+///
+/// ```
+/// # use pfpendulum::plant::WorldBuilder;
+/// let world = WorldBuilder::new().debris(22, 0.005).seed(7).build()?;
+/// # Ok::<(), pfpendulum::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+#[must_use]
+pub struct WorldBuilder {
+    params: CartPoleParams,
+    debris: DebrisConfig,
+    cart_friction: f64,
+    ground_friction: f64,
+    substeps: usize,
+    solver_iterations: usize,
+    initial_state: State,
+    seed: u64,
+    soft_ccd: f64,
+}
+
+impl Default for WorldBuilder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl WorldBuilder {
+    /// The paper's cart-pole (section V-A), no debris, upright and at rest.
+    pub fn new() -> Self {
+        Self {
+            params: CartPoleParams::default(),
+            debris: DebrisConfig::default(),
+            cart_friction: 0.0,
+            ground_friction: 0.8,
+            substeps: 4,
+            solver_iterations: 8,
+            initial_state: [0.0; 4],
+            seed: 0,
+            soft_ccd: 0.0,
+        }
+    }
+
+    /// All physical parameters at once. Default [`CartPoleParams::default`].
+    pub fn params(mut self, params: CartPoleParams) -> Self {
+        self.params = params;
+        self
+    }
+
+    /// l, pivot to the pole's centre of mass, m (the rod is 2l). Default 0.5.
+    pub fn pole_half_length(mut self, metres: f64) -> Self {
+        self.params.pole_half_length = metres;
+        self
+    }
+
+    /// The pole's mass, kg. Default 0.3.
+    pub fn pole_mass(mut self, kg: f64) -> Self {
+        self.params.pole_mass = kg;
+        self
+    }
+
+    /// The cart's mass, kg. Default 3.0.
+    pub fn cart_mass(mut self, kg: f64) -> Self {
+        self.params.cart_mass = kg;
+        self
+    }
+
+    /// Gravity, m/s² (downward). Default 9.8.
+    pub fn gravity(mut self, m_per_s2: f64) -> Self {
+        self.params.gravity = m_per_s2;
+        self
+    }
+
+    /// Viscous hinge damping, N·m·s/rad. Default 0.
+    pub fn hinge_damping(mut self, n_m_s: f64) -> Self {
+        self.params.hinge_damping = n_m_s;
+        self
+    }
+
+    /// Viscous damping of the cart's horizontal motion, N·s/m. Default 0.
+    pub fn cart_damping(mut self, n_s_per_m: f64) -> Self {
+        self.params.cart_damping = n_s_per_m;
+        self
+    }
+
+    /// `count` debris squares of side `side_m` metres. Default none, 5 mm.
+    pub fn debris(mut self, count: usize, side_m: f64) -> Self {
+        self.debris.count = count;
+        self.debris.side = side_m;
+        self
+    }
+
+    /// The whole debris configuration. Default [`DebrisConfig::default`].
+    pub fn debris_config(mut self, config: DebrisConfig) -> Self {
+        self.debris = config;
+        self
+    }
+
+    /// The x interval the debris lies in, m. Default (-1, 1).
+    pub fn debris_spread(mut self, low_m: f64, high_m: f64) -> Self {
+        self.debris.spread = (low_m, high_m);
+        self
+    }
+
+    /// The debris' areal density, kg/m². Default 1000.
+    pub fn debris_density(mut self, kg_per_m2: f64) -> Self {
+        self.debris.density = kg_per_m2;
+        self
+    }
+
+    /// The debris' friction coefficient. Default 0.5.
+    pub fn debris_friction(mut self, mu: f64) -> Self {
+        self.debris.friction = mu;
+        self
+    }
+
+    /// The cart's friction coefficient against everything (min rule). Default 0.
+    pub fn cart_friction(mut self, mu: f64) -> Self {
+        self.cart_friction = mu;
+        self
+    }
+
+    /// The ground's friction coefficient. Default 0.5.
+    pub fn ground_friction(mut self, mu: f64) -> Self {
+        self.ground_friction = mu;
+        self
+    }
+
+    /// Rapier steps per control step (>= 1). Default 4.
+    pub fn substeps(mut self, n: usize) -> Self {
+        self.substeps = n;
+        self
+    }
+
+    /// Rapier's solver iterations per step (>= 1). Default 8 (rapier's own is 4;
+    /// the light debris under a heavy cart needs more).
+    pub fn solver_iterations(mut self, n: usize) -> Self {
+        self.solver_iterations = n;
+        self
+    }
+
+    /// The initial state `[p, ṗ, φ, φ̇]` (m, m/s, rad, rad/s), |φ| < π/2.
+    /// Default upright at rest at the origin.
+    pub fn initial_state(mut self, state: State) -> Self {
+        self.initial_state = state;
+        self
+    }
+
+    /// Rapier's soft-CCD prediction distance for the cart, m (0 turns it off).
+    /// Default 0.
+    pub fn soft_ccd(mut self, metres: f64) -> Self {
+        self.soft_ccd = metres;
+        self
+    }
+
+    /// The seed of the debris layout. Default 0.
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Validates the settings and builds the world.
+    pub fn build(self) -> Result<World> {
+        self.params.validate()?;
+        self.debris.validate()?;
+        crate::error::check_non_negative("cart_friction", self.cart_friction)?;
+        crate::error::check_non_negative("ground_friction", self.ground_friction)?;
+        if self.substeps == 0 {
+            return Err(Error::invalid("substeps", "must be at least 1, got 0"));
+        }
+        if self.solver_iterations == 0 {
+            return Err(Error::invalid(
+                "solver_iterations",
+                "must be at least 1, got 0",
+            ));
+        }
+        check_state("initial_state", &self.initial_state)?;
+        if self.initial_state[PHI].abs() >= std::f64::consts::FRAC_PI_2 {
+            return Err(Error::invalid(
+                "initial_angle",
+                format!("must lie in (-pi/2, pi/2), got {}", self.initial_state[PHI]),
+            ));
+        }
+        World::new(self)
+    }
+}
+
+const TAG_CART: u128 = 1;
+const TAG_DEBRIS: u128 = 3;
+
+/// The rapier2d cart-pole world. Build it with [`WorldBuilder`].
+pub struct World {
+    physics: PhysicsWorld,
+    params: CartPoleParams,
+    substeps: usize,
+    cart: RigidBodyHandle,
+    pole: RigidBodyHandle,
+    cart_colliders: [ColliderHandle; 3],
+    debris: Vec<RigidBodyHandle>,
+    debris_side: f64,
+    contacts: usize,
+    x0: f64,
+}
+
+impl std::fmt::Debug for World {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("World")
+            .field("params", &self.params)
+            .field("substeps", &self.substeps)
+            .field("debris", &self.debris.len())
+            .field("state", &self.state())
+            .finish()
+    }
+}
+
+impl World {
+    fn new(b: WorldBuilder) -> Result<Self> {
+        let p = b.params;
+        let l = p.pole_half_length;
+        let [x0, v0, phi0, w0] = b.initial_state;
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, -p.gravity);
+        let ip = &mut physics.integration_parameters;
+        ip.num_solver_iterations = b.solver_iterations;
+        ip.normalized_allowed_linear_error = 1e-4;
+        ip.length_unit = 1.0;
+
+        // Ground: top face at y = 0.
+        physics.insert(
+            RigidBodyBuilder::fixed().translation(Vector::new(0.0, -1.0)),
+            ColliderBuilder::cuboid(500.0, 1.0).friction(b.ground_friction),
+        );
+
+        // Cart: the colliders carry no mass; its mass properties are exact.
+        let cart_inertia = p.cart_mass
+            * ((2.0 * CART_HALF_WIDTH).powi(2) + (2.0 * CART_HALF_HEIGHT).powi(2))
+            / 12.0;
+        let cart = physics.insert_body(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(x0, CART_REST_HEIGHT))
+                .linvel(Vector::new(v0, 0.0))
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    p.cart_mass,
+                    cart_inertia,
+                ))
+                .soft_ccd_prediction(b.soft_ccd)
+                .can_sleep(false),
+        );
+        let cart_collider = |builder: ColliderBuilder| {
+            builder
+                .density(0.0)
+                .friction(b.cart_friction)
+                .friction_combine_rule(CoefficientCombineRule::Min)
+                .user_data(TAG_CART)
+        };
+        let body = physics.insert_collider(
+            cart_collider(ColliderBuilder::cuboid(CART_HALF_WIDTH, CART_HALF_HEIGHT)),
+            Some(cart),
+        );
+        let mut skids = [body; 2];
+        for (skid, side) in skids.iter_mut().zip([-1.0, 1.0]) {
+            *skid = physics.insert_collider(
+                cart_collider(
+                    ColliderBuilder::ball(SKID_RADIUS)
+                        .translation(Vector::new(side * SKID_OFFSET, -CART_HALF_HEIGHT)),
+                ),
+                Some(cart),
+            );
+        }
+
+        // Pole: centre of mass l from the pivot along the rod.
+        let (s, c) = phi0.sin_cos();
+        let pivot = Vector::new(x0, CART_REST_HEIGHT + CART_HALF_HEIGHT);
+        let pole = physics.insert_body(
+            RigidBodyBuilder::dynamic()
+                .translation(pivot + Vector::new(l * s, l * c))
+                .rotation(-phi0)
+                .linvel(Vector::new(v0 + l * w0 * c, -l * w0 * s))
+                .angvel(-w0)
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    p.pole_mass,
+                    p.pole_mass * l * l / 3.0,
+                ))
+                .can_sleep(false),
+        );
+        physics.insert_collider(
+            ColliderBuilder::cuboid(POLE_HALF_WIDTH, l)
+                .density(0.0)
+                .friction(0.5),
+            Some(pole),
+        );
+        let mut hinge = RevoluteJointBuilder::new()
+            .local_anchor1(Vector::new(0.0, CART_HALF_HEIGHT))
+            .local_anchor2(Vector::new(0.0, -l))
+            .contacts_enabled(false);
+        if p.hinge_damping > 0.0 {
+            hinge = hinge
+                .motor_model(MotorModel::ForceBased)
+                .motor_velocity(0.0, p.hinge_damping);
+        }
+        physics.insert_impulse_joint(cart, pole, hinge);
+
+        // Debris, clear of the skids' resting footprint (a skid touches a piece of
+        // side s whose centre is within sqrt(2 R s) + s/2 of the skid's centre).
+        let d = b.debris;
+        let reach = (2.0 * SKID_RADIUS * d.side).sqrt() + d.side;
+        let keep_out = [
+            (x0 - SKID_OFFSET - reach, x0 - SKID_OFFSET + reach),
+            (x0 + SKID_OFFSET - reach, x0 + SKID_OFFSET + reach),
+        ];
+        let xs = d.layout(&keep_out, &mut rng::stream(b.seed, 0))?;
+        let half = 0.5 * d.side;
+        let debris = xs
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| {
+                let h = physics.insert_body(
+                    RigidBodyBuilder::dynamic()
+                        .translation(Vector::new(x, half))
+                        .user_data(i as u128),
+                );
+                physics.insert_collider(
+                    ColliderBuilder::cuboid(half, half)
+                        .density(d.density)
+                        .friction(d.friction)
+                        .user_data(TAG_DEBRIS),
+                    Some(h),
+                );
+                h
+            })
+            .collect();
+
+        Ok(Self {
+            physics,
+            params: p,
+            substeps: b.substeps,
+            cart,
+            pole,
+            cart_colliders: [body, skids[0], skids[1]],
+            debris,
+            debris_side: d.side,
+            contacts: 0,
+            x0: 0.0,
+        })
+    }
+
+    /// Every body's pose: the cart, the pole, then each debris piece in layout order.
+    pub fn poses(&self) -> Vec<BodyPose> {
+        let pose = |h: RigidBodyHandle, kind, half_width, half_height| {
+            let body = &self.physics.bodies[h];
+            let t = body.translation();
+            BodyPose {
+                kind,
+                x: t.x,
+                y: t.y,
+                angle: body.rotation().angle(),
+                half_width,
+                half_height,
+            }
+        };
+        let l = self.params.pole_half_length;
+        let half = 0.5 * self.debris_side;
+        let mut out = Vec::with_capacity(2 + self.debris.len());
+        out.push(pose(
+            self.cart,
+            BodyKind::Cart,
+            CART_HALF_WIDTH,
+            CART_HALF_HEIGHT,
+        ));
+        out.push(pose(self.pole, BodyKind::Pole, POLE_HALF_WIDTH, l));
+        out.extend(
+            self.debris
+                .iter()
+                .map(|&h| pose(h, BodyKind::Debris, half, half)),
+        );
+        out
+    }
+
+    /// The cart's centre height above the ground, m ([`CART_REST_HEIGHT`] at rest,
+    /// a little less while the contacts settle).
+    pub fn cart_height(&self) -> f64 {
+        self.physics.bodies[self.cart].translation().y
+    }
+
+    /// The cart's pitch, rad, counter-clockwise.
+    pub fn cart_pitch(&self) -> f64 {
+        self.physics.bodies[self.cart].rotation().angle()
+    }
+
+    /// The number of debris pieces.
+    pub fn debris_count(&self) -> usize {
+        self.debris.len()
+    }
+
+    /// Rapier steps per [`Plant::step`].
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    fn count_contacts(&self) -> usize {
+        let colliders = &self.physics.colliders;
+        let mut n = 0;
+        for &c in &self.cart_colliders {
+            for pair in self.physics.contact_pairs_with(c) {
+                let other = if pair.collider1 == c {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                };
+                if colliders.get(other).map(|o| o.user_data) == Some(TAG_DEBRIS)
+                    && pair.has_any_active_contact()
+                {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+}
+
+impl Plant for World {
+    fn state(&self) -> State {
+        let cart = &self.physics.bodies[self.cart];
+        let pole = &self.physics.bodies[self.pole];
+        let mut s = [0.0; 4];
+        s[0] = cart.translation().x - self.x0;
+        s[P_DOT] = cart.linvel().x;
+        s[PHI] = -pole.rotation().angle();
+        s[PHI_DOT] = -pole.angvel();
+        s
+    }
+
+    fn step(&mut self, force: f64, dt: f64) {
+        self.physics.integration_parameters.dt = dt / self.substeps as f64;
+        let damping = self.params.cart_damping;
+        let mut contacts = 0;
+        for _ in 0..self.substeps {
+            let cart = &mut self.physics.bodies[self.cart];
+            let f = force - damping * cart.linvel().x;
+            cart.reset_forces(false);
+            cart.add_force(Vector::new(f, 0.0), true);
+            self.physics.step();
+            contacts = contacts.max(self.count_contacts());
+        }
+        self.contacts = contacts;
+    }
+
+    /// The most cart-debris collider pairs in contact at any substep of the last step.
+    fn debris_contacts(&self) -> usize {
+        self.contacts
+    }
+
+    fn params(&self) -> &CartPoleParams {
+        &self.params
+    }
+}

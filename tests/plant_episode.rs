@@ -1,0 +1,250 @@
+//! Closed-loop episodes: LQR holds the pole, runs are deterministic, bad
+//! configurations are refused by name and blow-ups end the episode.
+
+use pfpendulum::control::{ForceSign, PositionSignal};
+use pfpendulum::episode::*;
+
+fn lqr(plant: PlantKind, debris: usize) -> Scenario {
+    let mut s = Scenario {
+        plant,
+        controller: ControllerKind::Lqr,
+        ..Scenario::default()
+    };
+    s.debris.count = debris;
+    s
+}
+
+/// The LQR holds the pole for the full 20 s on the analytic plant and on the
+/// world, also with experiment 1's 22 pieces of debris under the cart.
+#[test]
+fn lqr_holds_the_pole_on_both_plants() {
+    for (plant, debris) in [
+        (PlantKind::Analytic, 0),
+        (PlantKind::World, 0),
+        (PlantKind::World, 22),
+    ] {
+        let e = run_episode(&lqr(plant, debris)).unwrap();
+        let max_phi = e.angle.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let late = e.angle[e.len() - 100..]
+            .iter()
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        let contacts: u32 = e.debris_contacts.iter().sum();
+        println!("{plant} with {debris} debris: {:?}, max|φ| {max_phi:.3}, last 2 s max|φ| {late:.4}, contacts {contacts}", e.end_reason);
+        assert_eq!(e.end_reason, Some(EndReason::Duration));
+        assert_eq!(e.len(), 1001);
+        if debris == 0 {
+            assert!(max_phi <= 0.1 + 1e-9, "{max_phi}");
+            // From 0.1 rad the closed loop's slowest mode (|λ| ≈ 0.98 a step)
+            // has decayed by far more than a factor 100 after 18 s.
+            assert!(late < 1e-3, "{late}");
+        } else {
+            // Debris shoved into a pile can hold the cart against a steady
+            // push, and an LQR without integral action then holds the pole at
+            // a steady lean (0.13 rad measured with seed 0); it must stay up.
+            assert!(contacts > 0);
+            assert!(max_phi < 0.5, "{max_phi}");
+        }
+    }
+}
+
+#[test]
+fn uncontrolled_pole_falls_at_the_predicted_time() {
+    // Linearised, φ(t) = 0.1 cosh(λ t) with λ = sqrt(g / (l (4/3 − m/M))) = 3.97/s
+    // reaches π/2 at t ≈ 0.86 s; the nonlinear fall is a little slower.
+    let s = Scenario {
+        plant: PlantKind::Analytic,
+        controller: ControllerKind::None,
+        ..Scenario::default()
+    };
+    let e = run_episode(&s).unwrap();
+    assert!(e.fallen());
+    let t = e.fall_time().unwrap();
+    assert!((0.86..1.0).contains(&t), "{t}");
+    assert!(e.force.last().unwrap().is_nan());
+    assert!(e.force[0] == 0.0);
+}
+
+fn bits(e: &Episode) -> Vec<Vec<u64>> {
+    [
+        &e.time,
+        &e.cart_position,
+        &e.cart_velocity,
+        &e.angle,
+        &e.angular_velocity,
+        &e.observed_angle,
+        &e.force,
+        &e.angle_estimate,
+        &e.force_estimate,
+    ]
+    .iter()
+    .map(|v| v.iter().map(|x| x.to_bits()).collect())
+    .collect()
+}
+
+/// Same scenario and seed, bit-identical episode; another seed, another
+/// episode. Also through the parallel batch entry point.
+#[test]
+fn episodes_are_deterministic() {
+    let mut s = Scenario {
+        duration: 3.0,
+        sensor_noise: 0.01,
+        seed: 5,
+        ..Scenario::default()
+    };
+    s.law.force_sign = ForceSign::Flipped;
+    let a = run_episode(&s).unwrap();
+    let b = run_episode(&s).unwrap();
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(a.debris_contacts, b.debris_contacts);
+    assert_eq!(a.end_reason, b.end_reason);
+    let other = run_episode(&Scenario {
+        seed: 6,
+        ..s.clone()
+    })
+    .unwrap();
+    assert_ne!(bits(&a), bits(&other));
+    let batch = run_episodes(&[s.clone(), lqr(PlantKind::World, 22), s.clone()]);
+    assert_eq!(bits(batch[0].as_ref().unwrap()), bits(&a));
+    assert_eq!(bits(batch[2].as_ref().unwrap()), bits(&a));
+    assert_eq!(
+        bits(batch[1].as_ref().unwrap()),
+        bits(&run_episode(&lqr(PlantKind::World, 22)).unwrap())
+    );
+}
+
+/// The literal laws run (and fall: docs/interpretation.md measures why).
+#[test]
+fn literal_laws_run_on_both_plants() {
+    for plant in [PlantKind::Analytic, PlantKind::World] {
+        for controller in [ControllerKind::Eom, ControllerKind::Pf] {
+            let mut s = Scenario {
+                plant,
+                controller,
+                ..Scenario::default()
+            };
+            s.law.position = PositionSignal::Cart;
+            let e = run_episode(&s).unwrap();
+            assert!(e.len() >= 2);
+            let has_filter = controller == ControllerKind::Pf;
+            assert_eq!(e.angle_estimate[0].is_finite(), has_filter);
+            assert_eq!(e.force_estimate[0].is_finite(), has_filter);
+        }
+    }
+}
+
+#[test]
+fn bad_scenarios_are_refused_by_name() {
+    let base = Scenario::default;
+    let mut cases: Vec<(Scenario, &str)> = vec![
+        (Scenario { dt: 0.0, ..base() }, "dt"),
+        (
+            Scenario {
+                dt: f64::NAN,
+                ..base()
+            },
+            "dt",
+        ),
+        (
+            Scenario {
+                duration: -1.0,
+                ..base()
+            },
+            "duration",
+        ),
+        (
+            Scenario {
+                duration: 1e9,
+                ..base()
+            },
+            "duration",
+        ),
+        (
+            Scenario {
+                initial_angle: 2.0,
+                ..base()
+            },
+            "initial_angle",
+        ),
+        (
+            Scenario {
+                initial_angle: f64::NAN,
+                ..base()
+            },
+            "initial_angle",
+        ),
+        (
+            Scenario {
+                sensor_noise: -0.1,
+                ..base()
+            },
+            "sensor_noise",
+        ),
+        (
+            Scenario {
+                track_half_length: 0.0,
+                ..base()
+            },
+            "track_half_length",
+        ),
+        (
+            Scenario {
+                substeps: 0,
+                ..base()
+            },
+            "substeps",
+        ),
+    ];
+    let mut s = base();
+    s.params.cart_mass = 0.0;
+    cases.push((s, "cart_mass"));
+    let mut s = base();
+    s.params.pole_half_length = f64::NAN;
+    cases.push((s, "pole_half_length"));
+    let mut s = base();
+    s.debris.side = 0.0;
+    cases.push((s, "debris_size"));
+    let mut s = base();
+    s.debris.count = 5000;
+    cases.push((s, "debris_count"));
+    let mut s = base();
+    s.pf.filter.n_particles = 0;
+    cases.push((s, "n_particles"));
+    let mut s = base();
+    s.pf.filter.observation_std = -1.0;
+    cases.push((s, "pf_observation_std"));
+    let mut s = base();
+    s.law.force_limit = 0.0;
+    cases.push((s, "force_limit"));
+    let mut s = base();
+    s.lqr.r = 0.0;
+    cases.push((s, "lqr_r"));
+    for (s, name) in cases {
+        let e = run_episode(&s).unwrap_err().to_string();
+        assert!(e.starts_with(name), "{name}: {e}");
+    }
+}
+
+/// A force of 1e300 N breaks any integrator. The episode ends with a reason
+/// (the state goes non-finite, or the pole is flung past π/2), never an error
+/// or a panic; an infinite force ends it as non-finite at once.
+#[test]
+fn blow_ups_end_the_episode_with_a_reason() {
+    for plant in [PlantKind::Analytic, PlantKind::World] {
+        let mut s = Scenario {
+            plant,
+            controller: ControllerKind::Eom,
+            ..Scenario::default()
+        };
+        s.law.force_scale = 1e300;
+        let e = run_episode(&s).unwrap();
+        println!("{plant}: {:?} after {} rows", e.end_reason, e.len());
+        assert_ne!(e.end_reason, Some(EndReason::Duration));
+        s.law.force_scale = 1e308;
+        s.initial_angle = 0.5;
+        let e = run_episode(&s).unwrap();
+        // Eq (6) gives 0 N at rest (φ̇ = 0), then an infinite force.
+        assert_eq!(e.end_reason, Some(EndReason::NonFinite));
+        assert_eq!(e.len(), 2);
+        assert!(e.force[1].is_infinite());
+    }
+}

@@ -1,0 +1,144 @@
+//! Debris in the rapier world: it is not tunnelled through, and it disturbs.
+
+use pfpendulum::plant::world::{CART_HALF_HEIGHT, SKID_OFFSET, SKID_RADIUS};
+use pfpendulum::plant::{BodyKind, DebrisConfig, Plant, WorldBuilder};
+
+/// Tunnelling check. One piece lies at x = 0.5 m; the cart coasts into it at
+/// 0.5, 1.5 or 3 m/s with no force. A skid that meets a piece either climbs it
+/// (the skid rises by about the side) or shoves it ahead (the piece moves by
+/// more than its side). A tunnelled piece does neither: the skid passes through
+/// and the piece stays put. With rapier's defaults (5 mm allowed penetration)
+/// and one substep, an earlier version of this world tunnelled a 5 mm piece at
+/// 3 m/s; this pins the fix (0.1 mm penetration, 4 substeps).
+#[test]
+fn small_debris_is_climbed_or_shoved_never_tunnelled() {
+    for side in [0.005, 0.01] {
+        for speed in [0.5, 1.5, 3.0] {
+            let mut world = WorldBuilder::new()
+                .initial_state([0.0, speed, 0.0, 0.0])
+                .debris_config(DebrisConfig {
+                    count: 1,
+                    side,
+                    spread: (0.5, 0.5 + side),
+                    ..DebrisConfig::default()
+                })
+                .build()
+                .unwrap();
+            let x0 = world.poses()[2].x;
+            let mut lift: f64 = 0.0;
+            let mut touched = false;
+            for _ in 0..50 {
+                world.step(0.0, 0.02);
+                let cart = world.poses()[0];
+                let (s, c) = cart.angle.sin_cos();
+                let skid_bottom = cart.y + s * SKID_OFFSET - c * CART_HALF_HEIGHT - SKID_RADIUS;
+                lift = lift.max(skid_bottom);
+                touched |= world.debris_contacts() > 0;
+            }
+            let piece = world.poses()[2];
+            assert_eq!(piece.kind, BodyKind::Debris);
+            let shoved = piece.x - x0;
+            println!(
+                "side {side} m at {speed} m/s: skid lift {lift:.4} m, piece moved {shoved:.4} m"
+            );
+            assert!(touched, "no contact at all");
+            assert!(
+                lift > 0.5 * side || shoved > side,
+                "tunnelled: lift {lift}, shove {shoved}"
+            );
+        }
+    }
+}
+
+/// 22 pieces of 5 mm (experiment 1) in the cart's path: the cart coasts over
+/// them at 1 m/s with the pole balanced exactly upright. Without debris nothing
+/// disturbs that balance (φ stays below 1e-4 rad: 3e-5 measured, from the skid contacts
+/// settling); with them the cart touches
+/// debris and the pole is knocked off balance by more than 0.01 rad within 1 s.
+#[test]
+fn debris_disturbs_the_cart_pole() {
+    let run = |count: usize| {
+        let mut world = WorldBuilder::new()
+            .initial_state([0.0, 1.0, 0.0, 0.0])
+            .debris(count, 0.005)
+            .seed(7)
+            .build()
+            .unwrap();
+        let mut contacts = 0;
+        let mut trajectory = Vec::new();
+        for _ in 0..50 {
+            world.step(0.0, 0.02);
+            contacts += world.debris_contacts();
+            trajectory.push(world.state());
+        }
+        (contacts, trajectory)
+    };
+    let (clean_contacts, clean) = run(0);
+    let (contacts, rough) = run(22);
+    assert_eq!(clean_contacts, 0);
+    let clean_phi = clean.iter().fold(0.0f64, |a, s| a.max(s[2].abs()));
+    let diff_phi = clean
+        .iter()
+        .zip(&rough)
+        .fold(0.0f64, |a, (c, r)| a.max((c[2] - r[2]).abs()));
+    let diff_v = clean
+        .iter()
+        .zip(&rough)
+        .fold(0.0f64, |a, (c, r)| a.max((c[1] - r[1]).abs()));
+    println!(
+        "contacts {contacts}, clean max|φ| {clean_phi:e}, max|Δφ| {diff_phi}, max|Δṗ| {diff_v}"
+    );
+    assert!(clean_phi < 1e-4, "{clean_phi}");
+    assert!(contacts > 0);
+    assert!(diff_phi > 0.01, "{diff_phi}");
+}
+
+#[test]
+fn layouts_are_seeded_and_poses_cover_every_body() {
+    let a = WorldBuilder::new()
+        .debris(22, 0.005)
+        .seed(3)
+        .build()
+        .unwrap();
+    let b = WorldBuilder::new()
+        .debris(22, 0.005)
+        .seed(3)
+        .build()
+        .unwrap();
+    let c = WorldBuilder::new()
+        .debris(22, 0.005)
+        .seed(4)
+        .build()
+        .unwrap();
+    assert_eq!(a.poses().len(), 24);
+    assert_eq!(a.poses(), b.poses());
+    assert_ne!(a.poses(), c.poses());
+    assert_eq!(a.poses()[1].kind, BodyKind::Pole);
+}
+
+#[test]
+fn bad_world_settings_are_refused_by_name() {
+    let cases: Vec<(WorldBuilder, &str)> = vec![
+        (WorldBuilder::new().cart_mass(0.0), "cart_mass"),
+        (
+            WorldBuilder::new().pole_half_length(-1.0),
+            "pole_half_length",
+        ),
+        (WorldBuilder::new().gravity(f64::NAN), "gravity"),
+        (WorldBuilder::new().debris(2000, 0.005), "debris_count"),
+        (WorldBuilder::new().debris(3, 0.0), "debris_size"),
+        (WorldBuilder::new().substeps(0), "substeps"),
+        (
+            WorldBuilder::new().initial_state([0.0, 0.0, 2.0, 0.0]),
+            "initial_angle",
+        ),
+        (
+            WorldBuilder::new().initial_state([0.0, f64::NAN, 0.0, 0.0]),
+            "initial_state[1]",
+        ),
+    ];
+    for (builder, name) in cases {
+        let e = builder.build().unwrap_err().to_string();
+        assert!(e.starts_with(name), "{name}: {e}");
+    }
+}
