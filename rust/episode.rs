@@ -271,7 +271,8 @@ fn rename_pf_error(e: Error) -> Error {
     };
     let renamed = match name.as_str() {
         "n_particles" => return e,
-        n if n.starts_with("ranges") => format!("pf_{n}"),
+        "ranges[0]" => "pf_angle_range".into(),
+        "ranges[1]" => "pf_force_range".into(),
         n if n.starts_with("process_std") => format!("pf_{n}"),
         "observation_std" => "pf_observation_std".into(),
         n => n.into(),
@@ -449,9 +450,28 @@ fn closed_loop(
     unreachable!("the loop returns at k == steps")
 }
 
-/// Runs every scenario, in parallel across episodes (rayon's pool), and returns
-/// the episodes in order. Each is exactly what [`run_episode`] returns.
-pub fn run_episodes(scenarios: &[Scenario]) -> Vec<Result<Episode>> {
+/// Runs every scenario, in parallel across episodes, and returns the episodes
+/// in order. Each is exactly what [`run_episode`] returns: an episode's result
+/// does not depend on the thread that ran it. `threads` is the number of worker
+/// threads (None: rayon's default, one per core).
+///
+/// # Errors
+/// If `threads` is `Some(0)` or the thread pool cannot be started.
+pub fn run_episodes(
+    scenarios: &[Scenario],
+    threads: Option<usize>,
+) -> Result<Vec<Result<Episode>>> {
     use rayon::prelude::*;
-    scenarios.par_iter().map(run_episode).collect()
+    let run = || scenarios.par_iter().map(run_episode).collect();
+    match threads {
+        None => Ok(run()),
+        Some(0) => Err(Error::invalid("threads", "must be at least 1, got 0")),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::invalid("threads", e.to_string()))?;
+            Ok(pool.install(run))
+        }
+    }
 }

@@ -103,7 +103,7 @@ fn episodes_are_deterministic() {
     })
     .unwrap();
     assert_ne!(bits(&a), bits(&other));
-    let batch = run_episodes(&[s.clone(), lqr(PlantKind::World, 22), s.clone()]);
+    let batch = run_episodes(&[s.clone(), lqr(PlantKind::World, 22), s.clone()], Some(2)).unwrap();
     assert_eq!(bits(batch[0].as_ref().unwrap()), bits(&a));
     assert_eq!(bits(batch[2].as_ref().unwrap()), bits(&a));
     assert_eq!(

@@ -8,29 +8,59 @@ particles and time steps; this package re-exports it.
 - ``resample(weights, scheme, *, uniforms, seed)`` and ``effective_sample_size``;
 - ``SharedLikelihoodFilter``: section IV of the paper;
 - ``LinearGaussianModel`` (eqs 1-2), ``BootstrapFilter`` (section III) and the
-  exact ``kalman_filter``.
+  exact ``kalman_filter``;
+- ``CartPole``: the analytic cart-pole of eqs (3)-(4);
+- ``Scenario``, ``run_episode``, ``run_episodes`` and ``Episode``: closed-loop
+  episodes of the paper's controllers (and an LQR baseline) on the analytic
+  plant or the rapier2d world with debris (section V; docs/interpretation.md).
 """
 
 from ._core import (
+    ANGLE_INPUTS,
+    CONTROLLERS,
+    END_REASONS,
+    FORCE_SIGNS,
+    INTEGRATORS,
+    MAX_DEBRIS,
+    PLANTS,
+    POSITION_SIGNALS,
     RESAMPLING_SCHEMES,
     BootstrapFilter,
+    CartPole,
+    Episode,
     FilterResult,
     LinearGaussianModel,
+    Scenario,
     SharedLikelihoodFilter,
     __version__,
     effective_sample_size,
     kalman_filter,
     resample,
+    run_episode,
+    run_episodes,
 )
 
 __all__ = [
+    "ANGLE_INPUTS",
+    "CONTROLLERS",
+    "END_REASONS",
+    "FORCE_SIGNS",
+    "INTEGRATORS",
+    "MAX_DEBRIS",
+    "PLANTS",
+    "POSITION_SIGNALS",
     "RESAMPLING_SCHEMES",
     "BootstrapFilter",
+    "CartPole",
+    "Episode",
     "FilterResult",
     "LinearGaussianModel",
+    "Scenario",
     "SharedLikelihoodFilter",
     "__version__",
     "effective_sample_size",
     "kalman_filter",
     "resample",
+    "run_episode",
+    "run_episodes",
 ]

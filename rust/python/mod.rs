@@ -7,9 +7,11 @@
 use pyo3::prelude::*;
 
 mod convert;
+mod episode;
 mod error;
 mod filter;
 mod model;
+mod plant;
 
 /// The compiled core of pfpendulum.
 #[pymodule]
@@ -17,5 +19,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     filter::register(m)?;
     model::register(m)?;
+    plant::register(m)?;
+    episode::register(m)?;
     Ok(())
 }

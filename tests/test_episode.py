@@ -1,0 +1,125 @@
+"""Closed-loop episodes from Python: scenarios, determinism, bad input."""
+
+import math
+
+import numpy as np
+import pfpendulum as pf
+import pytest
+
+ARRAYS = [
+    "time",
+    "cart_position",
+    "cart_velocity",
+    "angle",
+    "angular_velocity",
+    "observed_angle",
+    "force",
+    "angle_estimate",
+    "force_estimate",
+    "debris_contacts",
+]
+
+
+def test_defaults_are_the_papers_setting():
+    s = pf.Scenario()
+    assert (s.plant, s.controller, s.n_particles) == ("world", "pf", 500)
+    assert (s.debris_count, s.debris_size) == (22, 0.005)
+    assert (s.pf_angle_range, s.pf_force_range, s.pf_gain) == ((0.0, 0.5), (0.0, 10.0), 5.0)
+    assert (s.pole_half_length, s.pole_mass, s.cart_mass, s.gravity) == (0.5, 0.3, 3.0, 9.8)
+    assert s.force_limit is None
+    assert set(s.to_dict()) == set(pf.Scenario.fields())
+    assert s.replace(seed=3).seed == 3 and s.seed == 0
+    assert s.replace(seed=3) == pf.Scenario(seed=3)
+
+
+def test_lqr_episode_holds_the_pole_and_records_every_array():
+    s = pf.Scenario(plant="analytic", controller="lqr", duration=5.0)
+    e = pf.run_episode(s)
+    assert e.end_reason == "duration" and not e.fallen and e.fall_time is None
+    assert len(e) == 251
+    for name in ARRAYS:
+        assert getattr(e, name).shape == (251,), name
+    assert e.debris_contacts.dtype == np.int64
+    np.testing.assert_allclose(e.time, np.arange(251) * 0.02, atol=1e-12)
+    assert np.isnan(e.force[-1]) and np.all(np.isfinite(e.force[:-1]))
+    assert np.all(np.isnan(e.angle_estimate)) and np.all(np.isnan(e.force_estimate))
+    assert np.max(np.abs(e.angle)) <= 0.1 + 1e-12
+    assert e.scenario == s
+
+
+def test_uncontrolled_pole_falls():
+    e = pf.run_episode(pf.Scenario(plant="analytic", controller="none"))
+    assert e.fallen and e.end_reason == "fallen"
+    # Linearised fall from 0.1 rad reaches pi/2 at 0.86 s; the full model is slower.
+    assert 0.86 <= e.fall_time < 1.0
+    assert abs(e.angle[-1]) > math.pi / 2
+
+
+def test_pf_episode_is_bit_identical_for_a_seed():
+    s = pf.Scenario(duration=2.0, sensor_noise=0.01, force_sign="flipped", seed=9)
+    a, b = pf.run_episode(s), pf.run_episode(s)
+    for name in ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.tobytes() == y.tobytes(), name
+    assert np.all(np.isfinite(a.angle_estimate[:-1]))
+    c = pf.run_episode(s.replace(seed=10))
+    assert a.observed_angle.tobytes() != c.observed_angle.tobytes()
+
+
+def test_run_episodes_equals_run_episode_in_order():
+    scenarios = [pf.Scenario(duration=1.0, seed=i, force_sign="flipped") for i in range(3)]
+    batch = pf.run_episodes(scenarios, threads=1)
+    assert [e.scenario for e in batch] == scenarios
+    for s, e in zip(scenarios, batch):
+        single = pf.run_episode(s)
+        assert e.angle.tobytes() == single.angle.tobytes()
+    with pytest.raises(TypeError, match=r"^scenarios\[1\]"):
+        pf.run_episodes([scenarios[0], "nope"])
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"dt": 0.0}, "dt"),
+        ({"dt": float("nan")}, "dt"),
+        ({"duration": -1.0}, "duration"),
+        ({"cart_mass": 0.0}, "cart_mass"),
+        ({"pole_mass": -0.3}, "pole_mass"),
+        ({"pole_half_length": float("nan")}, "pole_half_length"),
+        ({"debris_size": 0.0}, "debris_size"),
+        ({"debris_count": pf.MAX_DEBRIS + 1}, "debris_count"),
+        ({"debris_count": -1}, "debris_count"),
+        ({"n_particles": 0}, "n_particles"),
+        ({"initial_angle": 2.0}, "initial_angle"),
+        ({"initial_angle": float("nan")}, "initial_angle"),
+        ({"sensor_noise": float("nan")}, "sensor_noise"),
+        ({"plant": "physx"}, "plant"),
+        ({"controller": "pid"}, "controller"),
+        ({"integrator": "leapfrog"}, "integrator"),
+        ({"force_sign": "up"}, "force_sign"),
+        ({"position_signal": "x"}, "position_signal"),
+        ({"force_limit": 0.0}, "force_limit"),
+        ({"lqr_q": [1.0, 1.0]}, "lqr_q"),
+        ({"pf_angle_range": (1.0, 0.0)}, "pf_angle_range"),
+        ({"pf_force_range": (0.0, float("inf"))}, "pf_force_range"),
+        ({"pf_process_std": (0.01, -1.0)}, r"pf_process_std\[1\]"),
+        ({"pf_observation_std": 0.0}, "pf_observation_std"),
+        ({"debris_spread": (0.0, float("nan"))}, r"debris_spread\[1\]"),
+    ],
+)
+def test_bad_scenarios_raise_value_error_naming_the_field(kwargs, name):
+    with pytest.raises(ValueError, match="^" + name):
+        pf.Scenario(**kwargs)
+
+
+def test_unknown_field_is_a_type_error():
+    with pytest.raises(TypeError, match="unknown field"):
+        pf.Scenario(debris=3)
+
+
+def test_physics_blow_up_ends_the_episode_with_a_reason():
+    for plant in pf.PLANTS:
+        e = pf.run_episode(pf.Scenario(plant=plant, controller="eom", force_scale=1e300))
+        assert e.end_reason in ("non_finite", "fallen", "off_track", "engine_panic")
+        assert e.end_reason in pf.END_REASONS
+        assert len(e) < 50
