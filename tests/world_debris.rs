@@ -7,9 +7,11 @@ use pfpendulum::plant::{BodyKind, DebrisConfig, Plant, WorldBuilder};
 /// 0.5, 1.5 or 3 m/s with no force. A skid that meets a piece either climbs it
 /// (the skid rises by about the side) or shoves it ahead (the piece moves by
 /// more than its side). A tunnelled piece does neither: the skid passes through
-/// and the piece stays put. With rapier's defaults (5 mm allowed penetration)
-/// and one substep, an earlier version of this world tunnelled a 5 mm piece at
-/// 3 m/s; this pins the fix (0.1 mm penetration, 4 substeps).
+/// and the piece stays put (or is kicked backward). This test caught two
+/// versions of the world that tunnelled: one with 4 cm skids, debris friction
+/// 0.5 and one substep (a 3 m/s skid passed a 5 mm piece), and one that started
+/// the pieces asleep (rapier woke them a step late; they tunnelled at 1.5 and
+/// 3 m/s). The present world does not tunnel even at 8 m/s with one substep.
 #[test]
 fn small_debris_is_climbed_or_shoved_never_tunnelled() {
     for side in [0.005, 0.01] {

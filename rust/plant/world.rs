@@ -421,6 +421,10 @@ impl World {
                 let h = physics.insert_body(
                     RigidBodyBuilder::dynamic()
                         .translation(Vector::new(x, half))
+                        // Not `.sleeping(true)`: a sleeping piece is woken one
+                        // step late and a 3 m/s skid passes through it (see
+                        // tests/world_debris.rs), though sleep is 40 % faster
+                        // with 200 pieces.
                         .user_data(i as u128),
                 );
                 physics.insert_collider(

@@ -1,0 +1,82 @@
+"""Measures every reading of eqs (6) and (9) for docs/interpretation.md.
+
+Run from the repository root after building the extension (release build):
+
+    python docs/measure_interpretation.py
+
+It prints the markdown tables quoted in docs/interpretation.md. Each cell runs
+20 s episodes for seeds 0..9 (the seed sets the debris layout and the filter's
+draws) on one core and reports how many of the 10 kept the pole up for the
+whole 20 s and the median time the others ended at.
+"""
+
+import itertools
+import statistics
+import sys
+import time
+
+import pfpendulum as pf
+
+SEEDS = range(10)
+PLANTS = {
+    "analytic": {"plant": "analytic"},
+    "world, no debris": {"plant": "world", "debris_count": 0},
+    "world, 22 x 5 mm": {"plant": "world", "debris_count": 22},
+}
+
+
+def cell(**fields):
+    eps = pf.run_episodes([pf.Scenario(seed=s, **fields) for s in SEEDS], threads=1)
+    up = sum(e.end_reason == "duration" for e in eps)
+    ends = [e.time[-1] for e in eps if e.end_reason != "duration"]
+    reasons = sorted({e.end_reason for e in eps if e.end_reason != "duration"})
+    median = f"{statistics.median(ends):.2f} s ({', '.join(reasons)})" if ends else "-"
+    return f"{up}/10, {median}"
+
+
+def table(title, controller, options, extra=None):
+    extra = extra or {}
+    print(f"\n### {title}\n")
+    names = list(options)
+    print("| " + " | ".join(names) + " | " + " | ".join(PLANTS) + " |")
+    print("|" + "---|" * (len(names) + len(PLANTS)))
+    for values in itertools.product(*options.values()):
+        fields = dict(zip(names, values))
+        row = [cell(controller=controller, **fields, **extra, **p) for p in PLANTS.values()]
+        print("| " + " | ".join(str(v) for v in values) + " | " + " | ".join(row) + " |")
+
+
+def main():
+    start = time.perf_counter()
+    readings = {
+        "position_signal": ["cart", "pole_offset"],
+        "angle_input": ["signed", "abs"],
+        "force_sign": ["as_written", "flipped"],
+    }
+    table("eom, eqs (5)-(6), force_scale 1", "eom", readings)
+    table(
+        "eom with force_scale 10 (slope 50.7 N/rad > 32.3)",
+        "eom",
+        {"angle_input": ["abs"], "position_signal": ["pole_offset"], "force_sign": ["flipped"]},
+        {"force_scale": 10.0},
+    )
+    table("pf, eqs (7)-(9), r = 5", "pf", readings)
+    table(
+        "pf, pole_offset / abs / flipped, with hinge damping (N·m·s/rad)",
+        "pf",
+        {"hinge_damping": [0.0, 0.05, 0.1, 0.2, 0.5]},
+        {"position_signal": "pole_offset", "angle_input": "abs", "force_sign": "flipped"},
+    )
+    table(
+        "pf, pole_offset / abs / flipped, filter noise levels",
+        "pf",
+        {"pf_process_std": [(0.01, 0.2), (0.05, 0.2), (0.01, 0.05)],
+         "pf_observation_std": [0.02, 0.005]},
+        {"position_signal": "pole_offset", "angle_input": "abs", "force_sign": "flipped"},
+    )
+    table("lqr (reads the true state)", "lqr", {"sensor_noise": [0.0]})
+    print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
