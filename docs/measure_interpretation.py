@@ -15,6 +15,7 @@ import statistics
 import sys
 import time
 
+import numpy as np
 import pfpendulum as pf
 
 SEEDS = range(10)
@@ -46,6 +47,61 @@ def table(title, controller, options, extra=None):
         print("| " + " | ".join(str(v) for v in values) + " | " + " | ".join(row) + " |")
 
 
+WORKING_PF = {
+    "controller": "pf",
+    "position_signal": "pole_offset",
+    "angle_input": "abs",
+    "force_sign": "flipped",
+    "hinge_damping": 0.2,
+}
+DEBRIS = {
+    "none": {"debris_count": 0},
+    "22 x 5 mm": {"debris_count": 22, "debris_size": 0.005},
+    "100 x 5 mm": {"debris_count": 100, "debris_size": 0.005},
+    "60 x 10 mm": {"debris_count": 60, "debris_size": 0.010},
+    "30 x 20 mm": {"debris_count": 30, "debris_size": 0.020},
+}
+
+
+def debris_table():
+    print("\n### Debris (world plant)\n")
+    laws = {
+        "lqr": {"controller": "lqr"},
+        "pf variant, 5 m track": WORKING_PF,
+        "pf variant, unbounded track": {**WORKING_PF, "track_half_length": 1e6},
+        "pf literal (as_written)": {**WORKING_PF, "force_sign": "as_written", "hinge_damping": 0.0},
+    }
+    print("| law | " + " | ".join(DEBRIS) + " |")
+    print("|" + "---|" * (len(DEBRIS) + 1))
+    for name, law in laws.items():
+        row = [cell(plant="world", **law, **d) for d in DEBRIS.values()]
+        print(f"| {name} | " + " | ".join(row) + " |")
+
+
+def estimation():
+    print("\n### What the filter estimates (pf variant, analytic plant, seeds 0..9)\n")
+    eps = pf.run_episodes(
+        [pf.Scenario(plant="analytic", seed=s, track_half_length=1e6, **WORKING_PF) for s in SEEDS],
+        threads=1,
+    )
+    err, err_small, ratio_early, ratio_late = [], [], [], []
+    for e in eps:
+        ok = np.isfinite(e.angle_estimate)
+        target = np.abs(e.observed_angle[ok])
+        d = e.angle_estimate[ok] - target
+        err.append(np.sqrt(np.mean(d**2)))
+        small = target < 0.01
+        err_small.append(np.sqrt(np.mean(d[small] ** 2)) if small.any() else np.nan)
+        fh, ph = e.force_estimate[ok], e.angle_estimate[ok]
+        t = e.time[ok]
+        ratio_early.append(np.median(fh[t < 0.5] / ph[t < 0.5]))
+        ratio_late.append(np.median(fh[t > 10] / ph[t > 10]))
+    print(f"- RMS(phi_hat - |phi|) over the episode: {np.mean(err):.4f} rad")
+    print(f"- the same where |phi| < 0.01 rad: {np.nanmean(err_small):.4f} rad")
+    print(f"- median f_hat / phi_hat over t < 0.5 s: {np.mean(ratio_early):.1f} (per rad)")
+    print(f"- median f_hat / phi_hat over t > 10 s: {np.mean(ratio_late):.1f} (per rad)")
+
+
 def main():
     start = time.perf_counter()
     readings = {
@@ -70,11 +126,22 @@ def main():
     table(
         "pf, pole_offset / abs / flipped, filter noise levels",
         "pf",
-        {"pf_process_std": [(0.01, 0.2), (0.05, 0.2), (0.01, 0.05)],
-         "pf_observation_std": [0.02, 0.005]},
+        {
+            "pf_process_std": [(0.01, 0.2), (0.05, 0.2), (0.01, 0.05)],
+            "pf_observation_std": [0.02, 0.005],
+        },
         {"position_signal": "pole_offset", "angle_input": "abs", "force_sign": "flipped"},
     )
+    table("none (no force)", "none", {"sensor_noise": [0.0]})
     table("lqr (reads the true state)", "lqr", {"sensor_noise": [0.0]})
+    table(
+        "pf variant: flipped, hinge damping 0.2, against sensor noise (rad)",
+        "pf",
+        {"sensor_noise": [0.0, 0.01, 0.05]},
+        {k: v for k, v in WORKING_PF.items() if k != "controller"},
+    )
+    debris_table()
+    estimation()
     print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
 
 

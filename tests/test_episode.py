@@ -89,6 +89,7 @@ def test_run_episodes_equals_run_episode_in_order():
         ({"debris_size": 0.0}, "debris_size"),
         ({"debris_count": pf.MAX_DEBRIS + 1}, "debris_count"),
         ({"debris_count": -1}, "debris_count"),
+        ({"debris_count": 100, "debris_size": 0.01}, "debris_count"),
         ({"n_particles": 0}, "n_particles"),
         ({"initial_angle": 2.0}, "initial_angle"),
         ({"initial_angle": float("nan")}, "initial_angle"),

@@ -18,7 +18,9 @@ use crate::{Error, Result};
 /// in the number of pieces, and the layout needs room: random sequential
 /// placement with centres 1.5 sides apart jams at Rényi's parking density,
 /// about `0.75 · width / (1.5 side)` pieces, so 1000 pieces of 5 mm need a
-/// spread about 10 m wide (the default 2 m spread takes about 190).
+/// spread about 10 m wide. [`DebrisConfig::validate`] asks for 60 % of that
+/// density at most (`(count − 1) · 1.5 · side ≤ 0.6 · (width − side)`): the
+/// default 2 m spread takes 160 pieces of 5 mm or 80 of 10 mm.
 pub const MAX_DEBRIS: usize = 1000;
 
 /// How many debris pieces, of what kind, and where.
@@ -71,6 +73,23 @@ impl DebrisConfig {
                 "debris_spread",
                 format!(
                     "must be an interval at least one piece wide, got {:?}",
+                    self.spread
+                ),
+            ));
+        }
+        // Random sequential placement jams near 75 % cover; 60 % leaves the
+        // rejection sampler room to finish quickly.
+        // The centres lie in a range one side narrower than the spread.
+        let cover = self.count.saturating_sub(1) as f64 * 1.5 * self.side;
+        let width = self.spread.1 - self.spread.0 - self.side;
+        if cover > 0.6 * width {
+            return Err(Error::invalid(
+                "debris_count",
+                format!(
+                    "{} pieces of {} m need a debris_spread at least {:.3} m wide, got {:?}",
+                    self.count,
+                    self.side,
+                    cover / 0.6 + self.side,
                     self.spread
                 ),
             ));
@@ -155,11 +174,15 @@ mod tests {
         assert!(e.starts_with("debris_count"), "{e}");
         let crowded = DebrisConfig {
             count: 100,
-            side: 0.05,
-            spread: (0.0, 1.0),
+            side: 0.01,
             ..DebrisConfig::default()
         };
-        let e = crowded.layout(&[], &mut rng::from_seed(0)).unwrap_err();
+        let e = crowded.validate().unwrap_err();
         assert!(e.to_string().starts_with("debris_count"), "{e}");
+        let fits = DebrisConfig {
+            count: 80,
+            ..crowded
+        };
+        assert_eq!(fits.layout(&[], &mut rng::from_seed(0)).unwrap().len(), 80);
     }
 }
