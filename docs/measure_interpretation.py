@@ -78,6 +78,56 @@ def debris_table():
         print(f"| {name} | " + " | ".join(row) + " |")
 
 
+def rows(title, cases):
+    print(f"\n### {title}\n")
+    print("| case | " + " | ".join(PLANTS) + " |")
+    print("|" + "---|" * (len(PLANTS) + 1))
+    for name, fields in cases:
+        row = [cell(**fields, **p) for p in PLANTS.values()]
+        print(f"| {name} | " + " | ".join(row) + " |")
+
+
+def variants():
+    eom = {"controller": "eom", "force_sign": "flipped", "force_scale": 10.0}
+    rows(
+        "eom variants",
+        [
+            ("x10, flipped", eom),
+            ("x10, flipped, hinge 0.2", {**eom, "hinge_damping": 0.2}),
+            (
+                "x10, flipped, hinge 0.2, unbounded",
+                {**eom, "hinge_damping": 0.2, "track_half_length": 1e6},
+            ),
+        ],
+    )
+    rows(
+        "pf variant with",
+        [
+            ("dt 1/60", {**WORKING_PF, "dt": 1 / 60}),
+            ("dt 0.01", {**WORKING_PF, "dt": 0.01}),
+            ("K = 50", {**WORKING_PF, "n_particles": 50}),
+            ("K = 100", {**WORKING_PF, "n_particles": 100}),
+            ("angle_input signed", {**WORKING_PF, "angle_input": "signed"}),
+            ("position_signal cart", {**WORKING_PF, "position_signal": "cart"}),
+        ],
+    )
+
+
+def occupancy():
+    print("\n### Time within the debris field (|p| < 1 m), world, 22 x 5 mm\n")
+    for name, law in [
+        ("pf variant, unbounded", {**WORKING_PF, "track_half_length": 1e6}),
+        ("lqr", {"controller": "lqr"}),
+    ]:
+        eps = pf.run_episodes([pf.Scenario(seed=s, **law) for s in SEEDS], threads=1)
+        inside = [float(np.mean(np.abs(e.cart_position) < 1.0)) for e in eps]
+        far = [float(abs(e.cart_position[-1])) for e in eps]
+        print(
+            f"- {name}: {min(inside):.0%}-{max(inside):.0%} of the time inside; "
+            f"final |p| {min(far):.1f}-{max(far):.1f} m"
+        )
+
+
 def estimation():
     print("\n### What the filter estimates (pf variant, analytic plant, seeds 0..9)\n")
     eps = pf.run_episodes(
@@ -140,7 +190,9 @@ def main():
         {"sensor_noise": [0.0, 0.01, 0.05]},
         {k: v for k, v in WORKING_PF.items() if k != "controller"},
     )
+    variants()
     debris_table()
+    occupancy()
     estimation()
     print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
 
