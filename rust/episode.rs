@@ -28,7 +28,7 @@ use crate::control::{
 };
 use crate::error::{check_finite, check_non_negative, check_positive};
 use crate::plant::{
-    named_enum, CartPole, CartPoleParams, DebrisConfig, Integrator, Plant, Sensor, State,
+    named_enum, BodyPose, CartPole, CartPoleParams, DebrisConfig, Integrator, Plant, Sensor, State,
     WorldBuilder, P, PHI, PHI_DOT, P_DOT,
 };
 use crate::{rng, Error, Result};
@@ -121,6 +121,9 @@ pub struct Scenario {
     pub pf: SharedPfConfig,
     /// The LQR's weights.
     pub lqr: LqrConfig,
+    /// Record every body's pose every this many control steps (and at the last
+    /// row), for drawing frames; 0 records none. Default 0.
+    pub pose_every: usize,
 }
 
 impl Default for Scenario {
@@ -148,6 +151,7 @@ impl Default for Scenario {
             law: LawOptions::default(),
             pf: SharedPfConfig::default(),
             lqr: LqrConfig::default(),
+            pose_every: 0,
         }
     }
 }
@@ -307,6 +311,11 @@ pub struct Episode {
     pub debris_contacts: Vec<u32>,
     /// Why the episode ended.
     pub end_reason: Option<EndReason>,
+    /// The times (s) of the recorded frames ([`Scenario::pose_every`]).
+    pub pose_time: Vec<f64>,
+    /// The frames: for each time of `pose_time`, every body's pose (cart,
+    /// pole, then the debris), concatenated.
+    pub poses: Vec<BodyPose>,
 }
 
 impl Episode {
@@ -348,6 +357,8 @@ impl Episode {
             force_estimate: v(),
             debris_contacts: Vec::with_capacity(n),
             end_reason: None,
+            pose_time: Vec::new(),
+            poses: Vec::new(),
         }
     }
 
@@ -359,6 +370,14 @@ impl Episode {
         self.angular_velocity.push(s[PHI_DOT]);
         self.debris_contacts
             .push(u32::try_from(contacts).unwrap_or(u32::MAX));
+    }
+
+    /// Bodies per frame (0 when no frame was recorded).
+    pub fn bodies_per_frame(&self) -> usize {
+        self.poses
+            .len()
+            .checked_div(self.pose_time.len())
+            .unwrap_or(0)
     }
 
     fn push_control(&mut self, observed: f64, force: f64, phi_hat: f64, f_hat: f64) {
@@ -426,6 +445,12 @@ fn closed_loop(
         } else {
             None
         };
+        let every = scenario.pose_every;
+        if every > 0 && (k % every == 0 || end.is_some()) {
+            let frame = plant.poses();
+            rec.poses.extend(frame);
+            rec.pose_time.push(k as f64 * dt);
+        }
         if let Some(reason) = end {
             rec.push_control(f64::NAN, f64::NAN, f64::NAN, f64::NAN);
             return reason;

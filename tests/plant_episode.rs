@@ -248,3 +248,35 @@ fn blow_ups_end_the_episode_with_a_reason() {
         assert!(e.force[1].is_infinite());
     }
 }
+
+/// Frames every 10 steps (and at the last row): every body, consistent with the
+/// recorded state, on either plant.
+#[test]
+fn poses_are_recorded_every_n_steps() {
+    use pfpendulum::plant::BodyKind;
+    for plant in [PlantKind::Analytic, PlantKind::World] {
+        let s = Scenario {
+            plant,
+            controller: ControllerKind::Lqr,
+            duration: 1.0,
+            pose_every: 10,
+            ..Scenario::default()
+        };
+        let e = run_episode(&s).unwrap();
+        assert_eq!(e.pose_time.len(), 6);
+        let n = e.bodies_per_frame();
+        assert_eq!(n, if plant == PlantKind::World { 24 } else { 2 });
+        for (f, &t) in e.pose_time.iter().enumerate() {
+            let k = (t / 0.02).round() as usize;
+            let frame = &e.poses[f * n..(f + 1) * n];
+            assert_eq!(frame[0].kind, BodyKind::Cart);
+            assert_eq!(frame[1].kind, BodyKind::Pole);
+            assert!((frame[0].x - e.cart_position[k]).abs() < 1e-9);
+            // The pole's centre is l from the pivot, along the rod: φ = −angle.
+            assert!((frame[1].angle + e.angle[k]).abs() < 1e-9);
+            if plant == PlantKind::World {
+                assert_eq!(frame[2].kind, BodyKind::Debris);
+            }
+        }
+    }
+}

@@ -124,3 +124,19 @@ def test_physics_blow_up_ends_the_episode_with_a_reason():
         assert e.end_reason in ("non_finite", "fallen", "off_track", "engine_panic")
         assert e.end_reason in pf.END_REASONS
         assert len(e) < 50
+
+
+def test_frames_for_drawing():
+    e = pf.run_episode(pf.Scenario(controller="lqr", duration=1.0, pose_every=5))
+    assert e.pose_time.shape == (11,)
+    assert e.poses.shape == (11, 24, 5)
+    assert e.body_kinds[:3] == ["cart", "pole", "debris"]
+    k = np.rint(e.pose_time / 0.02).astype(int)
+    np.testing.assert_allclose(e.poses[:, 0, 0], e.cart_position[k], atol=1e-12)
+    np.testing.assert_allclose(e.poses[:, 1, 2], -e.angle[k], atol=1e-12)
+    # Debris rests on the ground: centre at half its side (5 mm pieces).
+    assert np.all(np.abs(e.poses[0, 2:, 1] - 0.0025) < 5e-4)
+    assert pf.run_episode(pf.Scenario(duration=0.1)).poses is None
+    assert repr(pf.run_episode(pf.Scenario(duration=0.1, controller="lqr"))).endswith(
+        "fall_time=None)"
+    )

@@ -53,6 +53,33 @@ pub trait Plant {
 
     /// The physical parameters.
     fn params(&self) -> &CartPoleParams;
+
+    /// Every body's pose, for drawing a frame: the cart, the pole, then any
+    /// debris. The default draws the world's cart and pole geometry at the
+    /// current state, level on the ground, so both plants draw alike.
+    fn poses(&self) -> Vec<BodyPose> {
+        let s = self.state();
+        let l = self.params().pole_half_length;
+        let pivot_y = world::CART_REST_HEIGHT + world::CART_HALF_HEIGHT;
+        vec![
+            BodyPose {
+                kind: BodyKind::Cart,
+                x: s[P],
+                y: world::CART_REST_HEIGHT,
+                angle: 0.0,
+                half_width: world::CART_HALF_WIDTH,
+                half_height: world::CART_HALF_HEIGHT,
+            },
+            BodyPose {
+                kind: BodyKind::Pole,
+                x: s[P] + l * s[PHI].sin(),
+                y: pivot_y + l * s[PHI].cos(),
+                angle: -s[PHI],
+                half_width: world::POLE_HALF_WIDTH,
+                half_height: l,
+            },
+        ]
+    }
 }
 
 /// The physical parameters of the cart-pole. [`Default`] gives section V-A's values.

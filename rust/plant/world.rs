@@ -81,6 +81,17 @@ pub enum BodyKind {
     Debris,
 }
 
+impl BodyKind {
+    /// `"cart"`, `"pole"` or `"debris"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            BodyKind::Cart => "cart",
+            BodyKind::Pole => "pole",
+            BodyKind::Debris => "debris",
+        }
+    }
+}
+
 /// Where a body is, for drawing a frame: its centre (m), its counter-clockwise
 /// rotation (rad, rapier's convention) and the half-extents of its box (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -453,7 +464,7 @@ impl World {
     }
 
     /// Every body's pose: the cart, the pole, then each debris piece in layout order.
-    pub fn poses(&self) -> Vec<BodyPose> {
+    fn body_poses(&self) -> Vec<BodyPose> {
         let pose = |h: RigidBodyHandle, kind, half_width, half_height| {
             let body = &self.physics.bodies[h];
             let t = body.translation();
@@ -560,5 +571,10 @@ impl Plant for World {
 
     fn params(&self) -> &CartPoleParams {
         &self.params
+    }
+
+    /// The cart, the pole, then each debris piece in layout order, as rapier has them.
+    fn poses(&self) -> Vec<BodyPose> {
+        self.body_poses()
     }
 }

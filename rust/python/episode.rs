@@ -5,7 +5,7 @@
 //! core's, flattened; [`FIELDS`] lists them, `set_field` and `get_field` map each
 //! one, and the defaults live in the core alone (`Scenario::default()`).
 
-use numpy::{IntoPyArray, PyArray1};
+use numpy::{IntoPyArray, PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
@@ -73,6 +73,7 @@ const FIELDS: &[&str] = &[
     "debris_density",
     "debris_friction",
     "track_half_length",
+    "pose_every",
 ];
 
 fn float(name: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
@@ -164,6 +165,7 @@ fn set_field(s: &mut episode::Scenario, field: &str, v: &Bound<'_, PyAny>) -> Py
         "debris_density" => s.debris.density = float(field, v)?,
         "debris_friction" => s.debris.friction = float(field, v)?,
         "track_half_length" => s.track_half_length = float(field, v)?,
+        "pose_every" => s.pose_every = convert::count(field, v, 0)?,
         _ => {
             return Err(PyTypeError::new_err(format!(
                 "Scenario: unknown field {field:?}; the fields are {}",
@@ -222,6 +224,7 @@ fn get_field(py: Python<'_>, s: &episode::Scenario, field: &str) -> PyResult<Py<
         "debris_density" => s.debris.density.into_py_any(py),
         "debris_friction" => s.debris.friction.into_py_any(py),
         "track_half_length" => s.track_half_length.into_py_any(py),
+        "pose_every" => s.pose_every.into_py_any(py),
         _ => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
             "'Scenario' object has no attribute {field:?}"
         ))),
@@ -315,6 +318,11 @@ impl Scenario {
 /// state the episode ended in; its force and estimates are NaN. ``end_reason``
 /// is one of ``END_REASONS``; ``fallen`` and ``fall_time`` (s, None unless fallen)
 /// follow from it. ``scenario`` is the configuration that produced it.
+///
+/// With ``Scenario(pose_every=n)``, frames for drawing: ``pose_time`` (F,) and
+/// ``poses`` (F, B, 5), each body's ``[x, y, angle, half_width, half_height]``
+/// (m, m, rad counter-clockwise, m, m; the ground's top is y = 0), bodies in the
+/// order of ``body_kinds`` (cart, pole, then debris). Both are None without frames.
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct Episode {
     #[pyo3(get)]
@@ -345,6 +353,12 @@ pub struct Episode {
     end_reason: &'static str,
     #[pyo3(get)]
     scenario: Py<Scenario>,
+    #[pyo3(get)]
+    pose_time: Option<Py<PyArray1<f64>>>,
+    #[pyo3(get)]
+    poses: Option<Py<PyArray3<f64>>>,
+    #[pyo3(get)]
+    body_kinds: Vec<&'static str>,
     len: usize,
 }
 
@@ -354,6 +368,22 @@ impl Episode {
         let fall_time = e.fall_time();
         let end_reason = e.end_reason.map(|r| r.name()).unwrap_or("duration");
         let len = e.len();
+        let bodies = e.bodies_per_frame();
+        let frames = e.pose_time.len();
+        let body_kinds = e.poses[..bodies].iter().map(|b| b.kind.name()).collect();
+        let (pose_time, poses) = if frames == 0 {
+            (None, None)
+        } else {
+            let flat: Vec<f64> = e
+                .poses
+                .iter()
+                .flat_map(|b| [b.x, b.y, b.angle, b.half_width, b.half_height])
+                .collect();
+            (
+                Some(e.pose_time.into_pyarray(py).unbind()),
+                Some(flat.into_pyarray(py).reshape([frames, bodies, 5])?.unbind()),
+            )
+        };
         let arr = |v: Vec<f64>| v.into_pyarray(py).unbind();
         Ok(Self {
             time: arr(e.time),
@@ -376,6 +406,9 @@ impl Episode {
             fall_time,
             end_reason,
             scenario: Py::new(py, scenario)?,
+            pose_time,
+            poses,
+            body_kinds,
             len,
         })
     }
@@ -388,9 +421,12 @@ impl Episode {
     }
 
     fn __repr__(&self) -> String {
+        let fall = self
+            .fall_time
+            .map_or_else(|| "None".to_string(), |t| format!("{t:?}"));
         format!(
-            "Episode(steps={}, end_reason={:?}, fall_time={:?})",
-            self.len, self.end_reason, self.fall_time
+            "Episode(steps={}, end_reason={:?}, fall_time={fall})",
+            self.len, self.end_reason
         )
     }
 }
