@@ -1,6 +1,7 @@
 """Closed-loop episodes from Python: scenarios, determinism, bad input."""
 
 import math
+import pickle
 
 import numpy as np
 import pfpendulum as pf
@@ -30,6 +31,9 @@ def test_defaults_are_the_papers_setting():
     assert set(s.to_dict()) == set(pf.Scenario.fields())
     assert s.replace(seed=3).seed == 3 and s.seed == 0
     assert s.replace(seed=3) == pf.Scenario(seed=3)
+    t = pf.Scenario(debris_count=7, force_limit=20.0, lqr_q=(1, 2, 3, 4), pf_resampling="residual")
+    assert pickle.loads(pickle.dumps(t)) == t
+    assert pf.Scenario.from_dict(t.to_dict()) == t
 
 
 def test_lqr_episode_holds_the_pole_and_records_every_array():

@@ -237,7 +237,8 @@ fn get_field(py: Python<'_>, s: &episode::Scenario, field: &str) -> PyResult<Py<
 /// it gives one, see docs/interpretation.md for the rest); ``Scenario.fields()``
 /// lists them. The whole configuration is validated at construction: a bad value
 /// raises ``ValueError`` naming the field, an unknown field ``TypeError``.
-/// ``replace(**changes)`` returns a modified copy; ``to_dict()`` all fields.
+/// ``replace(**changes)`` returns a modified copy; ``to_dict()`` gives all
+/// fields and ``Scenario.from_dict(d)`` takes them back (scenarios pickle).
 #[pyclass(module = "pfpendulum._core", frozen, eq, skip_from_py_object)]
 #[derive(Clone, PartialEq)]
 pub struct Scenario {
@@ -272,6 +273,21 @@ impl Scenario {
         Self::build(self.inner.clone(), changes)
     }
 
+    /// A scenario from a dict of fields (what pickling uses).
+    #[staticmethod]
+    fn from_dict(fields: &Bound<'_, PyDict>) -> PyResult<Self> {
+        Self::build(episode::Scenario::default(), Some(fields))
+    }
+
+    /// Pickles as ``Scenario.from_dict(self.to_dict())``.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
+        let from_dict = slf.get_type().getattr("from_dict")?;
+        Ok((from_dict, (slf.get().to_dict(py)?,)))
+    }
+
     /// Every field's name.
     #[staticmethod]
     fn fields() -> Vec<&'static str> {
@@ -293,7 +309,7 @@ impl Scenario {
 
     fn __dir__(&self) -> Vec<&'static str> {
         let mut v = FIELDS.to_vec();
-        v.extend(["fields", "replace", "to_dict"]);
+        v.extend(["fields", "from_dict", "replace", "to_dict"]);
         v
     }
 
