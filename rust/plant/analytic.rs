@@ -7,8 +7,9 @@
 //! ```
 //!
 //! with `f` the applied force less the cart's viscous damping `b_c ṗ`. The paper
-//! prints `φ²` where its source [3] (Barto, Sutton & Anderson 1983; also
-//! gymnasium's CartPole) has the centripetal `φ̇²`; we use `φ̇²`. The hinge term
+//! prints `φ²` where the standard cart-pole equations (Barto, Sutton & Anderson
+//! 1983; gymnasium's CartPole), which the paper's reference \[3\] (Stahl et al.)
+//! uses, have the centripetal `φ̇²`; we use `φ̇²`. The hinge term
 //! is Florian's ("Correct equations for the dynamics of the cart-pole system",
 //! 2007) with viscous instead of Coulomb friction; both damping terms default to 0,
 //! which gives the paper's equations exactly.

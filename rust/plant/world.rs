@@ -312,7 +312,6 @@ pub struct World {
     debris: Vec<RigidBodyHandle>,
     debris_side: f64,
     contacts: usize,
-    x0: f64,
 }
 
 impl std::fmt::Debug for World {
@@ -459,7 +458,6 @@ impl World {
             debris,
             debris_side: d.side,
             contacts: 0,
-            x0: 0.0,
         })
     }
 
@@ -542,7 +540,7 @@ impl Plant for World {
         let cart = &self.physics.bodies[self.cart];
         let pole = &self.physics.bodies[self.pole];
         let mut s = [0.0; 4];
-        s[0] = cart.translation().x - self.x0;
+        s[0] = cart.translation().x;
         s[P_DOT] = cart.linvel().x;
         s[PHI] = -pole.rotation().angle();
         s[PHI_DOT] = -pole.angvel();
