@@ -117,9 +117,15 @@ def test_bad_scenarios_raise_value_error_naming_the_field(kwargs, name):
         pf.Scenario(**kwargs)
 
 
-def test_unknown_field_is_a_type_error():
+def test_unknown_field_and_wrong_types_are_type_errors():
     with pytest.raises(TypeError, match="unknown field"):
         pf.Scenario(debris=3)
+    with pytest.raises(TypeError, match="^duration"):
+        pf.Scenario(duration=True)
+    with pytest.raises(TypeError, match="^debris_count"):
+        pf.Scenario(debris_count=2.5)
+    with pytest.raises(TypeError, match="^plant"):
+        pf.Scenario(plant=3)
 
 
 def test_physics_blow_up_ends_the_episode_with_a_reason():

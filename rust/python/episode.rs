@@ -8,7 +8,7 @@
 use numpy::{IntoPyArray, PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 use pyo3::IntoPyObjectExt;
 
 use super::convert;
@@ -77,6 +77,11 @@ const FIELDS: &[&str] = &[
 ];
 
 fn float(name: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if v.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: must be a float, got bool"
+        )));
+    }
     v.extract::<f64>().map_err(|_| {
         PyTypeError::new_err(format!(
             "{name}: must be a float, got {}",
