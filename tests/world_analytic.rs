@@ -15,13 +15,18 @@ use pfpendulum::plant::{CartPole, CartPoleParams, Integrator, Plant, WorldBuilde
 const DT: f64 = 0.02;
 
 fn max_errors(phi0: f64, amplitude: f64, substeps: usize) -> [f64; 4] {
+    max_errors_with(CartPoleParams::default(), phi0, amplitude, substeps)
+}
+
+fn max_errors_with(params: CartPoleParams, phi0: f64, amplitude: f64, substeps: usize) -> [f64; 4] {
     let s0 = [0.0, 0.0, phi0, 0.0];
     let mut world = WorldBuilder::new()
+        .params(params)
         .initial_state(s0)
         .substeps(substeps)
         .build()
         .unwrap();
-    let mut analytic = CartPole::new(CartPoleParams::default(), Integrator::Rk4, 20, s0).unwrap();
+    let mut analytic = CartPole::new(params, Integrator::Rk4, 20, s0).unwrap();
     let mut worst = [0.0f64; 4];
     for k in 0..50 {
         let f = amplitude * (2.0 * std::f64::consts::PI * k as f64 * DT).sin();
@@ -67,4 +72,38 @@ fn world_sign_convention() {
         s[0] > 0.0 && s[1] > 0.0 && s[2] < 0.0 && s[3] < 0.0,
         "{s:?}"
     );
+}
+
+/// The world's damping (a force-based joint motor at the hinge, a force on the
+/// cart) is the analytic model's viscous damping: with b_h = 0.05 N·m·s/rad and
+/// b_c = 0.5 N·s/m the world follows the damped eqs (3)-(4) as closely as the
+/// undamped ones (same tolerance), and measurably leaves the undamped model.
+#[test]
+fn world_damping_matches_the_analytic_damping() {
+    let damped = CartPoleParams {
+        hinge_damping: 0.05,
+        cart_damping: 0.5,
+        ..CartPoleParams::default()
+    };
+    let e = max_errors_with(damped, 0.05, 0.0, 4);
+    println!("damped: max |error| [p, ṗ, φ, φ̇] = {e:?}");
+    assert!(e[0] < 1e-3 && e[2] < 3e-3, "{e:?}");
+    let mut world = WorldBuilder::new()
+        .params(damped)
+        .initial_state([0.0, 0.0, 0.05, 0.0])
+        .build()
+        .unwrap();
+    let mut undamped = CartPole::new(
+        CartPoleParams::default(),
+        Integrator::Rk4,
+        20,
+        [0.0, 0.0, 0.05, 0.0],
+    )
+    .unwrap();
+    for _ in 0..50 {
+        world.step(0.0, DT);
+        undamped.step(0.0, DT);
+    }
+    let gap = (world.state()[2] - undamped.state()[2]).abs();
+    assert!(gap > 10.0 * 3e-3, "damping changed φ by only {gap}");
 }
