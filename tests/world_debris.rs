@@ -52,6 +52,44 @@ fn small_debris_is_climbed_or_shoved_never_tunnelled() {
     }
 }
 
+/// Rapier puts a resting body to sleep after 2 s. Pieces started asleep were
+/// tunnelled through (see above); this checks that pieces which fell asleep
+/// during an episode are still hit: the cart waits 3 s at rest, is kicked to
+/// 1.5 or 3 m/s in one step, and must climb or shove the 5 mm piece ahead.
+#[test]
+fn debris_that_fell_asleep_is_not_tunnelled() {
+    for speed in [1.5, 3.0] {
+        let mut world = WorldBuilder::new()
+            .debris_config(DebrisConfig {
+                count: 1,
+                side: 0.005,
+                spread: (0.5, 0.505),
+                ..DebrisConfig::default()
+            })
+            .build()
+            .unwrap();
+        for _ in 0..150 {
+            world.step(0.0, 0.02);
+        }
+        let x0 = world.poses()[2].x;
+        // One step of M v / dt gives the cart-pole about `speed`.
+        world.step(speed * 3.3 / 0.02, 0.02);
+        let mut lift: f64 = 0.0;
+        for _ in 0..25 {
+            world.step(0.0, 0.02);
+            let cart = world.poses()[0];
+            let (s, c) = cart.angle.sin_cos();
+            lift = lift.max(cart.y + s * SKID_OFFSET - c * CART_HALF_HEIGHT - SKID_RADIUS);
+        }
+        let shoved = world.poses()[2].x - x0;
+        println!("after 3 s asleep, at {speed} m/s: lift {lift:.4} m, shove {shoved:.4} m");
+        assert!(
+            lift > 0.0025 || shoved > 0.005,
+            "tunnelled: {lift}, {shoved}"
+        );
+    }
+}
+
 /// 22 pieces of 5 mm (experiment 1) in the cart's path: the cart coasts over
 /// them at 1 m/s with the pole balanced exactly upright. Without debris nothing
 /// disturbs that balance (φ stays below 1e-4 rad: 3e-5 measured, from the skid contacts
