@@ -395,8 +395,15 @@ impl Episode {
 /// blow-ups and engine panics end the episode with a reason instead.
 pub fn run_episode(scenario: &Scenario) -> Result<Episode> {
     scenario.validate()?;
-    let mut plant = scenario.build_plant()?;
-    let mut controller = scenario.build_controller()?;
+    // Construction runs rapier too; a panic there must not unwind into the caller.
+    let (mut plant, mut controller) =
+        catch_unwind(|| Ok::<_, Error>((scenario.build_plant()?, scenario.build_controller()?)))
+            .unwrap_or_else(|_| {
+                Err(Error::invalid(
+                    "scenario",
+                    "the physics engine panicked while building the plant",
+                ))
+            })?;
     let mut sensor = Sensor::new(scenario.sensor_noise, rng::stream(scenario.seed, 1))?;
     let steps = scenario.steps() as usize;
     let mut episode = Episode::with_capacity(steps + 1);
