@@ -16,6 +16,7 @@ import sys
 import time
 
 import numpy as np
+
 import pfpendulum as pf
 
 SEEDS = range(10)
@@ -42,7 +43,7 @@ def table(title, controller, options, extra=None):
     print("| " + " | ".join(names) + " | " + " | ".join(PLANTS) + " |")
     print("|" + "---|" * (len(names) + len(PLANTS)))
     for values in itertools.product(*options.values()):
-        fields = dict(zip(names, values))
+        fields = dict(zip(names, values, strict=True))
         row = [cell(controller=controller, **fields, **extra, **p) for p in PLANTS.values()]
         print("| " + " | ".join(str(v) for v in values) + " | " + " | ".join(row) + " |")
 

@@ -4,8 +4,9 @@ import math
 import pickle
 
 import numpy as np
-import pfpendulum as pf
 import pytest
+
+import pfpendulum as pf
 
 ARRAYS = [
     "time",
@@ -74,7 +75,7 @@ def test_run_episodes_equals_run_episode_in_order():
     scenarios = [pf.Scenario(duration=1.0, seed=i, force_sign="flipped") for i in range(3)]
     batch = pf.run_episodes(scenarios, threads=1)
     assert [e.scenario for e in batch] == scenarios
-    for s, e in zip(scenarios, batch):
+    for s, e in zip(scenarios, batch, strict=True):
         single = pf.run_episode(s)
         assert e.angle.tobytes() == single.angle.tobytes()
     with pytest.raises(TypeError, match=r"^scenarios\[1\]"):
@@ -113,18 +114,18 @@ def test_run_episodes_equals_run_episode_in_order():
     ],
 )
 def test_bad_scenarios_raise_value_error_naming_the_field(kwargs, name):
-    with pytest.raises(ValueError, match="^" + name):
+    with pytest.raises(ValueError, match=r"^" + name):
         pf.Scenario(**kwargs)
 
 
 def test_unknown_field_and_wrong_types_are_type_errors():
     with pytest.raises(TypeError, match="unknown field"):
         pf.Scenario(debris=3)
-    with pytest.raises(TypeError, match="^duration"):
+    with pytest.raises(TypeError, match=r"^duration"):
         pf.Scenario(duration=True)
-    with pytest.raises(TypeError, match="^debris_count"):
+    with pytest.raises(TypeError, match=r"^debris_count"):
         pf.Scenario(debris_count=2.5)
-    with pytest.raises(TypeError, match="^plant"):
+    with pytest.raises(TypeError, match=r"^plant"):
         pf.Scenario(plant=3)
 
 

@@ -3,19 +3,19 @@
 import math
 
 import numpy as np
-import pfpendulum as pf
 import pytest
+
+import pfpendulum as pf
 
 
 def test_derivatives_match_eqs_3_and_4_by_hand():
     # The same state as tests/plant_analytic.rs, written out from eqs (3)-(4).
-    m, mc, l, g = 0.3, 3.0, 0.5, 9.8
+    m, mc, ell, g = 0.3, 3.0, 0.5, 9.8
     p_dot, phi, w, f = 0.5, 0.3, -0.7, 4.0
     total = m + mc
-    phi_acc = (g * math.sin(phi) + math.cos(phi) * (-f - m * l * w**2 * math.sin(phi)) / total) / (
-        l * (4 / 3 - m * math.cos(phi) ** 2 / total)
-    )
-    p_acc = (f + m * l * (w**2 * math.sin(phi) - phi_acc * math.cos(phi))) / total
+    numerator = g * math.sin(phi) + math.cos(phi) * (-f - m * ell * w**2 * math.sin(phi)) / total
+    phi_acc = numerator / (ell * (4 / 3 - m * math.cos(phi) ** 2 / total))
+    p_acc = (f + m * ell * (w**2 * math.sin(phi) - phi_acc * math.cos(phi))) / total
     d = pf.CartPole().derivatives([0.0, p_dot, phi, w], f)
     np.testing.assert_allclose(d, [p_dot, p_acc, w, phi_acc], rtol=1e-12)
 
@@ -51,7 +51,7 @@ def test_rk4_keeps_energy_far_better_than_euler():
     ],
 )
 def test_bad_parameters_are_refused_by_name(kwargs, name):
-    with pytest.raises(ValueError, match="^" + name):
+    with pytest.raises(ValueError, match=r"^" + name):
         pf.CartPole(**kwargs)
 
 
@@ -68,10 +68,10 @@ def test_bad_parameters_are_refused_by_name(kwargs, name):
     ],
 )
 def test_bad_simulate_input_is_refused_by_name(args, name):
-    with pytest.raises(ValueError, match="^" + name):
+    with pytest.raises(ValueError, match=r"^" + name):
         pf.CartPole().simulate(*args)
 
 
 def test_unknown_integrator_lists_the_valid_ones():
-    with pytest.raises(ValueError, match="^integrator.*rk4"):
+    with pytest.raises(ValueError, match=r"^integrator.*rk4"):
         pf.CartPole().simulate([0.0] * 4, [1.0], 0.02, integrator="leapfrog")

@@ -17,10 +17,18 @@ def stub_names():
         if isinstance(node, ast.FunctionDef | ast.ClassDef):
             top.add(node.name)
         elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
-            top.add(node.target.id)
+            # `X: TypeAlias = ...` names exist in the stub only, for typing.
+            if not (isinstance(node.annotation, ast.Name) and node.annotation.id == "TypeAlias"):
+                top.add(node.target.id)
         if isinstance(node, ast.ClassDef):
             members[node.name] = {
-                n.name for n in node.body if isinstance(n, ast.FunctionDef) and n.name != "__init__"
+                n.name
+                for n in node.body
+                if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")
+            } | {
+                n.target.id
+                for n in node.body
+                if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)
             }
     return top, members
 
@@ -33,13 +41,13 @@ def test_stub_file_is_installed_with_the_package():
 def test_every_public_name_is_stubbed_and_exists():
     top, members = stub_names()
     runtime = {n for n in dir(_core) if not n.startswith("_") or n == "__version__"}
-    top.discard("Scheme")  # a typing alias of the stub only
     assert runtime == top
     for cls, names in members.items():
         obj = getattr(_core, cls)
-        public = {
-            n
-            for n, _ in inspect.getmembers(obj)
-            if not n.startswith("_") and n not in {"mro"}
-        }
-        assert public == names, cls
+        public = {n for n, _ in inspect.getmembers(obj) if not n.startswith("_") and n != "mro"}
+        assert public <= names, f"{cls}: not stubbed: {public - names}"
+        # Fields that a class exposes per instance (Scenario's) must exist there.
+        missing = names - public
+        if missing:
+            instance = obj()
+            assert all(hasattr(instance, n) for n in missing), f"{cls}: {missing}"

@@ -150,9 +150,8 @@ class CartPole:
     @property
     def cart_damping(self) -> float: ...
 
+# Immutable; every field is a keyword argument with a default.
 class Scenario:
-    """Immutable; every field is a keyword argument with a default."""
-
     plant: Literal["analytic", "world"]
     controller: Literal["eom", "pf", "lqr", "none"]
     n_particles: int
