@@ -149,3 +149,45 @@ fn seeded_resampling_is_reproducible() {
         assert_eq!(a, b, "{scheme}");
     }
 }
+
+/// Large K: systematic and stratified resampling follow the rule index for
+/// index on weights that stress the walk: long runs of zeros, one huge spike,
+/// sums off 1, and uniforms at the ends of [0, 1).
+#[test]
+fn large_k_follows_the_rule() {
+    let mut r = rng::from_seed(31);
+    for &k in &[4096usize, 5000, 20_011] {
+        let shapes: Vec<Vec<f64>> = vec![
+            (0..k).map(|_| r.random::<f64>()).collect(),
+            (0..k).map(|i| if i % 97 < 90 { 0.0 } else { r.random::<f64>() }).collect(),
+            (0..k).map(|i| if i == k / 3 { 1e6 } else { r.random::<f64>() * 1e-3 }).collect(),
+            (0..k).map(|i| ((i as f64) * 0.01).sin().abs() * (1.0 + 1e-6)).collect(),
+        ];
+        for w in shapes {
+            let total: f64 = w.iter().sum();
+            let cdf: Vec<f64> = w
+                .iter()
+                .scan(0.0, |acc, v| {
+                    *acc += v;
+                    Some(*acc)
+                })
+                .collect();
+            let last = w.iter().rposition(|&v| v > 0.0).unwrap();
+            // The rule on the weights as given: first j with C_j > s · total.
+            let rule = |s: f64| cdf.partition_point(|&c| c <= s * total).min(last);
+            for u in [0.0, 0.37, 1.0 - f64::EPSILON] {
+                let mut out = vec![0; k];
+                resample_from_uniforms(Scheme::Systematic, &w, &[u], &mut out).unwrap();
+                for (i, &a) in out.iter().enumerate() {
+                    assert_eq!(a, rule((u + i as f64) / k as f64), "systematic K={k} u={u} i={i}");
+                }
+            }
+            let us: Vec<f64> = (0..k).map(|_| r.random()).collect();
+            let mut out = vec![0; k];
+            resample_from_uniforms(Scheme::Stratified, &w, &us, &mut out).unwrap();
+            for (i, &a) in out.iter().enumerate() {
+                assert_eq!(a, rule((us[i] + i as f64) / k as f64), "stratified K={k} i={i}");
+            }
+        }
+    }
+}
