@@ -159,9 +159,21 @@ fn large_k_follows_the_rule() {
     for &k in &[4096usize, 5000, 20_011] {
         let shapes: Vec<Vec<f64>> = vec![
             (0..k).map(|_| r.random::<f64>()).collect(),
-            (0..k).map(|i| if i % 97 < 90 { 0.0 } else { r.random::<f64>() }).collect(),
-            (0..k).map(|i| if i == k / 3 { 1e6 } else { r.random::<f64>() * 1e-3 }).collect(),
-            (0..k).map(|i| ((i as f64) * 0.01).sin().abs() * (1.0 + 1e-6)).collect(),
+            (0..k)
+                .map(|i| if i % 97 < 90 { 0.0 } else { r.random::<f64>() })
+                .collect(),
+            (0..k)
+                .map(|i| {
+                    if i == k / 3 {
+                        1e6
+                    } else {
+                        r.random::<f64>() * 1e-3
+                    }
+                })
+                .collect(),
+            (0..k)
+                .map(|i| ((i as f64) * 0.01).sin().abs() * (1.0 + 1e-6))
+                .collect(),
         ];
         for w in shapes {
             let total: f64 = w.iter().sum();
@@ -179,14 +191,22 @@ fn large_k_follows_the_rule() {
                 let mut out = vec![0; k];
                 resample_from_uniforms(Scheme::Systematic, &w, &[u], &mut out).unwrap();
                 for (i, &a) in out.iter().enumerate() {
-                    assert_eq!(a, rule((u + i as f64) / k as f64), "systematic K={k} u={u} i={i}");
+                    assert_eq!(
+                        a,
+                        rule((u + i as f64) / k as f64),
+                        "systematic K={k} u={u} i={i}"
+                    );
                 }
             }
             let us: Vec<f64> = (0..k).map(|_| r.random()).collect();
             let mut out = vec![0; k];
             resample_from_uniforms(Scheme::Stratified, &w, &us, &mut out).unwrap();
             for (i, &a) in out.iter().enumerate() {
-                assert_eq!(a, rule((us[i] + i as f64) / k as f64), "stratified K={k} i={i}");
+                assert_eq!(
+                    a,
+                    rule((us[i] + i as f64) / k as f64),
+                    "stratified K={k} i={i}"
+                );
             }
         }
     }

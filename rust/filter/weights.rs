@@ -123,15 +123,24 @@ pub fn check_weights(argument: &str, weights: &[f64]) -> crate::Result<f64> {
     if weights.is_empty() {
         return Err(Error::invalid(argument, "must not be empty"));
     }
+    // One branch-free pass; the bad value is looked for only if there is one.
     let mut sum = 0.0;
-    for (i, &w) in weights.iter().enumerate() {
-        if !w.is_finite() || w < 0.0 {
-            return Err(Error::invalid(
-                argument,
-                format!("must be finite and >= 0, got {w} at index {i}"),
-            ));
-        }
+    let mut valid = true;
+    for &w in weights {
+        valid &= w.is_finite() & (w >= 0.0);
         sum += w;
+    }
+    if !valid {
+        let (i, w) = weights
+            .iter()
+            .enumerate()
+            .find(|(_, w)| !(w.is_finite() && **w >= 0.0))
+            .map(|(i, &w)| (i, w))
+            .unwrap_or((0, f64::NAN));
+        return Err(Error::invalid(
+            argument,
+            format!("must be finite and >= 0, got {w} at index {i}"),
+        ));
     }
     if !(sum > 0.0 && sum.is_finite()) {
         return Err(Error::invalid(

@@ -27,6 +27,15 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
     })
 }
 
+/// The values in logical (row-major) order: one copy of the buffer when it is
+/// contiguous, an element-wise walk otherwise.
+fn values(array: &FloatsDyn<'_>) -> Vec<f64> {
+    match array.as_slice() {
+        Ok(slice) => slice.to_vec(),
+        Err(_) => array.as_array().iter().copied().collect(),
+    }
+}
+
 fn expect_ndim(argument: &str, array: &FloatsDyn<'_>, ndim: usize, what: &str) -> PyResult<()> {
     if array.ndim() == ndim {
         Ok(())
@@ -42,7 +51,7 @@ fn expect_ndim(argument: &str, array: &FloatsDyn<'_>, ndim: usize, what: &str) -
 pub fn vec1(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let a = floats(argument, value)?;
     expect_ndim(argument, &a, 1, "a 1-D array")?;
-    Ok(a.as_array().iter().copied().collect())
+    Ok(values(&a))
 }
 
 /// A 2-D float array-like as row-major values and its shape.
@@ -51,8 +60,7 @@ pub fn rows2(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, us
     expect_ndim(argument, &a, 2, "a 2-D array")?;
     let shape = a.shape();
     let (r, c) = (shape[0], shape[1]);
-    // as_array iterates in logical (row-major) order whatever the strides.
-    Ok((a.as_array().iter().copied().collect(), r, c))
+    Ok((values(&a), r, c))
 }
 
 /// A 2-D float array-like as a matrix.
@@ -70,8 +78,8 @@ pub fn dvector(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<DVector<f64
 pub fn observations(ys: &Bound<'_, PyAny>, dim: usize) -> PyResult<Vec<f64>> {
     let a = floats("ys", ys)?;
     match a.ndim() {
-        2 if a.shape()[1] == dim => Ok(a.as_array().iter().copied().collect()),
-        1 if dim == 1 => Ok(a.as_array().iter().copied().collect()),
+        2 if a.shape()[1] == dim => Ok(values(&a)),
+        1 if dim == 1 => Ok(values(&a)),
         _ => Err(PyValueError::new_err(format!(
             "ys: shape mismatch: expected (T, {dim}){}, got {:?}",
             if dim == 1 { " or (T,)" } else { "" },

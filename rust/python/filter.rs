@@ -40,9 +40,9 @@ fn resample<'py>(
     seed: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let scheme = Scheme::parse_named("scheme", scheme).py()?;
-    let w = convert::vec1("weights", weights)?;
+    let mut w = convert::vec1("weights", weights)?;
     let total = weights::check_weights("weights", &w).py()?;
-    let w: Vec<f64> = w.iter().map(|v| v / total).collect();
+    w.iter_mut().for_each(|v| *v /= total);
     let mut ancestors = vec![0usize; w.len()];
     match (uniforms, seed) {
         (Some(_), Some(_)) => {
