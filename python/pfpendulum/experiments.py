@@ -1,0 +1,495 @@
+"""The paper's experiments as data, and their aggregation.
+
+Saito & Kobayashi (WCECS 2013), sections V-D to VI:
+
+- the particle-count study (Fig. 5): K in {50, 100, 500}, 5 trials, the mean
+  error |phi_hat - phi| at each time step;
+- experiment 1 (Figs 6-12): the eom law of eqs (5)-(6) without debris and with
+  22 pieces of 5 mm, and the pf law of eqs (7)-(9) with 22 pieces of 5 mm;
+- experiment 2 (Figs 15-20): the pf law over "more" pieces of 5 mm and of
+  10 mm, and over pieces larger than 10 mm (where the paper reports failure).
+
+Beyond the paper, every setting is run over many seeds, and the eom, pf and
+LQR laws are swept over debris sizes from 0 to 20 mm, on the world plant and
+(for the paper's settings) on the analytic plant.
+
+Every experiment is a list of ``Scenario``s; a run reduces each ``Episode`` to
+an ``Outcome`` at once. Each claim is evaluated under the *literal* defaults of
+``Scenario`` first, and then under a named interpretation from
+docs/interpretation.md; nothing here changes a law silently.
+
+Statistics (chosen here, see docs/reproduction.md):
+
+- survival: an episode survives when it runs its whole duration (end reason
+  "duration"); any other end (fallen, off_track, non_finite, engine_panic) is
+  a failure at the episode's last recorded time. Survival rates carry Wilson
+  score intervals (95 %).
+- time to failure: every survivor is censored at the same time (the episode's
+  duration), so the Kaplan-Meier estimate is the empirical survival function;
+  its median is the sample median of end times with survivors at the duration
+  ("> duration" when half or more survive), with a percentile-bootstrap 95 %
+  interval (2000 resamples, seeded).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import Scenario, run_episodes
+
+Z95 = 1.959963984540054
+"""The standard normal's 97.5 % quantile: two-sided 95 % intervals."""
+
+DEBRIS_FIELD_HALF_WIDTH = 1.0
+"""m: Scenario's debris spread is (-1, 1) m; a cart outside is not being disturbed."""
+
+# --- the interpretations (docs/interpretation.md) ---
+
+LITERAL = "literal"
+PF_VARIANT = "pf variant"
+EOM_VARIANT = "eom variant"
+FIXED_PLANT = "fixed plant"
+
+INTERPRETATIONS: dict[str, dict[str, object]] = {
+    # Scenario's defaults: p = l sin(phi), |phi| into f1 and the filter, the
+    # paper's sign, f1 in newtons, no hinge damping, a 5 m half-track.
+    LITERAL: {},
+    # interpretation.md, "pf variant, unbounded track": the three named fixes
+    # under which the pf law holds the pole.
+    PF_VARIANT: {"force_sign": "flipped", "hinge_damping": 0.2, "track_half_length": 1e6},
+    # interpretation.md, eom with force_scale 10 (50.7 N/rad > 32.3 N/rad),
+    # flipped, with the same two plant fixes as the pf variant.
+    EOM_VARIANT: {
+        "force_sign": "flipped",
+        "force_scale": 10.0,
+        "hinge_damping": 0.2,
+        "track_half_length": 1e6,
+    },
+    # The pf variant's two plant changes without a law change: for the LQR.
+    FIXED_PLANT: {"hinge_damping": 0.2, "track_half_length": 1e6},
+}
+
+# Fixes the pf variant is made of: removing one shows whether a verdict
+# depends on it (the ablation in the report).
+PF_VARIANT_FIXES: dict[str, dict[str, object]] = {
+    "sign flip": {"force_sign": "as_written"},
+    "hinge damping": {"hinge_damping": 0.0},
+    "unbounded track": {"track_half_length": 5.0},
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    """How big a run is. ``default()`` fits 3 minutes on two cores, ``quick()`` 30 s."""
+
+    seeds: int = 20
+    duration: float = 20.0
+    particle_trials: int = 5
+    particle_counts: tuple[int, ...] = (50, 100, 500)
+    more_count: int = 44
+    large_size: float = 0.015
+    sweep_sizes: tuple[float, ...] = (0.0, 0.0025, 0.005, 0.0075, 0.010, 0.0125, 0.015, 0.020)
+    sweep_count: int = 22
+    figure_seed: int = 0
+
+    @staticmethod
+    def default(seeds: int = 20) -> Config:
+        """The full run: 20 seeds a point, 20 s episodes."""
+        return Config(seeds=seeds)
+
+    @staticmethod
+    def quick(seeds: int = 3) -> Config:
+        """The test run: every setting and figure, fewer seeds, 5 s episodes."""
+        return Config(
+            seeds=seeds,
+            duration=5.0,
+            particle_trials=2,
+            sweep_sizes=(0.0, 0.005, 0.010, 0.020),
+        )
+
+    def __post_init__(self) -> None:
+        if self.seeds < 1:
+            raise ValueError(f"seeds must be at least 1, got {self.seeds}")
+        if not self.duration > 0:
+            raise ValueError(f"duration must be positive, got {self.duration}")
+        if self.more_count < 1:
+            raise ValueError(f"more_count must be at least 1, got {self.more_count}")
+
+
+# --- the paper's settings ---
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One of the paper's runs: a law over one debris layout (section V-E, VI-A)."""
+
+    key: str
+    title: str
+    controller: str
+    debris_count: int
+    debris_size: float
+    figures: tuple[str, ...]
+    variant: str
+    """The named interpretation that is shown beside the literal law."""
+
+    def fields(self) -> dict[str, object]:
+        """Scenario fields of the setting itself (not of an interpretation)."""
+        out: dict[str, object] = {"controller": self.controller, "debris_count": self.debris_count}
+        if self.debris_count > 0:
+            out["debris_size"] = self.debris_size
+        return out
+
+
+def paper_settings(config: Config) -> list[Setting]:
+    """Experiments 1 and 2 (Figs 6-12, 15-20, and the ">10 mm" run without a figure)."""
+    more, large = config.more_count, config.large_size
+    return [
+        Setting("eom_no_debris", "eom, no debris", "eom", 0, 0.005, ("06", "07"), EOM_VARIANT),
+        Setting("eom_22x5mm", "eom, 22 x 5 mm", "eom", 22, 0.005, ("08", "09"), EOM_VARIANT),
+        Setting("pf_22x5mm", "pf, 22 x 5 mm", "pf", 22, 0.005, ("10", "11", "12"), PF_VARIANT),
+        Setting(
+            "pf_more5mm", f"pf, {more} x 5 mm", "pf", more, 0.005, ("15", "16", "17"), PF_VARIANT
+        ),
+        Setting(
+            "pf_more10mm", f"pf, {more} x 10 mm", "pf", more, 0.010, ("18", "19", "20"), PF_VARIANT
+        ),
+        Setting(
+            "pf_large",
+            f"pf, {more} x {large * 1e3:g} mm",
+            "pf",
+            more,
+            large,
+            (),
+            PF_VARIANT,
+        ),
+    ]
+
+
+def setting_scenarios(
+    setting: Setting, interpretation: str, config: Config, plant: str = "world"
+) -> list[Scenario]:
+    """One Scenario per seed 0..seeds-1 of a setting under a named interpretation."""
+    fields = {
+        **setting.fields(),
+        **INTERPRETATIONS[interpretation],
+        "plant": plant,
+        "duration": config.duration,
+    }
+    return [Scenario(seed=s, **fields) for s in range(config.seeds)]
+
+
+def particle_scenarios(config: Config, interpretation: str) -> dict[int, list[Scenario]]:
+    """Fig. 5: the pf law over 22 x 5 mm, each K in ``particle_counts``, 5 trials."""
+    base = {**INTERPRETATIONS[interpretation], "controller": "pf", "duration": config.duration}
+    return {
+        k: [Scenario(n_particles=k, seed=s, **base) for s in range(config.particle_trials)]
+        for k in config.particle_counts
+    }
+
+
+@dataclass(frozen=True)
+class SweepLaw:
+    """A law of the debris-size sweep, with the plant it runs on."""
+
+    name: str
+    controller: str
+    interpretation: str
+
+
+SWEEP_LAWS = (
+    SweepLaw("eom (literal)", "eom", LITERAL),
+    SweepLaw("pf (literal)", "pf", LITERAL),
+    SweepLaw("lqr (literal plant)", "lqr", LITERAL),
+    SweepLaw("eom variant", "eom", EOM_VARIANT),
+    SweepLaw("pf variant", "pf", PF_VARIANT),
+    SweepLaw("lqr (fixed plant)", "lqr", FIXED_PLANT),
+)
+
+
+def sweep_scenarios(config: Config) -> dict[tuple[str, float], list[Scenario]]:
+    """Beyond the paper: every law of ``SWEEP_LAWS`` at every debris size, ``seeds`` each."""
+    out = {}
+    for law in SWEEP_LAWS:
+        for size in config.sweep_sizes:
+            debris = (
+                {"debris_count": config.sweep_count, "debris_size": size}
+                if size > 0
+                else {"debris_count": 0}
+            )
+            fields = {
+                **INTERPRETATIONS[law.interpretation],
+                **debris,
+                "controller": law.controller,
+                "duration": config.duration,
+            }
+            out[(law.name, size)] = [Scenario(seed=s, **fields) for s in range(config.seeds)]
+    return out
+
+
+def ablation_scenarios(config: Config) -> dict[tuple[str, str], list[Scenario]]:
+    """The pf variant with one fix removed, for each pf setting of the paper."""
+    out = {}
+    for setting in paper_settings(config):
+        if setting.controller != "pf":
+            continue
+        for name, undo in PF_VARIANT_FIXES.items():
+            fields = {
+                **setting.fields(),
+                **INTERPRETATIONS[PF_VARIANT],
+                **undo,
+                "duration": config.duration,
+            }
+            out[(setting.key, name)] = [Scenario(seed=s, **fields) for s in range(config.seeds)]
+    return out
+
+
+# --- one episode, reduced ---
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What the report needs of one episode."""
+
+    survived: bool
+    end_time: float
+    """s: the last recorded time; the failure time when not survived."""
+    end_reason: str
+    duration: float
+    rms_angle: float
+    """rad: sqrt(mean phi^2) over the recorded steps."""
+    mean_estimation_error: float
+    """rad: mean |phi_hat - phi| (|phi| when the filter sees |phi|); nan without a filter."""
+    fraction_in_debris_field: float
+    error_near_zero: float = math.nan
+    """rad: mean |phi_hat - phi| where |phi| < NEAR_ZERO (Fig. 10's remark); nan if none."""
+    error_away_from_zero: float = math.nan
+    """rad: the same where |phi| >= NEAR_ZERO."""
+    force_estimate_correlation: float = math.nan
+    """Pearson correlation of f_hat with f1(|phi|) of eq (5): V-D's "f_hat proportional to f"."""
+
+
+NEAR_ZERO = 0.01
+"""rad: "the amplitude ... is extremely small, that is, almost 0" (Fig. 10's discussion)."""
+
+
+def f1(phi: np.ndarray) -> np.ndarray:
+    """Eq (5): f1(phi) = -0.806314 phi^2 + 5.06622 phi."""
+    return -0.806314 * phi**2 + 5.06622 * phi
+
+
+def _mean_finite(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else math.nan
+
+
+def _correlation(a: np.ndarray, b: np.ndarray) -> float:
+    ok = np.isfinite(a) & np.isfinite(b)
+    if ok.sum() < 3 or np.std(a[ok]) == 0 or np.std(b[ok]) == 0:
+        return math.nan
+    return float(np.corrcoef(a[ok], b[ok])[0, 1])
+
+
+def estimation_target(angle: np.ndarray, angle_input: str) -> np.ndarray:
+    """What phi_hat estimates: |phi| when the filter observes |phi| (eq 7's range)."""
+    return np.abs(angle) if angle_input == "abs" else angle
+
+
+def estimation_error(episode) -> np.ndarray:
+    """|phi_hat - phi| at each step (nan where there is no estimate; Fig. 5's y-axis)."""
+    target = estimation_target(episode.angle, episode.scenario.angle_input)
+    return np.abs(episode.angle_estimate - target)
+
+
+def outcome(episode) -> Outcome:
+    """Reduces an Episode (or anything with its arrays and scenario) to an Outcome."""
+    err = estimation_error(episode)
+    near = np.abs(episode.angle) < NEAR_ZERO
+    return Outcome(
+        survived=episode.end_reason == "duration",
+        end_time=float(episode.time[-1]),
+        end_reason=episode.end_reason,
+        duration=float(episode.scenario.duration),
+        rms_angle=float(np.sqrt(np.mean(np.square(episode.angle)))),
+        mean_estimation_error=_mean_finite(err),
+        fraction_in_debris_field=float(
+            np.mean(np.abs(episode.cart_position) < DEBRIS_FIELD_HALF_WIDTH)
+        ),
+        error_near_zero=_mean_finite(err[near]),
+        error_away_from_zero=_mean_finite(err[~near]),
+        force_estimate_correlation=_correlation(episode.force_estimate, f1(np.abs(episode.angle))),
+    )
+
+
+def series(episode) -> dict[str, np.ndarray]:
+    """The arrays the paper's figures plot (Figs 6-12, 15-20) of one episode."""
+    return {
+        "t": episode.time,
+        "abs_angle": np.abs(episode.angle),
+        "angle_estimate": episode.angle_estimate,
+        "pole_offset": episode.scenario.pole_half_length * np.sin(episode.angle),
+        "abs_force_estimate": np.abs(episode.force_estimate),
+    }
+
+
+# --- statistics ---
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion (Wilson 1927)."""
+    if n <= 0 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n and n > 0, got {successes}/{n}")
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def kaplan_meier(times: Sequence[float], events: Sequence[bool]) -> tuple[np.ndarray, np.ndarray]:
+    """The Kaplan-Meier survival function: step times (starting at 0) and S(t) after each."""
+    t = np.asarray(times, dtype=float)
+    d = np.asarray(events, dtype=bool)
+    steps, surv, s = [0.0], [1.0], 1.0
+    for u in np.unique(t[d]):
+        at_risk = np.count_nonzero(t >= u)
+        s *= 1 - np.count_nonzero((t == u) & d) / at_risk
+        steps.append(float(u))
+        surv.append(s)
+    return np.array(steps), np.array(surv)
+
+
+def median_time(times: np.ndarray) -> float:
+    """Median end time, survivors at the duration (the KM median with censoring at the end)."""
+    return float(np.median(times))
+
+
+@dataclass(frozen=True)
+class Survival:
+    """Survival of a set of episodes: rate with Wilson CI, median time to failure with CI."""
+
+    n: int
+    survived: int
+    rate: float
+    rate_ci: tuple[float, float]
+    duration: float
+    median_end: float
+    median_end_ci: tuple[float, float]
+    km_time: np.ndarray
+    km_survival: np.ndarray
+    reasons: dict[str, int] = field(default_factory=dict)
+    rms_angle: float = math.nan
+    mean_estimation_error: float = math.nan
+    fraction_in_debris_field: float = math.nan
+    error_near_zero: float = math.nan
+    error_away_from_zero: float = math.nan
+    force_estimate_correlation: float = math.nan
+
+    @property
+    def median_censored(self) -> bool:
+        """True when half or more survive: the median time to failure exceeds the duration."""
+        return self.median_end >= self.duration
+
+
+def survival(outcomes: Sequence[Outcome], resamples: int = 2000, seed: int = 0) -> Survival:
+    """Aggregates outcomes of one setting (same duration) into a Survival."""
+    if not outcomes:
+        raise ValueError("survival needs at least one outcome")
+    n = len(outcomes)
+    k = sum(o.survived for o in outcomes)
+    duration = max(o.duration for o in outcomes)
+    times = np.array([o.duration if o.survived else o.end_time for o in outcomes])
+    rng = np.random.default_rng(seed)
+    boot = np.median(times[rng.integers(0, n, size=(resamples, n))], axis=1)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    km_t, km_s = kaplan_meier(times, [not o.survived for o in outcomes])
+    reasons: dict[str, int] = {}
+    for o in outcomes:
+        if not o.survived:
+            reasons[o.end_reason] = reasons.get(o.end_reason, 0) + 1
+
+    def mean_of(name: str) -> float:
+        values = [getattr(o, name) for o in outcomes]
+        values = [v for v in values if math.isfinite(v)]
+        return float(np.mean(values)) if values else math.nan
+
+    return Survival(
+        n=n,
+        survived=k,
+        rate=k / n,
+        rate_ci=wilson_interval(k, n),
+        duration=duration,
+        median_end=median_time(times),
+        median_end_ci=(float(lo), float(hi)),
+        km_time=km_t,
+        km_survival=km_s,
+        reasons=dict(sorted(reasons.items())),
+        rms_angle=mean_of("rms_angle"),
+        mean_estimation_error=mean_of("mean_estimation_error"),
+        fraction_in_debris_field=mean_of("fraction_in_debris_field"),
+        error_near_zero=mean_of("error_near_zero"),
+        error_away_from_zero=mean_of("error_away_from_zero"),
+        force_estimate_correlation=mean_of("force_estimate_correlation"),
+    )
+
+
+def mostly_survives(s: Survival) -> bool:
+    """The verdict rule for "the pole is held": the Wilson interval lies above 1/2."""
+    return s.rate_ci[0] > 0.5
+
+
+def mostly_fails(s: Survival) -> bool:
+    """The verdict rule for "the pole falls": the Wilson interval lies below 1/2."""
+    return s.rate_ci[1] < 0.5
+
+
+def mean_error_curve(episodes: Sequence, steps: int) -> np.ndarray:
+    """Fig. 5: mean over trials of |phi_hat - phi| at each step (nan once all have ended)."""
+    out = np.full(steps, np.nan)
+    stack = np.full((len(episodes), steps), np.nan)
+    for i, e in enumerate(episodes):
+        err = estimation_error(e)[:steps]
+        stack[i, : err.size] = err
+    has = np.isfinite(stack).any(axis=0)
+    out[has] = np.nanmean(stack[:, has], axis=0)
+    return out
+
+
+# --- running ---
+
+
+def run_batches(
+    batches: dict[object, list[Scenario]],
+    threads: int | None = None,
+    chunk: int = 16,
+    progress: Callable[[int], None] | None = None,
+    keep: Callable[[object, Scenario], bool] | None = None,
+) -> tuple[dict[object, list[Outcome]], dict[object, list]]:
+    """Runs every batch in Rust (GIL released, rayon over episodes), in chunks.
+
+    Returns the outcomes per batch key, and the full Episodes for which
+    ``keep(key, scenario)`` is true (the ones a figure draws). ``progress`` is
+    called with the number of episodes finished in each chunk.
+    """
+    flat = [(key, s) for key, scenarios in batches.items() for s in scenarios]
+    outcomes: dict[object, list[Outcome]] = {key: [] for key in batches}
+    kept: dict[object, list] = {}
+    for start in range(0, len(flat), chunk):
+        part = flat[start : start + chunk]
+        for (key, s), e in zip(
+            part, run_episodes([s for _, s in part], threads=threads), strict=True
+        ):
+            outcomes[key].append(outcome(e))
+            if keep is not None and keep(key, s):
+                kept.setdefault(key, []).append(e)
+        if progress is not None:
+            progress(len(part))
+    return outcomes, kept
+
+
+def count(batches: Iterable[list[Scenario]]) -> int:
+    """Number of episodes in a set of batches."""
+    return sum(len(b) for b in batches)

@@ -1,0 +1,167 @@
+"""The experiments as data, and the statistics, on hand-made episodes."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import pfpendulum as pf
+from pfpendulum import experiments as ex
+
+
+def fake_episode(end_time, reason, angle=0.1, estimate=None, duration=20.0, dt=0.02):
+    """An Episode-like object: the arrays and scenario fields that outcome() reads."""
+    t = np.arange(round(end_time / dt) + 1) * dt
+    phi = np.full(t.size, angle, dtype=float)
+    est = np.full(t.size, np.nan) if estimate is None else np.full(t.size, estimate)
+    return SimpleNamespace(
+        time=t,
+        angle=phi,
+        angle_estimate=est,
+        force_estimate=np.full(t.size, np.nan),
+        cart_position=np.zeros(t.size),
+        end_reason=reason,
+        scenario=SimpleNamespace(duration=duration, angle_input="abs", pole_half_length=0.5),
+    )
+
+
+def test_wilson_interval_against_hand_computed_values():
+    # 7/10, z = 1.96: centre (0.7 + 0.19208) / 1.38416 = 0.64450, half-width
+    # 1.96 / 1.38416 * sqrt(0.021 + 0.009604) = 0.24772. (z = 1.95996 moves
+    # these by about 1e-5.)
+    lo, hi = ex.wilson_interval(7, 10)
+    assert lo == pytest.approx(0.39678, abs=3e-5)
+    assert hi == pytest.approx(0.89222, abs=3e-5)
+    # 0/20: the interval is [0, z^2 / (n + z^2)] = [0, 3.8415 / 23.8415].
+    lo, hi = ex.wilson_interval(0, 20)
+    assert lo == 0.0 and hi == pytest.approx(0.16113, abs=2e-5)
+    lo, hi = ex.wilson_interval(20, 20)
+    assert hi == 1.0 and lo == pytest.approx(1 - 0.16113, abs=2e-5)
+    with pytest.raises(ValueError):
+        ex.wilson_interval(3, 2)
+    with pytest.raises(ValueError):
+        ex.wilson_interval(0, 0)
+
+
+def test_survival_of_hand_made_episodes():
+    eps = [
+        fake_episode(1.0, "fallen"),
+        fake_episode(2.0, "fallen"),
+        fake_episode(2.0, "off_track"),
+        fake_episode(20.0, "duration"),
+        fake_episode(20.0, "duration"),
+    ]
+    s = ex.survival([ex.outcome(e) for e in eps])
+    assert (s.n, s.survived, s.rate) == (5, 2, 0.4)
+    assert s.rate_ci == pytest.approx(ex.wilson_interval(2, 5))
+    assert s.reasons == {"fallen": 2, "off_track": 1}
+    # End times 1, 2, 2, 20, 20: the median is 2 s.
+    assert s.median_end == pytest.approx(2.0) and not s.median_censored
+    lo, hi = s.median_end_ci
+    assert 1.0 <= lo <= 2.0 <= hi <= 20.0
+    # Kaplan-Meier: 1 - 1/5 = 0.8 after 1 s, 0.8 * (1 - 2/4) = 0.4 after 2 s.
+    np.testing.assert_allclose(s.km_time, [0.0, 1.0, 2.0])
+    np.testing.assert_allclose(s.km_survival, [1.0, 0.8, 0.4])
+    assert s.rms_angle == pytest.approx(0.1)
+    assert math.isnan(s.mean_estimation_error)
+
+
+def test_half_surviving_gives_a_censored_median():
+    eps = [fake_episode(3.0, "fallen"), fake_episode(20.0, "duration")]
+    s = ex.survival([ex.outcome(e) for e in eps])
+    assert s.median_censored is False  # median of (3, 20) is 11.5 s
+    eps.append(fake_episode(20.0, "duration"))
+    assert ex.survival([ex.outcome(e) for e in eps]).median_censored
+
+
+def test_kaplan_meier_with_censoring_before_the_end():
+    # Failures at 1 and 3, one censored at 2, one at 4: S = 3/4 after 1, then
+    # at 3 two are at risk and one fails: 3/4 * 1/2 = 3/8.
+    t, s = ex.kaplan_meier([1.0, 2.0, 3.0, 4.0], [True, False, True, False])
+    np.testing.assert_allclose(t, [0.0, 1.0, 3.0])
+    np.testing.assert_allclose(s, [1.0, 0.75, 0.375])
+
+
+def test_estimation_error_is_against_the_absolute_angle():
+    e = fake_episode(1.0, "fallen", angle=-0.2, estimate=0.15)
+    o = ex.outcome(e)
+    assert o.mean_estimation_error == pytest.approx(0.05)
+    assert math.isnan(o.error_near_zero) and o.error_away_from_zero == pytest.approx(0.05)
+    assert not o.survived and o.end_time == pytest.approx(1.0)
+    curve = ex.mean_error_curve([e, fake_episode(0.5, "fallen", estimate=0.1)], 60)
+    assert curve.shape == (60,)
+    assert curve[0] == pytest.approx(0.025) and curve[40] == pytest.approx(0.05)
+    assert np.all(np.isnan(curve[51:]))
+
+
+def test_verdict_rules_use_the_wilson_interval():
+    def surv(k, n):
+        return ex.survival(
+            [
+                ex.outcome(fake_episode(20.0 if i < k else 1.0, "duration" if i < k else "fallen"))
+                for i in range(n)
+            ]
+        )
+
+    assert ex.mostly_survives(surv(20, 20)) and not ex.mostly_fails(surv(20, 20))
+    assert not ex.mostly_survives(surv(3, 3))  # [0.44, 1]: three runs are not enough
+    assert ex.mostly_fails(surv(0, 20))
+    assert not ex.mostly_survives(surv(10, 20)) and not ex.mostly_fails(surv(10, 20))
+
+
+def test_paper_settings_and_their_scenarios():
+    config = ex.Config(seeds=4, duration=3.0)
+    settings = ex.paper_settings(config)
+    assert [s.key for s in settings] == [
+        "eom_no_debris",
+        "eom_22x5mm",
+        "pf_22x5mm",
+        "pf_more5mm",
+        "pf_more10mm",
+        "pf_large",
+    ]
+    figures = [f for s in settings for f in s.figures]
+    assert figures == [f"{n:02d}" for n in (*range(6, 13), *range(15, 21))]
+    pf22 = ex.setting_scenarios(settings[2], ex.LITERAL, config)
+    assert [s.seed for s in pf22] == [0, 1, 2, 3]
+    literal = pf22[0]
+    # The literal law is Scenario's defaults, apart from the duration.
+    assert literal == pf.Scenario(duration=3.0)
+    variant = ex.setting_scenarios(settings[2], ex.PF_VARIANT, config, plant="analytic")[0]
+    assert (variant.force_sign, variant.hinge_damping, variant.plant) == (
+        "flipped",
+        0.2,
+        "analytic",
+    )
+    none = ex.setting_scenarios(settings[0], ex.LITERAL, config)[0]
+    assert (none.controller, none.debris_count) == ("eom", 0)
+    thirty = ex.Config(more_count=30)
+    more = ex.setting_scenarios(ex.paper_settings(thirty)[4], ex.LITERAL, thirty)[0]
+    assert (more.debris_count, more.debris_size) == (30, 0.010)
+    assert settings[5].debris_size > 0.010 and settings[5].figures == ()
+
+
+def test_particle_sweep_and_ablation_counts():
+    config = ex.Config(seeds=2, particle_trials=5)
+    fig5 = ex.particle_scenarios(config, ex.LITERAL)
+    assert sorted(fig5) == [50, 100, 500]
+    assert all(len(v) == 5 for v in fig5.values())
+    assert [s.n_particles for s in fig5[100]] == [100] * 5
+    sweep = ex.sweep_scenarios(config)
+    assert len(sweep) == len(ex.SWEEP_LAWS) * len(config.sweep_sizes)
+    assert ex.count(sweep.values()) == len(sweep) * 2
+    assert sweep[("pf variant", 0.0)][0].debris_count == 0
+    assert sweep[("lqr (fixed plant)", 0.02)][0].debris_size == 0.02
+    ablation = ex.ablation_scenarios(config)
+    assert len(ablation) == 4 * len(ex.PF_VARIANT_FIXES)
+    undone = ablation[("pf_22x5mm", "sign flip")][0]
+    assert (undone.force_sign, undone.hinge_damping) == ("as_written", 0.2)
+
+
+def test_config_refuses_bad_sizes():
+    with pytest.raises(ValueError, match="seeds"):
+        ex.Config(seeds=0)
+    with pytest.raises(ValueError, match="duration"):
+        ex.Config(duration=0.0)
+    assert ex.Config.quick().seeds < ex.Config.default().seeds
