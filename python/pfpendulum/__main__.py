@@ -1,3 +1,5 @@
+"""``python -m pfpendulum``: the same as the ``pfpendulum`` command."""
+
 import sys
 
 from .cli import main

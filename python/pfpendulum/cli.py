@@ -1,5 +1,9 @@
 """The ``pfpendulum`` command.
 
+``pfpendulum reproduce [--out DIR] [--quick] [--seeds N]`` runs the paper's
+experiments 1 and 2 and the particle-count study (and the survival statistics
+beyond them), and writes the figures and report.md to DIR.
+
 ``pfpendulum demo`` runs the likelihood-sharing filter of section IV on a
 synthetic swinging angle and prints how well it tracks it.
 """
@@ -8,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -35,6 +41,32 @@ def demo(steps: int = 400, n_particles: int = 500, seed: int = 0) -> dict[str, f
     }
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from . import experiments
+    from .reproduce import reproduce
+
+    if args.out.exists() and not args.out.is_dir():
+        print(f"pfpendulum reproduce: --out {args.out} is not a directory", file=sys.stderr)
+        return 2
+    make = experiments.Config.quick if args.quick else experiments.Config.default
+    config = make() if args.seeds is None else make(seeds=args.seeds)
+    start = time.perf_counter()
+    _, paths = reproduce(args.out, config, threads=args.threads)
+    print(f"wrote {len(paths)} files to {args.out} in {time.perf_counter() - start:.0f} s")
+    print(f"  {args.out / 'report.md'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pfpendulum", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"pfpendulum {__version__}")
@@ -43,7 +75,22 @@ def main(argv: list[str] | None = None) -> int:
     p_demo.add_argument("--steps", type=int, default=400)
     p_demo.add_argument("--particles", type=int, default=500)
     p_demo.add_argument("--seed", type=int, default=0)
+    p_rep = sub.add_parser(
+        "reproduce", help="run the paper's experiments; write figures and report.md"
+    )
+    p_rep.add_argument("--out", type=Path, default=Path("reproduction"), help="output directory")
+    p_rep.add_argument(
+        "--quick", action="store_true", help="fewer seeds and 5 s episodes (about 30 s)"
+    )
+    p_rep.add_argument(
+        "--seeds", type=_positive_int, default=None, help="seeds per setting (default 20, quick 3)"
+    )
+    p_rep.add_argument(
+        "--threads", type=_positive_int, default=None, help="worker threads (default: all cores)"
+    )
     args = parser.parse_args(argv)
+    if args.command == "reproduce":
+        return _reproduce(args)
     if args.command == "demo":
         result = demo(args.steps, args.particles, args.seed)
         print("likelihood-sharing filter (Saito & Kobayashi 2013, section IV)")

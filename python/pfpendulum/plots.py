@@ -1,0 +1,162 @@
+"""One function per figure (matplotlib). Draws what it is given; computes nothing.
+
+The figures are named after the paper's (Saito & Kobayashi 2013): Fig. 5 the
+particle-count study; Figs 6-12 experiment 1; Figs 15-20 experiment 2. Each
+time-series figure has one panel per interpretation (the literal law first).
+Beyond the paper: Kaplan-Meier survival curves, survival against debris size,
+and a summary of every paper setting.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+DPI = 100
+
+
+@dataclass(frozen=True)
+class Line:
+    """One line of a panel: x and y arrays, a legend label, a width."""
+
+    x: np.ndarray
+    y: np.ndarray
+    label: str
+    width: float = 1.2
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A proportion with its interval, drawn as a point or bar with error bars."""
+
+    value: float
+    low: float
+    high: float
+
+
+def _save(fig, path: Path) -> Path:
+    path = Path(path)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _series(
+    path: Path, title: str, ylabel: str, panels: Mapping[str, Sequence[Line]], xlabel="time t (s)"
+) -> Path:
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 3.2), squeeze=False)
+    for ax, (name, lines) in zip(axes[0], panels.items(), strict=True):
+        for line in lines:
+            ax.plot(line.x, line.y, lw=line.width, label=line.label)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        if len(lines) > 1:
+            ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def particle_count(path: Path, panels: Mapping[str, Sequence[Line]]) -> Path:
+    """Fig. 5: mean |phi_hat - phi| over trials at each time step, one line per K."""
+    return _series(
+        path,
+        "Fig. 5: error of the angle estimate against the number of particles K",
+        "mean |φ̂ − φ| (rad)",
+        panels,
+        xlabel="time step",
+    )
+
+
+def angle(path: Path, title: str, panels: Mapping[str, Sequence[Line]]) -> Path:
+    """Figs 6 and 8: the absolute pole angle |phi| against time."""
+    return _series(path, title, "|φ| (rad)", panels)
+
+
+def angle_and_estimate(path: Path, title: str, panels: Mapping[str, Sequence[Line]]) -> Path:
+    """Figs 10, 15 and 18: the observed |phi| (thick) and the estimate phi_hat (thin)."""
+    return _series(path, title, "angle (rad)", panels)
+
+
+def position(path: Path, title: str, panels: Mapping[str, Sequence[Line]]) -> Path:
+    """Figs 7, 9, 11, 16 and 19: the pole's centre of mass from the pivot, l sin(phi)."""
+    return _series(path, title, "l·sin φ (m)", panels)
+
+
+def force_estimate(path: Path, title: str, panels: Mapping[str, Sequence[Line]]) -> Path:
+    """Figs 12, 17 and 20: the estimated force |f_hat| of eq (9)."""
+    return _series(path, title, "|f̂| (N)", panels)
+
+
+def survival_curves(
+    path: Path, panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]], duration: float
+) -> Path:
+    """Kaplan-Meier curves: one panel per law, one step curve per debris size."""
+    n = len(panels)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    for ax, (name, curves) in zip(axes.flat, panels.items(), strict=False):
+        for label, (t, s) in curves.items():
+            ax.step(np.append(t, duration), np.append(s, s[-1]), where="post", label=label)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel("fraction still up")
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7, title="debris", title_fontsize=7)
+    fig.suptitle("Survival (Kaplan-Meier) over 22 pieces of debris, world plant", fontsize=10)
+    return _save(fig, path)
+
+
+def survival_by_size(
+    path: Path, sizes_mm: Sequence[float], rates: Mapping[str, Sequence[Interval]]
+) -> Path:
+    """Survival rate (Wilson 95 % CI) against the debris side, one line per law."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.0))
+    offsets = np.linspace(-0.25, 0.25, max(len(rates), 1))
+    for off, (law, cells) in zip(offsets, rates.items(), strict=True):
+        x = np.asarray(sizes_mm, dtype=float) + off
+        v = np.array([c.value for c in cells])
+        err = np.array([[c.value - c.low for c in cells], [c.high - c.value for c in cells]])
+        ax.errorbar(x, v, yerr=err, marker="o", ms=4, capsize=2, label=law)
+    ax.set_xlabel("debris side (mm), 22 pieces")
+    ax.set_ylabel("survival rate (Wilson 95 % CI)")
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    ax.set_title("Survival against debris size, world plant", fontsize=10)
+    return _save(fig, path)
+
+
+def summary(path: Path, settings: Sequence[str], columns: Mapping[str, Sequence[Interval]]) -> Path:
+    """Every paper setting: survival rate (Wilson 95 % CI) for each interpretation and plant."""
+    fig, ax = plt.subplots(figsize=(8.0, 0.55 * len(settings) + 1.6))
+    y = np.arange(len(settings))
+    height = 0.8 / max(len(columns), 1)
+    for i, (name, cells) in enumerate(columns.items()):
+        v = np.array([c.value for c in cells])
+        err = np.array([[c.value - c.low for c in cells], [c.high - c.value for c in cells]])
+        ax.barh(
+            y + (i - (len(columns) - 1) / 2) * height, v, height, xerr=err, capsize=2, label=name
+        )
+    ax.set_yticks(y, settings, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1.02)
+    ax.set_xlabel("survival rate (Wilson 95 % CI)")
+    ax.grid(alpha=0.3, axis="x")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    ax.set_title("The paper's settings: how often the pole stays up", fontsize=10)
+    return _save(fig, path)

@@ -1,0 +1,88 @@
+"""The ``pfpendulum`` command: reproduce --quick writes everything; bad arguments fail clearly."""
+
+import re
+import subprocess
+import sys
+import time
+
+import matplotlib
+import pytest
+
+from pfpendulum import cli
+
+FIGURES = [
+    "fig05_particle_count.png",
+    "fig06_angle_eom_no_debris.png",
+    "fig07_position_eom_no_debris.png",
+    "fig08_angle_eom_22x5mm.png",
+    "fig09_position_eom_22x5mm.png",
+    "fig10_angle_pf_22x5mm.png",
+    "fig11_position_pf_22x5mm.png",
+    "fig12_force_pf_22x5mm.png",
+    "fig15_angle_pf_more5mm.png",
+    "fig16_position_pf_more5mm.png",
+    "fig17_force_pf_more5mm.png",
+    "fig18_angle_pf_more10mm.png",
+    "fig19_position_pf_more10mm.png",
+    "fig20_force_pf_more10mm.png",
+    "survival_curves.png",
+    "survival_by_size.png",
+    "summary.png",
+]
+VERDICT = re.compile(r"\*\*(reproduced|not reproduced|reproduced only under [a-z ]+)")
+
+
+def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
+    out = tmp_path / "run"
+    start = time.perf_counter()
+    assert cli.main(["reproduce", "--quick", "--seeds", "2", "--out", str(out)]) == 0
+    assert time.perf_counter() - start < 30
+    assert matplotlib.get_backend().lower() == "agg"
+    for name in FIGURES:
+        path = out / name
+        assert path.is_file(), name
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    report = (out / "report.md").read_text(encoding="utf-8")
+    rows = [line for line in report.splitlines() if line.startswith("| ")]
+    claims = [r for r in rows if VERDICT.search(r.split(" | ")[-1])]
+    # One row per claim: Fig. 5, Figs 6-7, 8-9, 10-11, 10 (x2), 12, 15-17, 18-20, VI-A, VII.
+    assert len(claims) == 11
+    assert "2 seeds per setting" in report
+    for name in FIGURES:
+        assert f"({name})" in report
+    assert str(out / "report.md") in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--seeds", "0"], "must be at least 1"),
+        (["--seeds", "-3"], "must be at least 1"),
+        (["--seeds", "many"], "expected a positive integer"),
+        (["--threads", "0"], "must be at least 1"),
+        (["--bogus"], "unrecognized arguments"),
+    ],
+)
+def test_bad_arguments_are_clear_errors(args, message, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["reproduce", *args])
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_out_that_is_a_file_is_refused(tmp_path, capsys):
+    path = tmp_path / "file"
+    path.write_text("x")
+    assert cli.main(["reproduce", "--quick", "--out", str(path)]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
+
+def test_python_dash_m_runs_the_command():
+    done = subprocess.run(
+        [sys.executable, "-m", "pfpendulum", "reproduce", "--help"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0
+    assert "--quick" in done.stdout and "--seeds" in done.stdout
