@@ -95,7 +95,7 @@ def position(path: Path, title: str, panels: Mapping[str, Sequence[Line]]) -> Pa
 
 def force_estimate(path: Path, title: str, panels: Mapping[str, Sequence[Line]]) -> Path:
     """Figs 12, 17 and 20: the estimated force |f_hat| of eq (9)."""
-    return _series(path, title, "|f̂| (N)", panels)
+    return _series(path, title, "|f̂| (N; applied force r·f̂)", panels)
 
 
 def survival_curves(

@@ -221,9 +221,11 @@ def measurement(claim: Claim, res, interp: str) -> str:
         return f"up of {res.config.seeds}, pf vs eom: " + "; ".join(cells)
     s = _p(res, claim.setting, interp)
     if claim.ref == "Fig. 10" and "worse" in claim.text:
+        a = _p(res, claim.setting, interp, "analytic")
         return (
             f"mean |φ̂ − φ| {s.error_near_zero:.4f} rad where |φ| < {ex.NEAR_ZERO}, "
-            f"{s.error_away_from_zero:.4f} rad elsewhere"
+            f"{s.error_away_from_zero:.4f} rad elsewhere (analytic plant, no debris: "
+            f"{a.error_near_zero:.4f} and {a.error_away_from_zero:.4f} rad)"
         )
     if claim.ref.startswith("Fig. 12"):
         return f"corr(f̂, f1(|φ|)) {s.force_estimate_correlation:.3f}; " + fmt_survival(s)
@@ -286,7 +288,12 @@ def render(res, figures: list[str]) -> str:
         "duration) with a percentile-bootstrap 95 % interval.",
         f"- *Almost correct*: mean |φ̂ − φ| below {ESTIMATE_TOLERANCE} rad over the episode; "
         "φ̂ estimates |φ| (the filter observes |φ|, `angle_input='abs'`).",
-        f"- *f̂ ∝ f*: the correlation of f̂ with f1(|φ|) of eq (5) is at least {PROPORTIONAL}.",
+        f"- *f̂ ∝ f*: the correlation of f̂ with f1(|φ|) of eq (5) is at least {PROPORTIONAL}. "
+        "The sets are rank-aligned (section IV, steps 3 and 6), so f̂ is close to a monotone "
+        "function of φ̂ by construction: a high correlation shows that f̂ follows |φ|, not "
+        "that it estimates a physical force.",
+        "- f̂ in Figs 12, 17 and 20 is the filter's estimate before eq (9)'s gain: the force "
+        "applied is ±r f̂ with r = 5.",
         f"- Figures show seed {c.figure_seed}; the table shows every seed.",
         "",
         "## Interpretations the verdicts depend on",
