@@ -126,7 +126,7 @@ def survival_by_size(
 ) -> Path:
     """Survival rate (Wilson 95 % CI) against the debris side, one line per law."""
     fig, ax = plt.subplots(figsize=(7.0, 4.0))
-    offsets = np.linspace(-0.25, 0.25, max(len(rates), 1))
+    offsets = np.linspace(-0.4, 0.4, max(len(rates), 1))
     for off, (law, cells) in zip(offsets, rates.items(), strict=True):
         x = np.asarray(sizes_mm, dtype=float) + off
         v = np.array([c.value for c in cells])

@@ -318,7 +318,8 @@ def render(res, figures: list[str]) -> str:
         "",
         f"## Beyond the paper: {c.sweep_count} pieces of each size, world plant",
         "",
-        f"Each cell: survivors of {c.seeds} [Wilson 95 %], and the median end time.",
+        f"Each cell: survivors of {c.seeds} [Wilson 95 %]; the median time to failure "
+        "[bootstrap 95 %].",
         "",
         "| law | " + " | ".join(f"{s * 1e3:g} mm" for s in c.sweep_sizes) + " |",
         "|---|" + "---|" * len(c.sweep_sizes),
@@ -327,8 +328,10 @@ def render(res, figures: list[str]) -> str:
         cells = []
         for size in c.sweep_sizes:
             s = res.sweep[(law.name, size)]
-            t = f"> {s.duration:g}" if s.median_censored else f"{s.median_end:.2f}"
-            cells.append(f"{s.survived} [{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}], {t} s")
+            cells.append(
+                f"{s.survived} [{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}]; "
+                + fmt_time(s).replace("median end ", "")
+            )
         lines.append(f"| {law.name} | " + " | ".join(cells) + " |")
     lines += [
         "",
