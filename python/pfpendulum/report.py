@@ -328,9 +328,11 @@ def render(res, figures: list[str]) -> str:
         cells = []
         for size in c.sweep_sizes:
             s = res.sweep[(law.name, size)]
+            reasons = ", ".join(f"{k} {v}" for k, v in s.reasons.items())
             cells.append(
                 f"{s.survived} [{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}]; "
                 + fmt_time(s).replace("median end ", "")
+                + (f" ({reasons})" if reasons else "")
             )
         lines.append(f"| {law.name} | " + " | ".join(cells) + " |")
     lines += [
