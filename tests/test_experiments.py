@@ -20,9 +20,11 @@ def fake_episode(end_time, reason, angle=0.1, estimate=None, duration=20.0, dt=0
         angle=phi,
         angle_estimate=est,
         force_estimate=np.full(t.size, np.nan),
-        cart_position=np.zeros(t.size),
+        cart_position=np.linspace(0.0, 2.0, t.size),
         end_reason=reason,
-        scenario=SimpleNamespace(duration=duration, angle_input="abs", pole_half_length=0.5),
+        scenario=SimpleNamespace(
+            duration=duration, angle_input="abs", pole_half_length=0.5, debris_spread=(-1.0, 1.0)
+        ),
     )
 
 
@@ -89,6 +91,9 @@ def test_estimation_error_is_against_the_absolute_angle():
     assert o.mean_estimation_error == pytest.approx(0.05)
     assert math.isnan(o.error_near_zero) and o.error_away_from_zero == pytest.approx(0.05)
     assert not o.survived and o.end_time == pytest.approx(1.0)
+    # The cart runs from 0 to 2 m over 51 steps: 25 of them lie below 1 m.
+    assert o.fraction_in_debris_field == pytest.approx(25 / 51)
+    assert o.final_distance == pytest.approx(2.0)
     curve = ex.mean_error_curve([e, fake_episode(0.5, "fallen", estimate=0.1)], 60)
     assert curve.shape == (60,)
     assert curve[0] == pytest.approx(0.025) and curve[40] == pytest.approx(0.05)

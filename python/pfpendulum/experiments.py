@@ -44,9 +44,6 @@ from . import Scenario, run_episodes
 Z95 = 1.959963984540054
 """The standard normal's 97.5 % quantile: two-sided 95 % intervals."""
 
-DEBRIS_FIELD_HALF_WIDTH = 1.0
-"""m: Scenario's debris spread is (-1, 1) m; a cart outside is not being disturbed."""
-
 # --- the interpretations (docs/interpretation.md) ---
 
 LITERAL = "literal"
@@ -264,6 +261,9 @@ class Outcome:
     mean_estimation_error: float
     """rad: mean |phi_hat - phi| (|phi| when the filter sees |phi|); nan without a filter."""
     fraction_in_debris_field: float
+    """Fraction of steps with the cart inside the debris spread (the whole field, debris or not)."""
+    final_distance: float
+    """m: |p| at the end: how far the cart drove."""
     error_near_zero: float = math.nan
     """rad: mean |phi_hat - phi| where |phi| < NEAR_ZERO (Fig. 10's remark); nan if none."""
     error_away_from_zero: float = math.nan
@@ -308,6 +308,8 @@ def outcome(episode) -> Outcome:
     """Reduces an Episode (or anything with its arrays and scenario) to an Outcome."""
     err = estimation_error(episode)
     near = np.abs(episode.angle) < NEAR_ZERO
+    p = episode.cart_position
+    lo, hi = episode.scenario.debris_spread
     return Outcome(
         survived=episode.end_reason == "duration",
         end_time=float(episode.time[-1]),
@@ -315,9 +317,8 @@ def outcome(episode) -> Outcome:
         duration=float(episode.scenario.duration),
         rms_angle=float(np.sqrt(np.mean(np.square(episode.angle)))),
         mean_estimation_error=_mean_finite(err),
-        fraction_in_debris_field=float(
-            np.mean(np.abs(episode.cart_position) < DEBRIS_FIELD_HALF_WIDTH)
-        ),
+        fraction_in_debris_field=float(np.mean((p > lo) & (p < hi))),
+        final_distance=float(abs(p[-1])),
         error_near_zero=_mean_finite(err[near]),
         error_away_from_zero=_mean_finite(err[~near]),
         force_estimate_correlation=_correlation(episode.force_estimate, f1(np.abs(episode.angle))),
@@ -384,6 +385,7 @@ class Survival:
     rms_angle: float = math.nan
     mean_estimation_error: float = math.nan
     fraction_in_debris_field: float = math.nan
+    median_final_distance: float = math.nan
     error_near_zero: float = math.nan
     error_away_from_zero: float = math.nan
     force_estimate_correlation: float = math.nan
@@ -430,6 +432,7 @@ def survival(outcomes: Sequence[Outcome], resamples: int = 2000, seed: int = 0) 
         rms_angle=mean_of("rms_angle"),
         mean_estimation_error=mean_of("mean_estimation_error"),
         fraction_in_debris_field=mean_of("fraction_in_debris_field"),
+        median_final_distance=float(np.median([o.final_distance for o in outcomes])),
         error_near_zero=mean_of("error_near_zero"),
         error_away_from_zero=mean_of("error_away_from_zero"),
         force_estimate_correlation=mean_of("force_estimate_correlation"),

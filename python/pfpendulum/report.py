@@ -194,6 +194,10 @@ def fmt_survival(s: ex.Survival, estimates: bool = True) -> str:
     if reasons:
         parts.append(f"({reasons})")
     parts.append(f"RMS φ {s.rms_angle:.3f} rad")
+    parts.append(
+        f"cart in the debris field {s.fraction_in_debris_field:.0%} of the time, "
+        f"ends {s.median_final_distance:.3g} m out (median)"
+    )
     if estimates and math.isfinite(s.mean_estimation_error):
         parts.append(f"mean |φ̂ − φ| {s.mean_estimation_error:.4f} rad")
     return "; ".join(parts)
@@ -337,7 +341,8 @@ def render(res, figures: list[str]) -> str:
         lines.append(f"| {law.name} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "Mean fraction of time the cart spends inside the debris field (|p| < 1 m), "
+        "Mean fraction of time the cart spends inside the debris field (the spread, "
+        "|p| < 1 m), "
         f"{c.sweep_count} x 5 mm: "
         + "; ".join(
             f"{law.name} {res.sweep[(law.name, 0.005)].fraction_in_debris_field:.0%}"
