@@ -12,6 +12,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from . import Scenario, plots
 from . import experiments as ex
 from . import report as rp
@@ -107,7 +109,7 @@ def figures(res: Results, out: Path) -> list[Path]:
         lines = []
         for k in res.config.particle_counts:
             curve = res.particle_curves[(interp, k)]
-            lines.append(plots.Line(range(len(curve)), curve, f"K = {k}"))
+            lines.append(plots.Line(np.arange(curve.size), curve, f"K = {k}"))
         panels[f"{interp}, 22 x 5 mm, {res.config.particle_trials} trials"] = lines
     paths.append(plots.particle_count(out / "fig05_particle_count.png", panels))
 
@@ -118,7 +120,10 @@ def figures(res: Results, out: Path) -> list[Path]:
             interp: res.episodes[(setting.key, interp)] for interp in (ex.LITERAL, setting.variant)
         }
         series = {interp: ex.series(e) for interp, e in views.items()}
-        label = lambda interp: f"{interp} (seed {res.config.figure_seed})"  # noqa: E731
+
+        def label(interp: str) -> str:
+            return f"{interp} (seed {res.config.figure_seed})"
+
         kinds = (
             ["angle", "position"]
             if setting.controller == "eom"
