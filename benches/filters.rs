@@ -193,7 +193,7 @@ fn bootstrap(c: &mut Criterion) {
         DMatrix::identity(2, 2),
     )
     .unwrap();
-    let (_, ys) = model.simulate(steps, &mut rng::from_seed(9));
+    let (_, ys) = model.simulate(steps, &mut rng::from_seed(9)).unwrap();
     for &k in &[1_000usize, 100_000] {
         group.throughput(Throughput::Elements((k * steps) as u64));
         group.sample_size(20);

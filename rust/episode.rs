@@ -77,6 +77,20 @@ named_enum! {
 /// recording of about 800 MB.
 pub const MAX_STEPS: usize = 10_000_000;
 
+/// The most integration substeps a control step may have.
+pub const MAX_SUBSTEPS: usize = 1000;
+
+/// The most rapier solver iterations a world step may have.
+pub const MAX_SOLVER_ITERATIONS: usize = 1000;
+
+/// The most integration steps (control steps x substeps) an episode may take,
+/// so that no accepted scenario runs for hours (about 10 minutes of the world
+/// plant here, a minute of the analytic one).
+pub const MAX_SUBSTEPS_TOTAL: usize = 40_000_000;
+
+/// The largest sensor noise standard deviation, rad.
+pub const MAX_SENSOR_NOISE: f64 = std::f64::consts::PI;
+
 /// Everything an episode depends on. [`Default`] is the paper's setting where it
 /// gives one (section V-A's cart-pole, 500 particles, eqs (7)-(9), 22 pieces of
 /// 5 mm debris) and a documented choice elsewhere (docs/interpretation.md).
@@ -161,13 +175,19 @@ impl Scenario {
     /// chosen), naming the one at fault.
     pub fn validate(&self) -> Result<()> {
         self.params.validate()?;
-        if self.substeps == 0 {
-            return Err(Error::invalid("substeps", "must be at least 1, got 0"));
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return Err(Error::invalid(
+                "substeps",
+                format!("must lie in [1, {MAX_SUBSTEPS}], got {}", self.substeps),
+            ));
         }
-        if self.solver_iterations == 0 {
+        if !(1..=MAX_SOLVER_ITERATIONS).contains(&self.solver_iterations) {
             return Err(Error::invalid(
                 "solver_iterations",
-                "must be at least 1, got 0",
+                format!(
+                    "must lie in [1, {MAX_SOLVER_ITERATIONS}], got {}",
+                    self.solver_iterations
+                ),
             ));
         }
         check_non_negative("cart_friction", self.cart_friction)?;
@@ -176,6 +196,15 @@ impl Scenario {
         check_positive("dt", self.dt)?;
         check_positive("duration", self.duration)?;
         let steps = self.steps();
+        if steps * self.substeps as f64 > MAX_SUBSTEPS_TOTAL as f64 {
+            return Err(Error::invalid(
+                "duration",
+                format!(
+                    "{} control steps of {} substeps exceed the cap of {MAX_SUBSTEPS_TOTAL} integration steps an episode",
+                    steps, self.substeps
+                ),
+            ));
+        }
         if !(1.0..=MAX_STEPS as f64).contains(&steps) {
             return Err(Error::invalid(
                 "duration",
@@ -195,6 +224,15 @@ impl Scenario {
         check_finite("initial_angular_velocity", self.initial_angular_velocity)?;
         check_positive("track_half_length", self.track_half_length)?;
         check_non_negative("sensor_noise", self.sensor_noise)?;
+        if self.sensor_noise > MAX_SENSOR_NOISE {
+            return Err(Error::invalid(
+                "sensor_noise",
+                format!(
+                    "must not exceed {MAX_SENSOR_NOISE} rad (noise wider than a half turn measures nothing), got {}",
+                    self.sensor_noise
+                ),
+            ));
+        }
         self.law.validate()?;
         self.pf.filter.validate().map_err(rename_pf_error)?;
         check_positive("pf_gain", self.pf.gain)?;
@@ -499,8 +537,10 @@ pub fn run_episodes(
         None => Ok(run()),
         Some(0) => Err(Error::invalid("threads", "must be at least 1, got 0")),
         Some(n) => {
+            // More threads than episodes would only idle (results do not depend
+            // on the thread count).
             let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
+                .num_threads(n.min(scenarios.len().max(1)))
                 .build()
                 .map_err(|e| Error::invalid("threads", e.to_string()))?;
             Ok(pool.install(run))

@@ -131,3 +131,31 @@ pub fn check_positive(argument: &str, value: f64) -> Result<f64> {
         ))
     }
 }
+
+/// A vector of `n` copies of `value`, or an error naming `argument` when the
+/// memory cannot be had (rather than aborting the process, which is what an
+/// infallible allocation does).
+pub fn try_vec<T: Clone>(argument: &str, n: usize, value: T) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        Error::invalid(
+            argument,
+            format!(
+                "needs {n} values ({} bytes), more memory than can be allocated",
+                n.saturating_mul(std::mem::size_of::<T>())
+            ),
+        )
+    })?;
+    v.resize(n, value);
+    Ok(v)
+}
+
+/// `a * b`, or an error naming `argument` on overflow.
+pub fn checked_size(argument: &str, a: usize, b: usize) -> Result<usize> {
+    a.checked_mul(b).ok_or_else(|| {
+        Error::invalid(
+            argument,
+            format!("{a} x {b} values overflow the address space"),
+        )
+    })
+}

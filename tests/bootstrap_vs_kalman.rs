@@ -35,7 +35,7 @@ fn model() -> LinearGaussianModel {
 #[test]
 fn means_agree_with_kalman_within_monte_carlo_error() {
     let m = model();
-    let (_, ys) = m.simulate(100, &mut rng::from_seed(21));
+    let (_, ys) = m.simulate(100, &mut rng::from_seed(21)).unwrap();
     let exact = kalman_filter(&m, &ys).unwrap();
     let runs = 8;
     for scheme in [Scheme::Systematic, Scheme::Residual] {
@@ -84,7 +84,7 @@ fn means_agree_with_kalman_within_monte_carlo_error() {
 #[test]
 fn covariances_agree_with_kalman() {
     let m = model();
-    let (_, ys) = m.simulate(100, &mut rng::from_seed(21));
+    let (_, ys) = m.simulate(100, &mut rng::from_seed(21)).unwrap();
     let exact = kalman_filter(&m, &ys).unwrap();
     let filter = BootstrapFilter::new(
         m,
@@ -113,7 +113,7 @@ fn covariances_agree_with_kalman() {
 #[test]
 fn loglik_is_close_to_exact() {
     let m = model();
-    let (_, ys) = m.simulate(100, &mut rng::from_seed(22));
+    let (_, ys) = m.simulate(100, &mut rng::from_seed(22)).unwrap();
     let exact = kalman_filter(&m, &ys).unwrap().loglik;
     let filter = BootstrapFilter::new(
         m,
@@ -148,7 +148,7 @@ fn loglik_is_close_to_exact() {
 #[test]
 fn adaptive_resampling_resamples_only_when_needed() {
     let m = model();
-    let (_, ys) = m.simulate(60, &mut rng::from_seed(23));
+    let (_, ys) = m.simulate(60, &mut rng::from_seed(23)).unwrap();
     let exact = kalman_filter(&m, &ys).unwrap();
     let filter = BootstrapFilter::new(
         m,
@@ -181,7 +181,7 @@ fn adaptive_resampling_resamples_only_when_needed() {
 #[test]
 fn missing_observations_and_bad_input() {
     let m = model();
-    let (_, mut ys) = m.simulate(30, &mut rng::from_seed(24));
+    let (_, mut ys) = m.simulate(30, &mut rng::from_seed(24)).unwrap();
     ys[10] = f64::NAN;
     ys[11] = f64::NAN;
     let exact = kalman_filter(&m, &ys).unwrap();

@@ -132,4 +132,4 @@ fn shared_filter_output_is_value_stable() {
 }
 
 #[cfg(all(target_os = "linux", target_arch = "x86_64", target_env = "gnu"))]
-const PINNED: u64 = 0xdfb0_a3cf_30f1_dbfb;
+const PINNED: u64 = 0xf598_4ee0_3a36_95a9;

@@ -139,3 +139,36 @@ def test_bad_filter_arguments():
         pf.kalman_filter(model(), [[np.inf]])
     with pytest.raises(ValueError, match=r"^ys"):
         pf.BootstrapFilter(model()).run([[0.0], [np.inf]])
+
+
+def test_fortran_ordered_inputs_are_read_in_logical_order():
+    """Regression: a Fortran-ordered matrix (what np.vstack(...).T gives) was
+    copied in memory order, i.e. transposed."""
+    a = np.asfortranarray([[1.0, 2.0], [3.0, 4.0]])
+    m = pf.LinearGaussianModel(F=a, G=np.eye(2), H=a, Q=np.eye(2), R=np.eye(2), m0=[0, 0], P0=P0)
+    assert m.F.tolist() == [[1.0, 2.0], [3.0, 4.0]] and m.H.tolist() == m.F.tolist()
+    m2 = pf.LinearGaussianModel(np.eye(2), np.eye(2), np.eye(2), np.eye(2), np.eye(2), [0, 0], P0)
+    ys = np.vstack([np.arange(5.0), -np.arange(5.0)]).T
+    assert not ys.flags.c_contiguous
+    assert pf.kalman_filter(m2, ys).loglik == pf.kalman_filter(m2, np.ascontiguousarray(ys)).loglik
+
+
+def test_impossible_sizes_are_value_errors_not_aborts():
+    m = pf.LinearGaussianModel([[1.0]], [[1.0]], [[1.0]], [[0.1]], [[0.5]], [0.0], [[1.0]])
+    with pytest.raises(ValueError, match=r"^n_particles"):
+        pf.BootstrapFilter(m, n_particles=2**62).run([[0.1]])
+    with pytest.raises(ValueError, match=r"^steps"):
+        m.simulate(2**62, seed=0)
+
+
+def test_explosive_model_is_an_error_not_nan():
+    m = pf.LinearGaussianModel([[1e308]], [[1.0]], [[1.0]], [[0.1]], [[0.5]], [1.0], [[1.0]])
+    with pytest.raises(ValueError, match=r"^model"):
+        pf.BootstrapFilter(m, n_particles=10).run([[0.1]] * 5)
+
+
+def test_model_arguments_must_be_models():
+    with pytest.raises(TypeError, match=r"^model"):
+        pf.kalman_filter(None, [[0.0]])
+    with pytest.raises(TypeError, match=r"^model"):
+        pf.BootstrapFilter("not a model")

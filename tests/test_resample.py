@@ -129,3 +129,10 @@ def test_bad_seed(seed, exc):
 def test_non_numeric_weights_are_type_errors():
     with pytest.raises(TypeError, match=r"^weights"):
         pf.resample(["a", "b"])
+
+
+def test_ess_is_scale_free_at_any_magnitude():
+    """Regression (review): raw sums overflowed (NaN) or underflowed (0)."""
+    assert pf.effective_sample_size([1e200, 1e200]) == pytest.approx(2.0)
+    assert pf.effective_sample_size([1e-200, 1e-200]) == pytest.approx(2.0)
+    assert pf.effective_sample_size([5e-324, 0.0]) == pytest.approx(1.0)

@@ -139,3 +139,42 @@ def test_bad_arguments_are_value_errors_naming_the_argument(kwargs, name):
 def test_wrong_types_are_type_errors_naming_the_argument(kwargs, name):
     with pytest.raises(TypeError, match="^" + name):
         pf.SharedLikelihoodFilter(**kwargs)
+
+
+def test_extreme_settings_are_refused_so_no_output_can_be_nan():
+    """Regression (review): bounds whose width overflows panicked; σ_y so large
+    or small that 1/σ_y² under- or overflows gave NaN weights; process noise of
+    1e308 overflowed the particles. Magnitudes are capped at 1e100."""
+    for kwargs, name in [
+        ({"ranges": [(-1e308, 1e308), (0, 1)]}, r"ranges\[0\]"),
+        ({"observation_std": 1e200}, "observation_std"),
+        ({"observation_std": 1e-160}, "observation_std"),
+        ({"process_std": [0.01, 1e308]}, r"process_std\[1\]"),
+        ({"n_particles": 10**12}, "n_particles"),
+    ]:
+        with pytest.raises(ValueError, match="^" + name):
+            pf.SharedLikelihoodFilter(**kwargs)
+    f = pf.SharedLikelihoodFilter(observation_std=1e50)
+    assert np.all(np.isfinite(f.step(1e308)))
+
+
+def test_ranges_accept_lists_and_arrays():
+    a = pf.SharedLikelihoodFilter(ranges=[[0, 1], [0, 2]], process_std=[0.1, 0.1], seed=1)
+    b = pf.SharedLikelihoodFilter(ranges=np.array([[0, 1], [0, 2]]), process_std=[0.1, 0.1], seed=1)
+    assert np.array_equal(a.particles, b.particles)
+    with pytest.raises(ValueError, match=r"^ranges"):
+        pf.SharedLikelihoodFilter(ranges=[])
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: pf.SharedLikelihoodFilter(resampling=5), "resampling"),
+        (lambda: pf.SharedLikelihoodFilter(observation_std="x"), "observation_std"),
+        (lambda: pf.SharedLikelihoodFilter().step("x"), "y"),
+        (lambda: pf.resample([0.5, 0.5], 5), "scheme"),
+    ],
+)
+def test_scalar_type_errors_name_the_argument(call, name):
+    with pytest.raises(TypeError, match="^" + name):
+        call()

@@ -12,7 +12,7 @@ Scheme: TypeAlias = Literal["multinomial", "residual", "stratified", "systematic
 
 def resample(
     weights: ArrayLike,
-    scheme: Scheme = "systematic",
+    scheme: Scheme | None = None,
     *,
     uniforms: ArrayLike | None = None,
     seed: int | None = None,
@@ -23,10 +23,10 @@ class SharedLikelihoodFilter:
     def __init__(
         self,
         n_particles: int | None = None,
-        ranges: Sequence[tuple[float, float]] | None = None,
+        ranges: Sequence[tuple[float, float]] | ArrayLike | None = None,
         process_std: ArrayLike | None = None,
         observation_std: float | None = None,
-        resampling: Scheme = "systematic",
+        resampling: Scheme | None = None,
         seed: int | None = None,
     ) -> None: ...
     def step(self, y: float) -> NDArray[np.float64]: ...
@@ -94,8 +94,8 @@ class BootstrapFilter:
         self,
         model: LinearGaussianModel,
         n_particles: int | None = None,
-        resampling: Scheme = "systematic",
-        ess_threshold: float = 1.0,
+        resampling: Scheme | None = None,
+        ess_threshold: float | None = None,
         seed: int | None = None,
     ) -> None: ...
     def run(self, ys: ArrayLike) -> FilterResult: ...

@@ -19,7 +19,7 @@ use rand::Rng;
 use super::resample::{resample, Scheme};
 use super::weights::{effective_sample_size, normalise};
 use crate::model::{check_observations, FilterOutput, StateSpaceModel};
-use crate::{Error, Result};
+use crate::{error, Error, Result};
 
 /// Settings of a [`BootstrapFilter`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,23 +100,26 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
         let n = self.model.state_dim();
         let k = self.config.n_particles;
         let steps = check_observations("ys", ys, d)?;
-        let mut x = vec![0.0; k * n];
-        let mut x_prev = vec![0.0; k * n];
-        let mut log_w = vec![0.0; k];
-        let mut w = vec![1.0 / k as f64; k];
-        let mut loglik_t = vec![0.0; k];
-        let mut ancestors = vec![0usize; k];
+        let kn = error::checked_size("n_particles", k, n)?;
+        let mut x = error::try_vec("n_particles", kn, 0.0)?;
+        let mut x_prev = error::try_vec("n_particles", kn, 0.0)?;
+        let mut log_w = error::try_vec("n_particles", k, 0.0)?;
+        let mut w = error::try_vec("n_particles", k, 1.0 / k as f64)?;
+        let mut loglik_t = error::try_vec("n_particles", k, 0.0)?;
+        let mut ancestors = error::try_vec("n_particles", k, 0usize)?;
+        let cov_len = error::checked_size("ys", steps, n * n)?;
         let mut out = BootstrapOutput {
             moments: FilterOutput {
                 steps,
                 state_dim: n,
                 mean: Vec::with_capacity(steps * n),
-                cov: Vec::with_capacity(steps * n * n),
+                cov: error::try_vec("ys", cov_len, 0.0)?,
                 loglik: 0.0,
             },
             ess: Vec::with_capacity(steps),
             resampled: Vec::with_capacity(steps),
         };
+        out.moments.cov.clear();
         let ln_k = (k as f64).ln();
         for t in 0..steps {
             let mut did_resample = false;
@@ -137,6 +140,17 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
                     // log_w already holds log W_{t-1}, normalised.
                 }
                 self.model.predict(t, &x_prev, rng, &mut x);
+            }
+            if let Some(bad) = x.iter().position(|v| !v.is_finite()) {
+                // An explosive model (|F| ~ 1e308) overflows its particles; say so
+                // rather than return NaN moments.
+                return Err(Error::invalid(
+                    "model",
+                    format!(
+                        "particle {} became non-finite at step {t}: the model's states overflow",
+                        bad / n
+                    ),
+                ));
             }
             let y = &ys[t * d..(t + 1) * d];
             if !y.iter().any(|v| v.is_nan()) {

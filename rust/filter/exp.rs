@@ -72,18 +72,24 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     }
 }
 
-/// `weights[k] = exp(-(y - x_k)^2 · inv_var / 2 - max_lw)` for every particle
+/// `weights[k] = exp(-((y - x_k) · inv_sigma)^2 / 2 - max_lw)` for every particle
 /// `x_k` of `observed`.
-pub fn gaussian_weights(weights: &mut [f64], observed: &[f64], y: f64, inv_var: f64, max_lw: f64) {
+pub fn gaussian_weights(
+    weights: &mut [f64],
+    observed: &[f64],
+    y: f64,
+    inv_sigma: f64,
+    max_lw: f64,
+) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { gaussian_weights_avx2(weights, observed, y, inv_var, max_lw) };
+            unsafe { gaussian_weights_avx2(weights, observed, y, inv_sigma, max_lw) };
             return;
         }
     }
-    gaussian_weights_portable(weights, observed, y, inv_var, max_lw);
+    gaussian_weights_portable(weights, observed, y, inv_sigma, max_lw);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -92,10 +98,10 @@ unsafe fn gaussian_weights_avx2(
     weights: &mut [f64],
     observed: &[f64],
     y: f64,
-    inv_var: f64,
+    inv_sigma: f64,
     max_lw: f64,
 ) {
-    gaussian_weights_portable(weights, observed, y, inv_var, max_lw);
+    gaussian_weights_portable(weights, observed, y, inv_sigma, max_lw);
 }
 
 #[inline(always)]
@@ -103,12 +109,12 @@ fn gaussian_weights_portable(
     weights: &mut [f64],
     observed: &[f64],
     y: f64,
-    inv_var: f64,
+    inv_sigma: f64,
     max_lw: f64,
 ) {
     for (w, &x) in weights.iter_mut().zip(observed) {
-        let d = y - x;
-        *w = exp_nonpositive(-0.5 * d * d * inv_var - max_lw);
+        let z = (y - x) * inv_sigma;
+        *w = exp_nonpositive(-0.5 * z * z - max_lw);
     }
 }
 
@@ -156,8 +162,8 @@ mod tests {
     fn dispatched_and_portable_loops_agree_bit_for_bit() {
         let xs: Vec<f64> = (0..1001).map(|i| i as f64 * 1e-3).collect();
         let (mut a, mut b) = (vec![0.0; 1001], vec![0.0; 1001]);
-        gaussian_weights(&mut a, &xs, 0.3, 1.0 / 0.0004, 0.0);
-        gaussian_weights_portable(&mut b, &xs, 0.3, 1.0 / 0.0004, 0.0);
+        gaussian_weights(&mut a, &xs, 0.3, 1.0 / 0.02, 0.0);
+        gaussian_weights_portable(&mut b, &xs, 0.3, 1.0 / 0.02, 0.0);
         assert_eq!(a, b);
     }
 }

@@ -57,6 +57,13 @@ use crate::{error, Error, Result};
 /// largest of 10^6 normal draws exceeds 5 σ about once in three steps.
 const FUSED_BOUND_SIGMAS: f64 = 6.0;
 
+/// The largest magnitude accepted for range bounds and standard deviations
+/// (and the inverse of the smallest observation standard deviation). Inside
+/// it, particle values stay finite for any practical number of steps (a random
+/// walk of step 1e100 needs 1e400 steps to overflow) and `(y - x) / σ_y` is
+/// never `inf · 0`, so no output can be NaN.
+pub const MAX_MAGNITUDE: f64 = 1e100;
+
 /// Settings of a [`SharedLikelihoodFilter`]. [`Default`] gives the paper's setting.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SharedConfig {
@@ -113,6 +120,12 @@ impl SharedConfig {
                     format!("bounds must be finite, got ({low}, {high})"),
                 ));
             }
+            if low.abs() > MAX_MAGNITUDE || high.abs() > MAX_MAGNITUDE {
+                return Err(Error::invalid(
+                    name,
+                    format!("bounds must lie within ±{MAX_MAGNITUDE:e}, got ({low:e}, {high:e})"),
+                ));
+            }
             if low > high {
                 return Err(Error::invalid(
                     name,
@@ -131,12 +144,26 @@ impl SharedConfig {
             ));
         }
         for (i, &s) in self.process_std.iter().enumerate() {
-            error::check_non_negative(&format!("process_std[{i}]"), s)?;
+            let name = format!("process_std[{i}]");
+            error::check_non_negative(&name, s)?;
+            if s > MAX_MAGNITUDE {
+                return Err(Error::invalid(
+                    name,
+                    format!("must not exceed {MAX_MAGNITUDE:e}, got {s:e}"),
+                ));
+            }
         }
-        error::check_positive("observation_std", self.observation_std)?;
-        self.n_particles
-            .checked_mul(self.ranges.len() * std::mem::size_of::<f64>())
-            .ok_or_else(|| Error::invalid("n_particles", "is too large"))?;
+        let sigma = error::check_positive("observation_std", self.observation_std)?;
+        if !(1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&sigma) {
+            return Err(Error::invalid(
+                "observation_std",
+                format!(
+                    "must lie in [{:e}, {MAX_MAGNITUDE:e}], got {sigma:e}",
+                    1.0 / MAX_MAGNITUDE
+                ),
+            ));
+        }
+        error::checked_size("n_particles", self.n_particles, self.ranges.len() * 16)?;
         Ok(())
     }
 
@@ -174,29 +201,33 @@ impl SharedLikelihoodFilter {
         config.validate()?;
         let k = config.n_particles;
         let mut rng = rng::from_seed(seed);
-        let sets: Vec<Vec<f64>> = config
-            .ranges
-            .iter()
-            .map(|&(low, high)| {
-                if low == high {
-                    vec![low; k]
-                } else {
-                    // Validated: low < high, both finite.
-                    let u = Uniform::new_inclusive(low, high).expect("validated range");
-                    (0..k).map(|_| u.sample(&mut rng)).collect()
-                }
-            })
-            .collect();
+        let mut sets = Vec::with_capacity(config.n_sets());
+        for &(low, high) in &config.ranges {
+            let mut set = error::try_vec("n_particles", k, low)?;
+            if low < high {
+                // Validated: low < high, both finite and within MAX_MAGNITUDE, so
+                // the width is finite and the distribution exists.
+                let u = Uniform::new_inclusive(low, high).map_err(|e| {
+                    Error::invalid("ranges", format!("cannot sample [{low}, {high}]: {e}"))
+                })?;
+                set.iter_mut().for_each(|v| *v = u.sample(&mut rng));
+            }
+            sets.push(set);
+        }
         let estimate = sets.iter().map(|s| mean(s)).collect();
+        let mut sort_scratch = SortScratch::default();
+        sort_scratch
+            .reserve(k)
+            .map_err(|e| e.renamed("n_particles"))?;
         Ok(Self {
             sets,
-            weights: vec![1.0; k],
+            weights: error::try_vec("n_particles", k, 1.0)?,
             weight_total: k as f64,
             last_positive: k - 1,
-            ancestors: vec![0; k],
+            ancestors: error::try_vec("n_particles", k, 0)?,
             pending: false,
-            scratch: vec![0.0; k],
-            sort_scratch: SortScratch::default(),
+            scratch: error::try_vec("n_particles", k, 0.0)?,
+            sort_scratch,
             estimate,
             loglik: 0.0,
             steps: 0,
@@ -369,10 +400,13 @@ impl SharedLikelihoodFilter {
     /// with every hidden set, and the weighted means.
     fn weigh(&mut self, y: f64) {
         let observed = &self.sets[0];
-        let inv_var = 1.0 / (self.config.observation_std * self.config.observation_std);
+        // σ_y lies in [1e-100, 1e100], so 1/σ_y is finite and non-zero, and
+        // z = (y - x)/σ_y is finite or ±inf, never NaN.
+        let inv_sigma = 1.0 / self.config.observation_std;
         // Set 0 is sorted: the nearest particle to y has the largest log-weight.
         let nearest = nearest_sorted(observed, y);
-        let max_lw = -0.5 * (y - nearest) * (y - nearest) * inv_var;
+        let z = (y - nearest) * inv_sigma;
+        let max_lw = -0.5 * z * z;
         if max_lw == f64::NEG_INFINITY {
             // Even the nearest particle's log-likelihood overflows (|y - x| beyond
             // about 1e154 σ): every log-weight is -inf. As `weights::normalise`
@@ -388,7 +422,7 @@ impl SharedLikelihoodFilter {
             return;
         }
         // Step 5: w_k = exp(lw_k - max), in a loop of its own that vectorises.
-        gaussian_weights(&mut self.weights, observed, y, inv_var, max_lw);
+        gaussian_weights(&mut self.weights, observed, y, inv_sigma, max_lw);
         // Their sum in index order (the resampling walk relies on that order),
         // and step 6: every set's weighted sum, the k-th particle of each set
         // carrying w_k; one pass for the usual two sets.

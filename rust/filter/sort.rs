@@ -99,6 +99,24 @@ fn plan(n: usize, lo: f64, hi: f64, buckets: usize) -> Presort {
 }
 
 impl SortScratch {
+    /// Reserves the buffers for sorting `n` values, so that the sorts of a
+    /// filter's steps never allocate; an error if the memory cannot be had.
+    pub fn reserve(&mut self, n: usize) -> crate::Result<()> {
+        let fail =
+            || crate::Error::invalid("n", format!("cannot reserve sort buffers for {n} values"));
+        let buckets = if n > LEVEL2 {
+            n.div_ceil(COARSE)
+        } else {
+            2 * n
+        };
+        self.counts
+            .try_reserve_exact(buckets + 1)
+            .map_err(|_| fail())?;
+        self.buffer.try_reserve_exact(n).map_err(|_| fail())?;
+        self.ids.try_reserve_exact(n).map_err(|_| fail())?;
+        Ok(())
+    }
+
     /// Plans the sort of `n` values expected to lie in `[lo, hi]`, and resets
     /// the counters. Then [`record`](Self::record) every value, and
     /// [`finish`](Self::finish).

@@ -106,14 +106,21 @@ pub fn normalise(log_weights: &[f64], weights: &mut [f64]) -> Normalisation {
 /// need not be normalised. It lies in `[1, K]` for weights with positive sum, and
 /// is 0 when every weight is 0.
 pub fn effective_sample_size(weights: &[f64]) -> f64 {
-    let (s, s2) = weights
+    // Scaled by the largest weight first: (sum w)^2 and sum w^2 of raw weights
+    // overflow from w ~ 1e154 and underflow below 1e-162. The ESS is
+    // scale-free, so this changes nothing else.
+    let max = weights
         .iter()
-        .fold((0.0, 0.0), |(s, s2), &w| (s + w, s2 + w * w));
-    if s2 > 0.0 {
-        s * s / s2
-    } else {
-        0.0
+        .fold(0.0f64, |m, &w| if w > m { w } else { m });
+    if max <= 0.0 || !max.is_finite() {
+        return 0.0;
     }
+    // Divide rather than multiply by 1/max, which overflows for subnormal max.
+    let (s, s2) = weights.iter().fold((0.0, 0.0), |(s, s2), &w| {
+        let v = w / max;
+        (s + v, s2 + v * v)
+    });
+    s * s / s2
 }
 
 /// Checks user-supplied weights: non-empty, finite, non-negative, positive sum.
@@ -219,6 +226,11 @@ mod tests {
         assert_eq!(effective_sample_size(&[0.0, 0.0]), 0.0);
         let e = effective_sample_size(&[0.5, 0.25, 0.25]);
         assert!((e - 1.0 / (0.25 + 0.0625 + 0.0625)).abs() < 1e-12);
+        // Scale-free, at any magnitude (raw sums overflow or underflow here).
+        assert!((effective_sample_size(&[1e200, 1e200]) - 2.0).abs() < 1e-12);
+        assert!((effective_sample_size(&[1e-200, 1e-200]) - 2.0).abs() < 1e-12);
+        assert_eq!(effective_sample_size(&[5e-324, 0.0]), 1.0);
+        assert!((effective_sample_size(&[1e300, 1.0]) - 1.0).abs() < 1e-12);
     }
 
     #[test]

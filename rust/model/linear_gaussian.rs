@@ -195,10 +195,19 @@ impl LinearGaussianModel {
 
     /// Simulates a trajectory of `steps` states and observations. Returns
     /// `(xs, ys)`, row-major `(steps, n)` and `(steps, d)`.
-    pub fn simulate<R: Rng + ?Sized>(&self, steps: usize, rng: &mut R) -> (Vec<f64>, Vec<f64>) {
+    ///
+    /// # Errors
+    /// If the arrays cannot be allocated (`steps` absurdly large).
+    pub fn simulate<R: Rng + ?Sized>(
+        &self,
+        steps: usize,
+        rng: &mut R,
+    ) -> Result<(Vec<f64>, Vec<f64>)> {
         let (n, d) = (self.state_dim(), self.observation_dim());
-        let mut xs = vec![0.0; steps * n];
-        let mut ys = vec![0.0; steps * d];
+        let mut xs =
+            crate::error::try_vec("steps", crate::error::checked_size("steps", steps, n)?, 0.0)?;
+        let mut ys =
+            crate::error::try_vec("steps", crate::error::checked_size("steps", steps, d)?, 0.0)?;
         let mut x = vec![0.0; n];
         for t in 0..steps {
             if t == 0 {
@@ -220,7 +229,7 @@ impl LinearGaussianModel {
                     .sum::<f64>();
             }
         }
-        (xs, ys)
+        Ok((xs, ys))
     }
 }
 

@@ -146,8 +146,20 @@ impl CartPole {
         let mut plant = CartPole::new(params, integrator, 1, state0)?;
         let mut out = Vec::with_capacity(4 * (forces.len() + 1));
         out.extend_from_slice(&state0);
-        for &f in forces {
+        for (t, &f) in forces.iter().enumerate() {
             plant.step(f, dt);
+            if plant.state.iter().any(|v| !v.is_finite()) {
+                // Too large a dt or force for the integrator, or extreme
+                // parameters: say so instead of returning NaN rows.
+                return Err(Error::invalid(
+                    "dt",
+                    format!(
+                        "the state became non-finite at step {}: {:?} (dt, forces or the parameters are too large for the integrator)",
+                        t + 1,
+                        plant.state
+                    ),
+                ));
+            }
             out.extend_from_slice(&plant.state);
         }
         Ok(out)

@@ -28,12 +28,16 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
 }
 
 /// The values in logical (row-major) order: one copy of the buffer when it is
-/// contiguous, an element-wise walk otherwise.
+/// C-contiguous, an element-wise walk otherwise. (`as_slice` also succeeds for
+/// Fortran-ordered arrays, whose memory order is column-major: only the C
+/// order may be copied as it lies.)
 fn values(array: &FloatsDyn<'_>) -> Vec<f64> {
-    match array.as_slice() {
-        Ok(slice) => slice.to_vec(),
-        Err(_) => array.as_array().iter().copied().collect(),
+    if array.is_c_contiguous() {
+        if let Ok(slice) = array.as_slice() {
+            return slice.to_vec();
+        }
     }
+    array.as_array().iter().copied().collect()
 }
 
 fn expect_ndim(argument: &str, array: &FloatsDyn<'_>, ndim: usize, what: &str) -> PyResult<()> {
@@ -132,4 +136,50 @@ pub fn count(argument: &str, value: &Bound<'_, PyAny>, min: usize) -> PyResult<u
         )));
     }
     Ok(v as usize)
+}
+
+/// A string argument (a scheme's or an integrator's name), with a TypeError
+/// that names the argument.
+pub fn text(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<String> {
+    value.extract::<String>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{argument}: must be a str, got {}",
+            value
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        ))
+    })
+}
+
+/// A float argument (bools refused), with a TypeError that names the argument.
+pub fn real(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if value.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "{argument}: must be a float, got bool"
+        )));
+    }
+    value.extract::<f64>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{argument}: must be a float, got {}",
+            value
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        ))
+    })
+}
+
+/// `(low, high)` pairs from any `(n, 2)` float array-like (a list of tuples or
+/// lists, or an array).
+pub fn pairs(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<(f64, f64)>> {
+    let (rows, r, c) = rows2(argument, value)?;
+    if c != 2 {
+        return Err(PyValueError::new_err(format!(
+            "{argument}: expected (low, high) pairs, shape (n, 2), got ({r}, {c})"
+        )));
+    }
+    Ok(rows.chunks_exact(2).map(|p| (p[0], p[1])).collect())
 }

@@ -31,15 +31,18 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// a position is the first j whose cumulative weight exceeds it. Returns an int64
 /// array of K non-decreasing indices.
 #[pyfunction]
-#[pyo3(signature = (weights, scheme = "systematic", *, uniforms = None, seed = None))]
+#[pyo3(signature = (weights, scheme = None, *, uniforms = None, seed = None))]
 fn resample<'py>(
     py: Python<'py>,
     weights: &Bound<'py, PyAny>,
-    scheme: &str,
+    scheme: Option<&Bound<'py, PyAny>>,
     uniforms: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
-    let scheme = Scheme::parse_named("scheme", scheme).py()?;
+    let scheme = match scheme {
+        Some(s) => Scheme::parse_named("scheme", &convert::text("scheme", s)?).py()?,
+        None => Scheme::Systematic,
+    };
     let mut w = convert::vec1("weights", weights)?;
     let total = weights::check_weights("weights", &w).py()?;
     w.iter_mut().for_each(|v| *v /= total);
@@ -100,18 +103,19 @@ impl SharedLikelihoodFilter {
         ranges = None,
         process_std = None,
         observation_std = None,
-        resampling = "systematic",
+        resampling = None,
         seed = None,
     ))]
     fn new(
         n_particles: Option<&Bound<'_, PyAny>>,
-        ranges: Option<Vec<(f64, f64)>>,
+        ranges: Option<&Bound<'_, PyAny>>,
         process_std: Option<&Bound<'_, PyAny>>,
-        observation_std: Option<f64>,
-        resampling: &str,
+        observation_std: Option<&Bound<'_, PyAny>>,
+        resampling: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let defaults = SharedConfig::default();
+        let ranges = ranges.map(|r| convert::pairs("ranges", r)).transpose()?;
         let config = SharedConfig {
             n_particles: match n_particles {
                 Some(n) => convert::count("n_particles", n, 1)?,
@@ -120,7 +124,8 @@ impl SharedLikelihoodFilter {
             process_std: match (&process_std, &ranges) {
                 (Some(p), _) => convert::vec1("process_std", p)?,
                 // Other ranges than the default need their own noise levels.
-                (None, Some(r)) if r.len() != defaults.ranges.len() => {
+                // Fewer than two ranges is the ranges' fault: the core says so.
+                (None, Some(r)) if r.len() >= 2 && r.len() != defaults.ranges.len() => {
                     return Err(PyValueError::new_err(format!(
                         "process_std: must be given for {} ranges (the default has {})",
                         r.len(),
@@ -130,8 +135,16 @@ impl SharedLikelihoodFilter {
                 (None, _) => defaults.process_std.clone(),
             },
             ranges: ranges.unwrap_or(defaults.ranges),
-            observation_std: observation_std.unwrap_or(defaults.observation_std),
-            scheme: Scheme::parse_named("resampling", resampling).py()?,
+            observation_std: match observation_std {
+                Some(v) => convert::real("observation_std", v)?,
+                None => defaults.observation_std,
+            },
+            scheme: match resampling {
+                Some(r) => {
+                    Scheme::parse_named("resampling", &convert::text("resampling", r)?).py()?
+                }
+                None => defaults.scheme,
+            },
         };
         let seed = match seed {
             Some(s) => convert::seed("seed", s)?,
@@ -143,7 +156,12 @@ impl SharedLikelihoodFilter {
 
     /// One step of section IV (steps 2-7) for observation ``y`` of set 0 (NaN:
     /// missing). Returns the estimate of every set, shape (n_sets,).
-    fn step<'py>(&mut self, py: Python<'py>, y: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        y: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let y = convert::real("y", y)?;
         Ok(self.inner.step(y).py()?.to_vec().into_pyarray(py))
     }
 
@@ -234,27 +252,39 @@ pub struct BootstrapFilter {
 #[pymethods]
 impl BootstrapFilter {
     #[new]
-    #[pyo3(signature = (model, n_particles = None, resampling = "systematic", ess_threshold = 1.0, seed = None))]
+    #[pyo3(signature = (model, n_particles = None, resampling = None, ess_threshold = None, seed = None))]
     fn new(
-        model: PyRef<'_, LinearGaussianModel>,
+        model: &Bound<'_, PyAny>,
         n_particles: Option<&Bound<'_, PyAny>>,
-        resampling: &str,
-        ess_threshold: f64,
+        resampling: Option<&Bound<'_, PyAny>>,
+        ess_threshold: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let model = model.cast::<LinearGaussianModel>().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err("model: must be a LinearGaussianModel")
+        })?;
+        let defaults = BootstrapConfig::default();
         let config = BootstrapConfig {
             n_particles: match n_particles {
                 Some(n) => convert::count("n_particles", n, 1)?,
-                None => BootstrapConfig::default().n_particles,
+                None => defaults.n_particles,
             },
-            scheme: Scheme::parse_named("resampling", resampling).py()?,
-            ess_threshold,
+            scheme: match resampling {
+                Some(r) => {
+                    Scheme::parse_named("resampling", &convert::text("resampling", r)?).py()?
+                }
+                None => defaults.scheme,
+            },
+            ess_threshold: match ess_threshold {
+                Some(v) => convert::real("ess_threshold", v)?,
+                None => defaults.ess_threshold,
+            },
         };
         let seed = match seed {
             Some(s) => convert::seed("seed", s)?,
             None => 0,
         };
-        let inner = filter::BootstrapFilter::new(model.inner.clone(), config).py()?;
+        let inner = filter::BootstrapFilter::new(model.get().inner.clone(), config).py()?;
         Ok(Self { inner, seed })
     }
 

@@ -116,7 +116,7 @@ impl LinearGaussianModel {
             None => 0,
         };
         let mut r = rng::from_seed(seed);
-        let (xs, ys) = self.inner.simulate(steps, &mut r);
+        let (xs, ys) = self.inner.simulate(steps, &mut r).py()?;
         Ok((
             xs.into_pyarray(py)
                 .reshape([steps, self.inner.state_dim()])?,
@@ -181,9 +181,13 @@ impl FilterResult {
 #[pyfunction]
 fn kalman_filter(
     py: Python<'_>,
-    model: PyRef<'_, LinearGaussianModel>,
+    model: &Bound<'_, PyAny>,
     ys: &Bound<'_, PyAny>,
 ) -> PyResult<FilterResult> {
+    let model = model.cast::<LinearGaussianModel>().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err("model: must be a LinearGaussianModel")
+    })?;
+    let model = model.get();
     let ys = convert::observations(ys, model.inner.observation_dim())?;
     let out = model::kalman_filter(&model.inner, &ys).py()?;
     FilterResult::new(py, out, None)

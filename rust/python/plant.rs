@@ -18,6 +18,11 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// A state array-like of shape (4,): ``[p, ṗ, φ, φ̇]``.
 pub fn state4(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<State> {
     let v = convert::vec1(argument, value)?;
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{argument}[{i}]: must be finite, got {x}"
+        )));
+    }
     <State>::try_from(v.as_slice()).map_err(|_| {
         PyValueError::new_err(format!(
             "{argument}: shape mismatch: expected (4,) = [p, p_dot, phi, phi_dot], got ({},)",
@@ -92,14 +97,25 @@ impl CartPole {
         force: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let state = state4("state", state)?;
-        Ok(analytic::derivatives(&self.params, &state, force)
-            .to_vec()
-            .into_pyarray(py))
+        crate::error::check_finite("force", force).py()?;
+        let d = analytic::derivatives(&self.params, &state, force);
+        if d.iter().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "state: the derivatives overflow for this state, force and parameters: {d:?}"
+            )));
+        }
+        Ok(d.to_vec().into_pyarray(py))
     }
 
     /// The total mechanical energy of ``state``, J (conserved without force or damping).
     fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
-        Ok(self.params.energy(&state4("state", state)?))
+        let e = self.params.energy(&state4("state", state)?);
+        if !e.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "state: the energy overflows for this state and these parameters: {e}"
+            )));
+        }
+        Ok(e)
     }
 
     /// l, m.
