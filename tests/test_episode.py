@@ -151,3 +151,12 @@ def test_frames_for_drawing():
     assert repr(pf.run_episode(pf.Scenario(duration=0.1, controller="lqr"))).endswith(
         "fall_time=None)"
     )
+
+
+def test_episode_arrays_are_read_only():
+    """Regression (review): the arrays were the stored result itself, so writing
+    into one changed the episode."""
+    ep = pf.run_episode(pf.Scenario(plant="analytic", duration=0.1))
+    with pytest.raises(ValueError):
+        ep.angle[:] = 0.0
+    assert not ep.time.flags.writeable

@@ -136,3 +136,15 @@ def test_ess_is_scale_free_at_any_magnitude():
     assert pf.effective_sample_size([1e200, 1e200]) == pytest.approx(2.0)
     assert pf.effective_sample_size([1e-200, 1e-200]) == pytest.approx(2.0)
     assert pf.effective_sample_size([5e-324, 0.0]) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "weights",
+    [np.array([1 + 1j, 2.0]), ["0.5", "0.5"], [True, False], np.ma.array([1.0, 2.0], mask=[0, 1])],
+    ids=["complex", "strings", "bools", "masked"],
+)
+def test_weights_that_numpy_would_coerce_are_type_errors(weights):
+    """Regression (review): numpy's float conversion dropped imaginary parts,
+    parsed strings, took booleans as 0/1 and ignored masks, silently."""
+    with pytest.raises(TypeError, match=r"^weights"):
+        pf.resample(weights)

@@ -178,3 +178,32 @@ def test_ranges_accept_lists_and_arrays():
 def test_scalar_type_errors_name_the_argument(call, name):
     with pytest.raises(TypeError, match="^" + name):
         call()
+
+
+def test_ctrl_c_interrupts_a_long_run(tmp_path):
+    """Regression (review): a long run ignored SIGINT. It now stops between
+    chunks of steps and leaves the filter after its last whole step."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, numpy as np, pfpendulum as pf\n"
+        "f = pf.SharedLikelihoodFilter(n_particles=200_000)\n"
+        "print('ready', flush=True)\n"
+        "try:\n"
+        "    f.run(np.full(10**6, 0.2))\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', f.steps, flush=True)\n"
+        "    sys.exit(0)\n"
+        "sys.exit(3)\n"
+    )
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and out.startswith("interrupted")
+    assert 0 < int(out.split()[1]) < 10**6

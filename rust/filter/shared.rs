@@ -303,15 +303,7 @@ impl SharedLikelihoodFilter {
     /// # Errors
     /// If any observation is infinite; nothing runs then.
     pub fn run(&mut self, ys: &[f64]) -> Result<Vec<f64>> {
-        if let Some(t) = ys.iter().position(|v| v.is_infinite()) {
-            return Err(Error::invalid(
-                "ys",
-                format!(
-                    "observation must be finite or NaN (missing), got {} at index {t}",
-                    ys[t]
-                ),
-            ));
-        }
+        check_observations(ys)?;
         let mut out = Vec::with_capacity(ys.len() * self.n_sets());
         for &y in ys {
             self.step_unchecked(y);
@@ -455,6 +447,20 @@ impl SharedLikelihoodFilter {
         let k = self.n_particles() as f64;
         let log_norm = -0.5 * (2.0 * std::f64::consts::PI).ln() - self.config.observation_std.ln();
         self.loglik += max_lw + total.ln() - k.ln() + log_norm;
+    }
+}
+
+/// Checks a run's observations: each finite, or NaN for a missing one.
+pub fn check_observations(ys: &[f64]) -> Result<()> {
+    match ys.iter().position(|v| v.is_infinite()) {
+        None => Ok(()),
+        Some(t) => Err(Error::invalid(
+            "ys",
+            format!(
+                "observation must be finite or NaN (missing), got {} at index {t}",
+                ys[t]
+            ),
+        )),
     }
 }
 

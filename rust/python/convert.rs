@@ -3,7 +3,9 @@
 //! that name the argument (pyo3's own would be an `OverflowError`).
 
 use nalgebra::{DMatrix, DVector};
-use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
+use numpy::{
+    AllowTypeChange, PyArrayDescrMethods, PyArrayLikeDyn, PyUntypedArray, PyUntypedArrayMethods,
+};
 
 /// Any float array-like, converted by numpy.
 type FloatsDyn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
@@ -14,6 +16,33 @@ use pyo3::types::PyBool;
 /// Converts any float array-like (numpy array, list, ...) with numpy's
 /// `asarray(dtype=float64)`, naming `argument` in the error.
 fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<'py>> {
+    // numpy's asarray(dtype=float64) would quietly drop imaginary parts, parse
+    // strings, turn booleans into 0 and 1, and ignore a masked array's mask:
+    // each of those is refused, by name, instead.
+    let kind = match value.cast::<PyUntypedArray>() {
+        Ok(array) => array.dtype().kind(),
+        Err(_) => {
+            let np = value.py().import("numpy")?;
+            let array = np.getattr("asarray")?.call1((value,)).map_err(|e| {
+                PyTypeError::new_err(format!(
+                    "{argument}: expected an array of floats: {}",
+                    e.value(value.py())
+                ))
+            })?;
+            array.cast::<PyUntypedArray>()?.dtype().kind()
+        }
+    };
+    if !matches!(kind, b'f' | b'i' | b'u') {
+        return Err(PyTypeError::new_err(format!(
+            "{argument}: expected real numbers, got an array of dtype kind {:?} (bool, complex, string or object)",
+            kind as char
+        )));
+    }
+    if value.hasattr("mask")? && value.hasattr("filled")? {
+        return Err(PyTypeError::new_err(format!(
+            "{argument}: masked arrays are not accepted; fill or compress them first"
+        )));
+    }
     value.extract::<FloatsDyn<'py>>().map_err(|e| {
         PyTypeError::new_err(format!(
             "{argument}: expected an array of floats, got {}: {}",
@@ -182,4 +211,16 @@ pub fn pairs(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<(f64, f64
         )));
     }
     Ok(rows.chunks_exact(2).map(|p| (p[0], p[1])).collect())
+}
+
+/// Marks an array read-only and returns it unbound: for arrays a result object
+/// keeps and hands out on every access (`Episode.angle`, `FilterResult.mean`),
+/// so that writing into one cannot change the stored result.
+pub fn read_only<T, D>(
+    array: Bound<'_, numpy::PyArray<T, D>>,
+) -> PyResult<Py<numpy::PyArray<T, D>>> {
+    let kwargs = pyo3::types::PyDict::new(array.py());
+    kwargs.set_item("write", false)?;
+    array.as_any().call_method("setflags", (), Some(&kwargs))?;
+    Ok(array.unbind())
 }

@@ -401,28 +401,30 @@ impl Episode {
                 .flat_map(|b| [b.x, b.y, b.angle, b.half_width, b.half_height])
                 .collect();
             (
-                Some(e.pose_time.into_pyarray(py).unbind()),
-                Some(flat.into_pyarray(py).reshape([frames, bodies, 5])?.unbind()),
+                Some(convert::read_only(e.pose_time.into_pyarray(py))?),
+                Some(convert::read_only(
+                    flat.into_pyarray(py).reshape([frames, bodies, 5])?,
+                )?),
             )
         };
-        let arr = |v: Vec<f64>| v.into_pyarray(py).unbind();
+        let arr = |v: Vec<f64>| convert::read_only(v.into_pyarray(py));
         Ok(Self {
-            time: arr(e.time),
-            cart_position: arr(e.cart_position),
-            cart_velocity: arr(e.cart_velocity),
-            angle: arr(e.angle),
-            angular_velocity: arr(e.angular_velocity),
-            observed_angle: arr(e.observed_angle),
-            force: arr(e.force),
-            angle_estimate: arr(e.angle_estimate),
-            force_estimate: arr(e.force_estimate),
-            debris_contacts: e
-                .debris_contacts
-                .into_iter()
-                .map(i64::from)
-                .collect::<Vec<_>>()
-                .into_pyarray(py)
-                .unbind(),
+            time: arr(e.time)?,
+            cart_position: arr(e.cart_position)?,
+            cart_velocity: arr(e.cart_velocity)?,
+            angle: arr(e.angle)?,
+            angular_velocity: arr(e.angular_velocity)?,
+            observed_angle: arr(e.observed_angle)?,
+            force: arr(e.force)?,
+            angle_estimate: arr(e.angle_estimate)?,
+            force_estimate: arr(e.force_estimate)?,
+            debris_contacts: convert::read_only(
+                e.debris_contacts
+                    .into_iter()
+                    .map(i64::from)
+                    .collect::<Vec<_>>()
+                    .into_pyarray(py),
+            )?,
             fallen,
             fall_time,
             end_reason,
@@ -491,7 +493,14 @@ fn run_episodes<'py>(
         list.push(s.get().clone());
     }
     let cores: Vec<episode::Scenario> = list.iter().map(|s| s.inner.clone()).collect();
-    let results = py.detach(|| episode::run_episodes(&cores, threads)).py()?;
+    // Batches of a few episodes a worker, with a check for Ctrl-C between them
+    // (an episode itself runs to its end).
+    let workers = threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let mut results = Vec::with_capacity(cores.len());
+    for batch in cores.chunks(4 * workers) {
+        results.extend(py.detach(|| episode::run_episodes(batch, threads)).py()?);
+        py.check_signals()?;
+    }
     let mut out = Vec::with_capacity(results.len());
     for (i, (r, s)) in results.into_iter().zip(list).enumerate() {
         let e = r.map_err(|e| PyValueError::new_err(format!("scenarios[{i}]: {e}")))?;

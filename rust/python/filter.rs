@@ -165,17 +165,29 @@ impl SharedLikelihoodFilter {
         Ok(self.inner.step(y).py()?.to_vec().into_pyarray(py))
     }
 
-    /// ``step`` over every observation of the 1-D ``ys``, in one Rust loop with
-    /// the GIL released. Returns the estimates, shape (T, n_sets). The filter
-    /// continues from its current state, exactly as repeated ``step`` calls would.
+    /// ``step`` over every observation of the 1-D ``ys``, in Rust with the GIL
+    /// released. Returns the estimates, shape (T, n_sets). The filter continues
+    /// from its current state, exactly as repeated ``step`` calls would. Ctrl-C
+    /// stops it between chunks of steps (about 20 ms of work), leaving the
+    /// filter after its last whole step.
     fn run<'py>(
         &mut self,
         py: Python<'py>,
         ys: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let ys = convert::vec1("ys", ys)?;
-        let inner = &mut self.inner;
-        let out = py.detach(|| inner.run(&ys)).py()?;
+        // Refuse bad input before any step runs, then run in chunks of about
+        // 2^20 particle-steps (some 20 ms) with the GIL released, checking for
+        // Ctrl-C between chunks: an interrupt leaves the filter after its last
+        // whole step.
+        filter::shared::check_observations(&ys).py()?;
+        let chunk = ((1usize << 20) / self.inner.n_particles()).max(1);
+        let mut out = Vec::with_capacity(ys.len() * self.inner.n_sets());
+        for part in ys.chunks(chunk) {
+            let inner = &mut self.inner;
+            out.extend(py.detach(|| inner.run(part)).py()?);
+            py.check_signals()?;
+        }
         let n = self.inner.n_sets();
         out.into_pyarray(py).reshape([ys.len(), n])
     }

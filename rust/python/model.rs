@@ -156,10 +156,12 @@ impl FilterResult {
     pub fn new(py: Python<'_>, out: FilterOutput, ess: Option<Vec<f64>>) -> PyResult<Self> {
         let (t, n) = (out.steps, out.state_dim);
         Ok(Self {
-            mean: out.mean.into_pyarray(py).reshape([t, n])?.unbind(),
-            cov: out.cov.into_pyarray(py).reshape([t, n, n])?.unbind(),
+            mean: convert::read_only(out.mean.into_pyarray(py).reshape([t, n])?)?,
+            cov: convert::read_only(out.cov.into_pyarray(py).reshape([t, n, n])?)?,
             loglik: out.loglik,
-            ess: ess.map(|e| e.into_pyarray(py).unbind()),
+            ess: ess
+                .map(|e| convert::read_only(e.into_pyarray(py)))
+                .transpose()?,
         })
     }
 }
