@@ -186,6 +186,14 @@ def fmt_time(s: ex.Survival) -> str:
     return f"median end {s.median_end:.2f} s [{lo:.2f}, {hi_text}]"
 
 
+def _rad(value: float) -> str:
+    """An error in rad; a mean over no samples (the pole never came near 0)
+    reads as such rather than as NaN."""
+    if value != value:
+        return "not measured (no such samples)"
+    return f"{value:.4f} rad"
+
+
 def fmt_survival(s: ex.Survival, estimates: bool = True) -> str:
     """One cell: survivors, Wilson CI, time to failure, RMS angle, estimation error."""
     lo, hi = s.rate_ci
@@ -227,9 +235,9 @@ def measurement(claim: Claim, res, interp: str) -> str:
     if claim.ref == "Fig. 10" and "worse" in claim.text:
         a = _p(res, claim.setting, interp, "analytic")
         return (
-            f"mean |φ̂ − φ| {s.error_near_zero:.4f} rad where |φ| < {ex.NEAR_ZERO}, "
-            f"{s.error_away_from_zero:.4f} rad elsewhere (analytic plant, no debris: "
-            f"{a.error_near_zero:.4f} and {a.error_away_from_zero:.4f} rad)"
+            f"mean |φ̂ − φ| {_rad(s.error_near_zero)} where |φ| < {ex.NEAR_ZERO}, "
+            f"{_rad(s.error_away_from_zero)} elsewhere (analytic plant, no debris: "
+            f"{_rad(a.error_near_zero)} and {_rad(a.error_away_from_zero)})"
         )
     if claim.ref.startswith("Fig. 12"):
         return f"corr(f̂, f1(|φ|)) {s.force_estimate_correlation:.3f}; " + fmt_survival(s)
