@@ -160,3 +160,9 @@ def test_episode_arrays_are_read_only():
     with pytest.raises(ValueError):
         ep.angle[:] = 0.0
     assert not ep.time.flags.writeable
+
+
+def test_scenarios_hash_by_value():
+    a, b, c = pf.Scenario(seed=1), pf.Scenario(seed=1), pf.Scenario(seed=2)
+    assert a == b and hash(a) == hash(b)
+    assert len({a, b, c}) == 2

@@ -125,9 +125,13 @@ pub fn dlqr(ad: &Matrix4<f64>, bd: &Vector4<f64>, config: &LqrConfig) -> Result<
             return Ok((pb.transpose() * ad) / s);
         }
     }
+    // Q, R and the plant's discretisation (dt) decide together; name them all.
     Err(Error::invalid(
         "lqr_q",
-        "the Riccati iteration did not converge for these weights",
+        format!(
+            "the Riccati iteration did not converge for lqr_q = {:?}, lqr_r = {:e} and this plant and dt",
+            config.q, config.r
+        ),
     ))
 }
 

@@ -328,6 +328,15 @@ impl Scenario {
         }
         Ok(format!("Scenario({})", parts.join(", ")))
     }
+
+    /// Scenarios are immutable and compare by value, so they hash by value
+    /// too (their repr lists every field), and can key dicts and sets.
+    fn __hash__(&self, py: Python<'_>) -> PyResult<isize> {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.__repr__(py)?.hash(&mut h);
+        Ok(h.finish() as isize)
+    }
 }
 
 /// A recorded episode: row k is control step k at ``time[k] = k·dt``. Arrays
