@@ -46,11 +46,7 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
     value.extract::<FloatsDyn<'py>>().map_err(|e| {
         PyTypeError::new_err(format!(
             "{argument}: expected an array of floats, got {}: {}",
-            value
-                .get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default(),
+            type_name(value),
             e.value(value.py())
         ))
     })
@@ -121,6 +117,15 @@ pub fn observations(ys: &Bound<'_, PyAny>, dim: usize) -> PyResult<Vec<f64>> {
     }
 }
 
+/// The name of `value`'s type, for error messages.
+pub fn type_name(value: &Bound<'_, PyAny>) -> String {
+    value
+        .get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_default()
+}
+
 /// A seed: a Python int in `[0, 2**64)`.
 pub fn seed(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<u64> {
     if value.is_instance_of::<PyBool>() {
@@ -137,7 +142,7 @@ pub fn seed(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<u64> {
         }
         Err(_) => Err(PyTypeError::new_err(format!(
             "{argument}: must be an int, got {}",
-            value.get_type().name()?
+            type_name(value)
         ))),
     }
 }
@@ -152,11 +157,7 @@ pub fn count(argument: &str, value: &Bound<'_, PyAny>, min: usize) -> PyResult<u
     let v = value.extract::<i128>().map_err(|_| {
         PyTypeError::new_err(format!(
             "{argument}: must be an int, got {}",
-            value
-                .get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default()
+            type_name(value)
         ))
     })?;
     if v < min as i128 || v > usize::MAX as i128 {
@@ -173,11 +174,7 @@ pub fn text(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<String> {
     value.extract::<String>().map_err(|_| {
         PyTypeError::new_err(format!(
             "{argument}: must be a str, got {}",
-            value
-                .get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default()
+            type_name(value)
         ))
     })
 }
@@ -192,11 +189,7 @@ pub fn real(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     value.extract::<f64>().map_err(|_| {
         PyTypeError::new_err(format!(
             "{argument}: must be a float, got {}",
-            value
-                .get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default()
+            type_name(value)
         ))
     })
 }

@@ -8,10 +8,11 @@
 use numpy::{IntoPyArray, PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use pyo3::IntoPyObjectExt;
 
-use super::convert;
+// Scenario fields read floats and names as every binding does.
+use super::convert::{self, real as float, text as name};
 use super::error::IntoPy;
 use crate::control::{AngleInput, ForceSign, PositionSignal};
 use crate::episode::{self, ControllerKind, EndReason, PlantKind};
@@ -76,23 +77,6 @@ const FIELDS: &[&str] = &[
     "pose_every",
 ];
 
-fn float(name: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
-    if v.is_instance_of::<PyBool>() {
-        return Err(PyTypeError::new_err(format!(
-            "{name}: must be a float, got bool"
-        )));
-    }
-    v.extract::<f64>().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "{name}: must be a float, got {}",
-            v.get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default()
-        ))
-    })
-}
-
 fn floats<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
     let values = convert::vec1(name, v)?;
     <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
@@ -101,11 +85,6 @@ fn floats<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]
             values.len()
         ))
     })
-}
-
-fn name(field: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
-    v.extract::<String>()
-        .map_err(|_| PyTypeError::new_err(format!("{field}: must be a str")))
 }
 
 fn set_field(s: &mut episode::Scenario, field: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -493,10 +472,7 @@ fn run_episodes<'py>(
         let s = item.cast::<Scenario>().map_err(|_| {
             PyTypeError::new_err(format!(
                 "scenarios[{i}]: must be a Scenario, got {}",
-                item.get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
+                convert::type_name(&item)
             ))
         })?;
         list.push(s.get().clone());

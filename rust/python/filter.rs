@@ -10,6 +10,11 @@ use super::model::{FilterResult, LinearGaussianModel};
 use crate::filter::{self, weights, BootstrapConfig, Scheme, SharedConfig};
 use crate::rng;
 
+/// A resampling scheme named by a str argument.
+fn scheme_arg(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Scheme> {
+    Scheme::parse_named(argument, &convert::text(argument, value)?).py()
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(resample, m)?)?;
     m.add_function(wrap_pyfunction!(effective_sample_size, m)?)?;
@@ -40,7 +45,7 @@ fn resample<'py>(
     seed: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let scheme = match scheme {
-        Some(s) => Scheme::parse_named("scheme", &convert::text("scheme", s)?).py()?,
+        Some(s) => scheme_arg("scheme", s)?,
         None => Scheme::Systematic,
     };
     let mut w = convert::vec1("weights", weights)?;
@@ -140,9 +145,7 @@ impl SharedLikelihoodFilter {
                 None => defaults.observation_std,
             },
             scheme: match resampling {
-                Some(r) => {
-                    Scheme::parse_named("resampling", &convert::text("resampling", r)?).py()?
-                }
+                Some(r) => scheme_arg("resampling", r)?,
                 None => defaults.scheme,
             },
         };
@@ -282,9 +285,7 @@ impl BootstrapFilter {
                 None => defaults.n_particles,
             },
             scheme: match resampling {
-                Some(r) => {
-                    Scheme::parse_named("resampling", &convert::text("resampling", r)?).py()?
-                }
+                Some(r) => scheme_arg("resampling", r)?,
                 None => defaults.scheme,
             },
             ess_threshold: match ess_threshold {
