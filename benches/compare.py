@@ -9,8 +9,11 @@
    (N. Chopin), on the same 2-D linear-Gaussian model, resampling every step.
 3. ``resample`` against ``particles.resampling`` and ``filterpy.monte_carlo``.
 
-Each figure is the median of several repeats (the machine is shared and noisy),
-single-threaded. Peers that are not installed are skipped (``pip install
+Each figure is the median of several repeats, single-threaded. The machine is
+shared and noisy, and its load drifts within seconds, so the two sides of a
+comparison run *interleaved* (ours, peer, ours, peer, ...), and the speed-up is
+the median of the ratios of adjacent pairs: both sides of a pair saw about the
+same load. Peers that are not installed are skipped (``pip install
 '.[bench]'`` installs them).
 """
 
@@ -27,15 +30,34 @@ import numpy as np
 import pfpendulum as pf
 
 
-def median_time(fn, repeats: int) -> float:
-    """Median wall time of ``fn()`` over ``repeats`` runs, after one warm-up."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+def per_call(fn, number: int) -> float:
+    """Wall time of one call of ``fn``, timed over ``number`` calls in a row."""
+    t0 = time.perf_counter()
+    for _ in range(number):
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return (time.perf_counter() - t0) / number
+
+
+def calls_for(fn, min_time: float = 0.02) -> int:
+    """How many calls in a row take at least ``min_time`` seconds (as timeit's
+    autorange does), so that a sample is not dominated by a cold cache."""
+    number = 1
+    while per_call(fn, number) * number < min_time:
+        number *= 2
+    return number
+
+
+def paired_times(ours, peer, repeats: int) -> tuple[float, float, float]:
+    """Times ``ours`` and ``peer`` interleaved: ``repeats`` pairs of samples, each
+    sample a batch of calls lasting at least 20 ms. Returns the median time per
+    call of each, and the median of the per-pair ratios peer/ours (the speed-up)."""
+    n_ours, n_peer = calls_for(ours), calls_for(peer)
+    t_ours, t_peer = [], []
+    for _ in range(repeats):
+        t_ours.append(per_call(ours, n_ours))
+        t_peer.append(per_call(peer, n_peer))
+    ratio = statistics.median(p / o for o, p in zip(t_ours, t_peer, strict=True))
+    return statistics.median(t_ours), statistics.median(t_peer), ratio
 
 
 # --- 1. the likelihood-sharing filter -------------------------------------------------
@@ -78,9 +100,10 @@ def bench_shared(sizes, repeats):
         ys = 0.25 + 0.2 * np.sin(np.arange(steps) * 0.05)
         ours = pf.SharedLikelihoodFilter(n_particles=k, seed=1, **cfg)
         peer = NumpyShared(k, seed=1, **cfg)
-        t_ours = median_time(lambda f=ours, ys=ys: f.run(ys), repeats) / steps
-        t_peer = median_time(lambda f=peer, ys=ys: f.run(ys), repeats) / steps
-        rows.append(("shared step", k, "numpy", t_ours, t_peer))
+        t_ours, t_peer, ratio = paired_times(
+            lambda f=ours, ys=ys: f.run(ys), lambda f=peer, ys=ys: f.run(ys), repeats
+        )
+        rows.append(("shared step", k, "numpy", t_ours / steps, t_peer / steps, ratio))
     return rows
 
 
@@ -127,9 +150,8 @@ def bench_bootstrap(sizes, repeats, steps=100):
             alg.run()
             return alg.logLt
 
-        t_ours = median_time(lambda f=ours: f.run(ys), repeats) / steps
-        t_peer = median_time(peer, repeats) / steps
-        rows.append(("bootstrap step", k, "particles", t_ours, t_peer))
+        t_ours, t_peer, ratio = paired_times(lambda f=ours: f.run(ys), peer, repeats)
+        rows.append(("bootstrap step", k, "particles", t_ours / steps, t_peer / steps, ratio))
     return rows
 
 
@@ -166,10 +188,13 @@ def bench_resample(sizes, repeats):
         w = rng.random(k)
         w /= w.sum()
         for scheme in ("systematic", "stratified", "multinomial", "residual"):
-            t_ours = median_time(lambda w=w, s=scheme: pf.resample(w, s, seed=1), repeats)
             for name, fns in peers.items():
-                t_peer = median_time(lambda w=w, fn=fns[scheme]: fn(w), repeats)
-                rows.append((f"resample {scheme}", k, name, t_ours, t_peer))
+                t_ours, t_peer, ratio = paired_times(
+                    lambda w=w, s=scheme: pf.resample(w, s, seed=1),
+                    lambda w=w, fn=fns[scheme]: fn(w),
+                    repeats,
+                )
+                rows.append((f"resample {scheme}", k, name, t_ours, t_peer, ratio))
     return rows
 
 
@@ -199,10 +224,8 @@ def main():
     print()
     print("| what | K | peer | pfpendulum | peer time | speed-up |")
     print("|---|---:|---|---:|---:|---:|")
-    for what, k, peer, t_ours, t_peer in rows:
-        print(
-            f"| {what} | {k:,} | {peer} | {fmt(t_ours)} | {fmt(t_peer)} | {t_peer / t_ours:.1f}× |"
-        )
+    for what, k, peer, t_ours, t_peer, ratio in rows:
+        print(f"| {what} | {k:,} | {peer} | {fmt(t_ours)} | {fmt(t_peer)} | {ratio:.1f}× |")
 
 
 if __name__ == "__main__":
