@@ -64,6 +64,7 @@ fn floor(c: &mut Criterion) {
             let mut a: Vec<f64> = (0..k).map(|i| i as f64 / k as f64).collect();
             let mut z = vec![0.0; k];
             let mut buffer = SortScratch::default();
+            let mut spare = Vec::new();
             b.iter(|| {
                 for (x, y) in a.iter_mut().zip(z.iter_mut()) {
                     let e1: f64 = StandardNormal.sample(&mut r);
@@ -71,7 +72,7 @@ fn floor(c: &mut Criterion) {
                     *x += 0.01 * e1;
                     *y = e2;
                 }
-                sort_ascending(&mut a, &mut buffer);
+                sort_ascending(&mut a, &mut buffer, &mut spare);
                 black_box((a[0], z[k - 1]))
             });
         });
@@ -118,9 +119,10 @@ fn sort_only(c: &mut Criterion) {
                 &k,
                 |b, _| {
                     let mut buffer = SortScratch::default();
+                    let mut spare = Vec::new();
                     b.iter_batched_ref(
                         || base.clone(),
-                        |v| sort_ascending(v, &mut buffer),
+                        |v| sort_ascending(v, &mut buffer, &mut spare),
                         BatchSize::LargeInput,
                     );
                 },

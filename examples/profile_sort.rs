@@ -28,12 +28,13 @@ fn main() {
         })
         .collect();
     let mut scratch = SortScratch::default();
+    let mut spare = Vec::new();
     let mut times = vec![];
     let mut v = base.clone();
     for _ in 0..reps {
         v.copy_from_slice(&base);
         let t0 = std::time::Instant::now();
-        sort_ascending(&mut v, &mut scratch);
+        sort_ascending(&mut v, &mut scratch, &mut spare);
         times.push(t0.elapsed().as_secs_f64());
     }
     assert!(v.windows(2).all(|p| p[0] <= p[1]));

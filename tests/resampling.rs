@@ -73,7 +73,7 @@ fn given_uniforms_follow_the_rule() {
             .collect();
         let rule = |s: f64| cdf.iter().position(|&c| c > s).unwrap_or(k - 1);
         let u: f64 = r.random();
-        let mut out = vec![0; k];
+        let mut out = vec![0usize; k];
         resample_from_uniforms(Scheme::Systematic, &w, &[u], &mut out).unwrap();
         for (i, &a) in out.iter().enumerate() {
             assert_eq!(
@@ -124,7 +124,7 @@ fn indices_stay_in_range_when_weights_do_not_sum_to_one() {
 #[test]
 fn bad_uniforms_are_errors() {
     let w = [0.5, 0.5];
-    let mut out = [0; 2];
+    let mut out = [0usize; 2];
     for (scheme, u) in [
         (Scheme::Systematic, vec![1.0]),
         (Scheme::Systematic, vec![-0.1]),
@@ -143,7 +143,7 @@ fn bad_uniforms_are_errors() {
 fn seeded_resampling_is_reproducible() {
     let w: Vec<f64> = (1..=100).map(|i| i as f64).collect();
     for scheme in SCHEMES {
-        let (mut a, mut b) = (vec![0; 100], vec![0; 100]);
+        let (mut a, mut b) = (vec![0usize; 100], vec![0usize; 100]);
         resample(scheme, &w, &mut rng::from_seed(3), &mut a);
         resample(scheme, &w, &mut rng::from_seed(3), &mut b);
         assert_eq!(a, b, "{scheme}");
@@ -188,7 +188,7 @@ fn large_k_follows_the_rule() {
             // The rule on the weights as given: first j with C_j > s · total.
             let rule = |s: f64| cdf.partition_point(|&c| c <= s * total).min(last);
             for u in [0.0, 0.37, 1.0 - f64::EPSILON] {
-                let mut out = vec![0; k];
+                let mut out = vec![0usize; k];
                 resample_from_uniforms(Scheme::Systematic, &w, &[u], &mut out).unwrap();
                 for (i, &a) in out.iter().enumerate() {
                     assert_eq!(
@@ -199,7 +199,7 @@ fn large_k_follows_the_rule() {
                 }
             }
             let us: Vec<f64> = (0..k).map(|_| r.random()).collect();
-            let mut out = vec![0; k];
+            let mut out = vec![0usize; k];
             resample_from_uniforms(Scheme::Stratified, &w, &us, &mut out).unwrap();
             for (i, &a) in out.iter().enumerate() {
                 assert_eq!(

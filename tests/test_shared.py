@@ -151,6 +151,7 @@ def test_extreme_settings_are_refused_so_no_output_can_be_nan():
         ({"observation_std": 1e-160}, "observation_std"),
         ({"process_std": [0.01, 1e308]}, r"process_std\[1\]"),
         ({"n_particles": 10**12}, "n_particles"),
+        ({"n_particles": 2**32}, "n_particles: must be at most 4294967295"),
     ]:
         with pytest.raises(ValueError, match="^" + name):
             pf.SharedLikelihoodFilter(**kwargs)

@@ -34,6 +34,28 @@ use rand_distr::{Distribution, Exp1};
 
 use crate::{Error, Result};
 
+/// An ancestor index type: `usize`, or `u32` where a large filter keeps its
+/// ancestors in half the memory. The caller guarantees that every index fits.
+pub trait Ancestor: Copy {
+    /// Index `j` as this type.
+    fn from_index(j: usize) -> Self;
+}
+
+impl Ancestor for usize {
+    #[inline(always)]
+    fn from_index(j: usize) -> Self {
+        j
+    }
+}
+
+impl Ancestor for u32 {
+    #[inline(always)]
+    fn from_index(j: usize) -> Self {
+        debug_assert!(j <= u32::MAX as usize);
+        j as u32
+    }
+}
+
 /// A resampling scheme. Parse one from its name with [`str::parse`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Scheme {
@@ -114,7 +136,7 @@ fn total_and_last_positive(weights: &[f64]) -> (f64, usize) {
 /// `i`, in order; it must be non-decreasing in `i` and lie in `[0, 1)`. Writes
 /// `out.len()` indices.
 #[inline(always)]
-fn inverse_cdf(weights: &[f64], position: impl FnMut(usize) -> f64, out: &mut [usize]) {
+fn inverse_cdf<A: Ancestor>(weights: &[f64], position: impl FnMut(usize) -> f64, out: &mut [A]) {
     let (total, last_positive) = total_and_last_positive(weights);
     inverse_cdf_with(weights, total, last_positive, position, out);
 }
@@ -122,12 +144,12 @@ fn inverse_cdf(weights: &[f64], position: impl FnMut(usize) -> f64, out: &mut [u
 /// [`inverse_cdf`] for a caller that already knows the sum of the weights, as
 /// summed in index order, and the index of the last positive weight.
 #[inline(always)]
-fn inverse_cdf_with(
+fn inverse_cdf_with<A: Ancestor>(
     weights: &[f64],
     total: f64,
     last_positive: usize,
     mut position: impl FnMut(usize) -> f64,
-    out: &mut [usize],
+    out: &mut [A],
 ) {
     let mut j = 0;
     let mut cumulative = weights[0];
@@ -138,28 +160,28 @@ fn inverse_cdf_with(
             j += 1;
             cumulative += weights[j];
         }
-        *a = j;
+        *a = A::from_index(j);
     }
 }
 
 /// Systematic resampling with a given `u` in `[0, 1)`: positions `(u + i)/K`.
-pub fn systematic_from_uniform(weights: &[f64], u: f64, out: &mut [usize]) {
+pub fn systematic_from_uniform<A: Ancestor>(weights: &[f64], u: f64, out: &mut [A]) {
     let k = out.len() as f64;
     inverse_cdf(weights, |i| (u + i as f64) / k, out);
 }
 
 /// Stratified resampling with given `uniforms[i]` in `[0, 1)`: positions `(u_i + i)/K`.
 /// `uniforms` and `out` have the same length.
-pub fn stratified_from_uniforms(weights: &[f64], uniforms: &[f64], out: &mut [usize]) {
+pub fn stratified_from_uniforms<A: Ancestor>(weights: &[f64], uniforms: &[f64], out: &mut [A]) {
     let k = out.len() as f64;
     inverse_cdf(weights, |i| (uniforms[i] + i as f64) / k, out);
 }
 
 /// Multinomial selection at the given **sorted** positions in `[0, 1)`.
-pub fn multinomial_from_sorted_uniforms(
+pub fn multinomial_from_sorted_uniforms<A: Ancestor>(
     weights: &[f64],
     sorted_uniforms: &[f64],
-    out: &mut [usize],
+    out: &mut [A],
 ) {
     inverse_cdf(weights, |i| sorted_uniforms[i], out);
 }
@@ -183,9 +205,9 @@ fn sorted_uniforms<R: Rng + ?Sized>(rng: &mut R, out: &mut [f64]) {
 
 /// Residual resampling. `residual_positions(r, buf)` fills `buf` (length `r`) with
 /// sorted positions in `[0, 1)` for the `r` multinomial draws of the remainder.
-fn residual(
+fn residual<A: Ancestor>(
     weights: &[f64],
-    out: &mut [usize],
+    out: &mut [A],
     residual_positions: impl FnOnce(usize, &mut [f64]),
 ) {
     let k = out.len();
@@ -227,7 +249,7 @@ fn residual(
         } else {
             let mut positions = vec![0.0; remainder];
             residual_positions(remainder, &mut positions);
-            let mut extra = vec![0usize; remainder];
+            let mut extra: Vec<usize> = vec![0; remainder];
             multinomial_from_sorted_uniforms(&residuals, &positions, &mut extra);
             for j in extra {
                 counts[j] += 1;
@@ -236,7 +258,7 @@ fn residual(
     }
     let mut i = 0;
     for (j, &c) in counts.iter().enumerate() {
-        out[i..i + c].fill(j);
+        out[i..i + c].fill(A::from_index(j));
         i += c;
     }
 }
@@ -246,7 +268,12 @@ fn residual(
 ///
 /// The caller guarantees non-empty, finite, non-negative `weights` with a positive
 /// sum (see [`crate::filter::weights::check_weights`]); they need not be normalised.
-pub fn resample<R: Rng + ?Sized>(scheme: Scheme, weights: &[f64], rng: &mut R, out: &mut [usize]) {
+pub fn resample<A: Ancestor, R: Rng + ?Sized>(
+    scheme: Scheme,
+    weights: &[f64],
+    rng: &mut R,
+    out: &mut [A],
+) {
     if out.is_empty() {
         return;
     }
@@ -272,13 +299,13 @@ pub fn resample<R: Rng + ?Sized>(scheme: Scheme, weights: &[f64], rng: &mut R, o
 /// accumulated in index order (`w_0 + w_1 + ...`, so that it equals the walk's
 /// own running sum bit for bit), and `last_positive`, the index of the last
 /// positive weight. Saves one pass over the weights; the result is identical.
-pub fn resample_with_total<R: Rng + ?Sized>(
+pub fn resample_with_total<A: Ancestor, R: Rng + ?Sized>(
     scheme: Scheme,
     weights: &[f64],
     total: f64,
     last_positive: usize,
     rng: &mut R,
-    out: &mut [usize],
+    out: &mut [A],
 ) {
     let k = out.len() as f64;
     match scheme {
@@ -308,11 +335,11 @@ pub fn resample_with_total<R: Rng + ?Sized>(
 ///   positions of the remainder's draws.
 ///
 /// The caller guarantees valid weights, as for [`resample`].
-pub fn resample_from_uniforms(
+pub fn resample_from_uniforms<A: Ancestor>(
     scheme: Scheme,
     weights: &[f64],
     uniforms: &[f64],
-    out: &mut [usize],
+    out: &mut [A],
 ) -> Result<()> {
     let k = out.len();
     let expected = if scheme == Scheme::Systematic { 1 } else { k };
@@ -382,7 +409,7 @@ mod tests {
         let w = [0.1, 0.0, 0.4, 0.2, 0.3];
         let cdf = [0.1, 0.1, 0.5, 0.7, 1.0];
         let u = 0.37;
-        let mut out = [0; 5];
+        let mut out = [0usize; 5];
         systematic_from_uniform(&w, u, &mut out);
         for (i, &a) in out.iter().enumerate() {
             let s = (u + i as f64) / 5.0;
@@ -397,7 +424,7 @@ mod tests {
         for s in ALL {
             let mut r = rng::from_seed(3);
             for _ in 0..200 {
-                let mut out = [0; 5];
+                let mut out = [0usize; 5];
                 resample(s, &w, &mut r, &mut out);
                 assert!(out.iter().all(|&a| a == 1 || a == 3), "{s}: {out:?}");
             }
@@ -409,7 +436,7 @@ mod tests {
         for s in ALL {
             for total in [1.0 - 1e-6, 1.0 + 1e-6] {
                 let w: Vec<f64> = (0..7).map(|_| total / 7.0).collect();
-                let mut out = [0; 7];
+                let mut out = [0usize; 7];
                 resample_from_uniforms(
                     s,
                     &w,

@@ -103,6 +103,16 @@ impl SharedConfig {
         if self.n_particles == 0 {
             return Err(Error::invalid("n_particles", "must be at least 1, got 0"));
         }
+        if self.n_particles > u32::MAX as usize {
+            return Err(Error::invalid(
+                "n_particles",
+                format!(
+                    "must be at most {} (ancestor indices are 32-bit), got {}",
+                    u32::MAX,
+                    self.n_particles
+                ),
+            ));
+        }
         if self.ranges.len() < 2 {
             return Err(Error::shape(
                 "ranges",
@@ -180,14 +190,17 @@ pub struct SharedLikelihoodFilter {
     /// `sets[s][k]`: particle k of set s. Sorted ascending after every step.
     sets: Vec<Vec<f64>>,
     /// Unnormalised weights of the current particles; they sum to `weight_total`.
+    /// Dead from the start of a step until step 5 recomputes them, so in between
+    /// this buffer receives the predicted values and is each sort's second buffer.
     weights: Vec<f64>,
     weight_total: f64,
     /// Index of the last positive weight.
     last_positive: usize,
     /// Step 7's ancestors, applied at the next prediction when `pending` is set.
-    ancestors: Vec<usize>,
+    /// 32-bit (K <= u32::MAX is checked): at K = 10^6 that keeps 4 MB out of
+    /// the step's working set.
+    ancestors: Vec<u32>,
     pending: bool,
-    scratch: Vec<f64>,
     sort_scratch: SortScratch,
     estimate: Vec<f64>,
     loglik: f64,
@@ -226,7 +239,6 @@ impl SharedLikelihoodFilter {
             last_positive: k - 1,
             ancestors: error::try_vec("n_particles", k, 0)?,
             pending: false,
-            scratch: error::try_vec("n_particles", k, 0.0)?,
             sort_scratch,
             estimate,
             loglik: 0.0,
@@ -339,11 +351,18 @@ impl SharedLikelihoodFilter {
 
     /// Steps 2 and 3: the random walk, fused with the gather of the previous
     /// step's step 7, then the sort. (Bucketing inside the sampling loop, on
-    /// bounds known in advance, was measured slower: it keeps the sampler's loop
-    /// from being scheduled well. See `benches/README.md`.)
+    /// bounds known in advance, was measured slower for small sets: it keeps the
+    /// sampler's loop from being scheduled well. See `benches/README.md`.)
+    ///
+    /// Memory: the weights are dead until step 5 recomputes them, so their buffer
+    /// receives each set's predicted values (the gather cannot be done in place)
+    /// and then serves as its sort's second buffer. A step works in n_sets + 1
+    /// arrays of K values plus the ancestors: at K = 10^6 that keeps the working
+    /// set near 30 MB, where 52 MB spilled out of this machine's share of cache.
     fn predict_and_sort(&mut self) {
         let normal = StandardNormal;
         let k = self.n_particles();
+        let free = &mut self.weights;
         for (set, &std) in self.sets.iter_mut().zip(&self.config.process_std) {
             if self.pending && k > sort::LEVEL2 {
                 // Large sets: the sort's first pass runs inside the noise loop,
@@ -353,25 +372,25 @@ impl SharedLikelihoodFilter {
                 // which costs speed, never order). That saves two passes over
                 // memory; for sets that fit in cache it is slower (it crowds the
                 // sampler's loop), so small sets take the path below.
-                let lo = set[self.ancestors[0]] - FUSED_BOUND_SIGMAS * std;
-                let hi = set[self.ancestors[k - 1]] + FUSED_BOUND_SIGMAS * std;
+                let lo = set[self.ancestors[0] as usize] - FUSED_BOUND_SIGMAS * std;
+                let hi = set[self.ancestors[k - 1] as usize] + FUSED_BOUND_SIGMAS * std;
                 let plan = self.sort_scratch.begin(k, lo, hi);
-                for (i, (dst, &a)) in self.scratch.iter_mut().zip(&self.ancestors).enumerate() {
+                for (i, (dst, &a)) in free.iter_mut().zip(&self.ancestors).enumerate() {
                     let e: f64 = normal.sample(&mut self.rng);
-                    let v = set[a] + std * e;
+                    let v = set[a as usize] + std * e;
                     *dst = v;
                     self.sort_scratch.record(&plan, i, v);
                 }
-                std::mem::swap(set, &mut self.scratch);
-                self.sort_scratch.finish(&plan, set);
+                std::mem::swap(set, free);
+                self.sort_scratch.finish(&plan, set, free);
                 continue;
             }
             if self.pending {
-                for (dst, &a) in self.scratch.iter_mut().zip(&self.ancestors) {
+                for (dst, &a) in free.iter_mut().zip(&self.ancestors) {
                     let e: f64 = normal.sample(&mut self.rng);
-                    *dst = set[a] + std * e;
+                    *dst = set[a as usize] + std * e;
                 }
-                std::mem::swap(set, &mut self.scratch);
+                std::mem::swap(set, free);
             } else {
                 for v in set.iter_mut() {
                     let e: f64 = normal.sample(&mut self.rng);
@@ -383,7 +402,7 @@ impl SharedLikelihoodFilter {
             for (i, &v) in set.iter().enumerate() {
                 self.sort_scratch.record(&plan, i, v);
             }
-            self.sort_scratch.finish(&plan, set);
+            self.sort_scratch.finish(&plan, set, free);
         }
         self.pending = false;
     }

@@ -40,10 +40,13 @@ pub const LEVEL2: usize = 1 << 14;
 const COARSE: usize = 2048;
 
 /// Scratch space reused across calls, so that a filter's steps allocate nothing.
+/// The second buffer of `n` values that a sort moves them through is the
+/// caller's ([`SortScratch::finish`]): a filter has a dead one at hand, and at
+/// K = 10^6 every 8 MB kept out of the working set counts (see
+/// `benches/README.md`).
 #[derive(Debug, Clone, Default)]
 pub struct SortScratch {
     counts: Vec<u32>,
-    buffer: Vec<f64>,
     ids: Vec<u32>,
     fine_counts: Vec<u32>,
     fine_ids: Vec<u32>,
@@ -99,8 +102,9 @@ fn plan(n: usize, lo: f64, hi: f64, buckets: usize) -> Presort {
 }
 
 impl SortScratch {
-    /// Reserves the buffers for sorting `n` values, so that the sorts of a
-    /// filter's steps never allocate; an error if the memory cannot be had.
+    /// Reserves the buffers for sorting `n` values (all but the caller's spare),
+    /// so that the sorts of a filter's steps never allocate; an error if the
+    /// memory cannot be had.
     pub fn reserve(&mut self, n: usize) -> crate::Result<()> {
         let fail =
             || crate::Error::invalid("n", format!("cannot reserve sort buffers for {n} values"));
@@ -112,7 +116,6 @@ impl SortScratch {
         self.counts
             .try_reserve_exact(buckets + 1)
             .map_err(|_| fail())?;
-        self.buffer.try_reserve_exact(n).map_err(|_| fail())?;
         self.ids.try_reserve_exact(n).map_err(|_| fail())?;
         Ok(())
     }
@@ -151,10 +154,11 @@ impl SortScratch {
         }
     }
 
-    /// Sorts `values`, the `n` values recorded, in the order recorded. On return
-    /// `values` holds them ascending; its allocation may have been swapped with
-    /// the scratch buffer's.
-    pub fn finish(&mut self, plan: &Presort, values: &mut Vec<f64>) {
+    /// Sorts `values`, the `n` values recorded, in the order recorded, moving
+    /// them through `spare`, whose contents are dead (it is resized to `n` if
+    /// its length differs). On return `values` holds them ascending and `spare`
+    /// holds junk; the two allocations may have been swapped.
+    pub fn finish(&mut self, plan: &Presort, values: &mut Vec<f64>, spare: &mut Vec<f64>) {
         debug_assert_eq!(values.len(), plan.n);
         if !plan.bucketed {
             values.sort_unstable_by(f64::total_cmp);
@@ -163,11 +167,11 @@ impl SortScratch {
         let n = plan.n;
         let SortScratch {
             counts,
-            buffer,
             ids,
             fine_counts,
             fine_ids,
         } = self;
+        let buffer = spare;
         if buffer.len() != n {
             buffer.resize(n, 0.0);
         }
@@ -250,17 +254,18 @@ fn finish_fine(values: &mut [f64], counts: &[u32], buckets: usize, largest: usiz
     insertion_sort(values);
 }
 
-/// Sorts the values of `set` ascending. On return `set` holds the same
-/// multiset of values, sorted; its allocation may be swapped with the scratch
-/// buffer's. Any f64 values are accepted: non-finite ones make it fall back to
-/// a comparison sort with the total order of `f64`.
-pub fn sort_ascending(set: &mut Vec<f64>, scratch: &mut SortScratch) {
+/// Sorts the values of `set` ascending, through `spare` (see
+/// [`SortScratch::finish`]). On return `set` holds the same multiset of values,
+/// sorted; its allocation may be swapped with `spare`'s. Any f64 values are
+/// accepted: non-finite ones make it fall back to a comparison sort with the
+/// total order of `f64`.
+pub fn sort_ascending(set: &mut Vec<f64>, scratch: &mut SortScratch, spare: &mut Vec<f64>) {
     let (lo, hi) = bounds(set);
     let plan = scratch.begin(set.len(), lo, hi);
     for (i, &v) in set.iter().enumerate() {
         scratch.record(&plan, i, v);
     }
-    scratch.finish(&plan, set);
+    scratch.finish(&plan, set, spare);
 }
 
 /// The smallest and largest of `values` (`(inf, -inf)` when empty; NaN is
@@ -336,7 +341,7 @@ mod tests {
         let mut expected = v.clone();
         expected.sort_unstable_by(f64::total_cmp);
         let mut scratch = SortScratch::default();
-        sort_ascending(&mut v, &mut scratch);
+        sort_ascending(&mut v, &mut scratch, &mut Vec::new());
         assert_eq!(v, expected);
     }
 
@@ -389,7 +394,7 @@ mod tests {
                 for (i, &x) in w.iter().enumerate() {
                     scratch.record(&plan, i, x);
                 }
-                scratch.finish(&plan, &mut w);
+                scratch.finish(&plan, &mut w, &mut Vec::new());
                 assert_eq!(w, expected, "bounds ({lo}, {hi})");
             }
         }
@@ -427,7 +432,7 @@ mod tests {
             .collect();
         z.push(1.0);
         let mut scratch = SortScratch::default();
-        sort_ascending(&mut z, &mut scratch);
+        sort_ascending(&mut z, &mut scratch, &mut Vec::new());
         assert!(z.windows(2).all(|p| p[0] <= p[1]));
         // Extreme magnitudes whose range overflows.
         check(
