@@ -25,9 +25,15 @@ import platform
 import statistics
 import time
 
-import numpy as np
+# Single-threaded on both sides: numpy's BLAS (the peer's `sets @ w`) would
+# otherwise take the second core, and its threads spin after each call, on the
+# core pfpendulum runs on. Set before numpy is imported; an explicit setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import pfpendulum as pf
+import numpy as np  # noqa: E402
+
+import pfpendulum as pf  # noqa: E402
 
 
 def per_call(fn, number: int) -> float:
@@ -218,6 +224,7 @@ def main():
         f"pfpendulum {pf.__version__}, numpy {np.__version__}, python {platform.python_version()}"
     )
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cpus")
+    print(f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
     rows = bench_shared(shared_sizes, repeats)
     rows += bench_bootstrap(boot_sizes, repeats)
     rows += bench_resample(res_sizes, repeats)
