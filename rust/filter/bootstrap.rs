@@ -128,11 +128,10 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
                 log_w.fill(-ln_k);
             } else {
                 let ess = out.ess[t - 1];
+                // The same test as `next_resamples` below.
                 if self.config.ess_threshold >= 1.0 || ess < self.config.ess_threshold * k as f64 {
                     resample(self.config.scheme, &w, rng, &mut ancestors);
-                    for (dst, &a) in x_prev.chunks_exact_mut(n).zip(&ancestors) {
-                        dst.copy_from_slice(&x[a * n..(a + 1) * n]);
-                    }
+                    gather_rows(&x, &ancestors, n, &mut x_prev);
                     log_w.fill(-ln_k);
                     did_resample = true;
                 } else {
@@ -162,10 +161,18 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
             let norm = normalise(&log_w, &mut w);
             // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
             out.moments.loglik += norm.log_total;
-            for (lw, &wk) in log_w.iter_mut().zip(&w) {
-                *lw = wk.ln();
+            let ess = effective_sample_size(&w);
+            out.ess.push(ess);
+            // The next step carries log W_t unless it resamples (then log_w is
+            // reset to -ln K): a logarithm per particle is skipped when it would
+            // be overwritten, and after the last step.
+            let next_resamples =
+                self.config.ess_threshold >= 1.0 || ess < self.config.ess_threshold * k as f64;
+            if t + 1 < steps && !next_resamples {
+                for (lw, &wk) in log_w.iter_mut().zip(&w) {
+                    *lw = wk.ln();
+                }
             }
-            out.ess.push(effective_sample_size(&w));
             out.resampled.push(did_resample);
             push_moments(&x, &w, n, &mut out.moments);
         }
@@ -173,8 +180,44 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
     }
 }
 
+/// `dst` row i = `src` row `ancestors[i]`, rows of `n` values.
+fn gather_rows(src: &[f64], ancestors: &[usize], n: usize, dst: &mut [f64]) {
+    fn fixed<const N: usize>(src: &[f64], ancestors: &[usize], dst: &mut [f64]) {
+        for (d, &a) in dst.chunks_exact_mut(N).zip(ancestors) {
+            let row: &[f64; N] = src[a * N..(a + 1) * N].try_into().expect("N values");
+            d.copy_from_slice(row);
+        }
+    }
+    // Small rows: a copy of fixed length, not a call to memmove per particle.
+    match n {
+        1 => fixed::<1>(src, ancestors, dst),
+        2 => fixed::<2>(src, ancestors, dst),
+        3 => fixed::<3>(src, ancestors, dst),
+        4 => fixed::<4>(src, ancestors, dst),
+        _ => {
+            for (d, &a) in dst.chunks_exact_mut(n).zip(ancestors) {
+                d.copy_from_slice(&src[a * n..(a + 1) * n]);
+            }
+        }
+    }
+}
+
 /// Appends the weighted mean and covariance of the row-major particles `x`.
 fn push_moments(x: &[f64], w: &[f64], n: usize, out: &mut FilterOutput) {
+    // Small dimensions: loops of fixed length, unrolled into registers, with
+    // the arithmetic (and so every bit) of `push_moments_general`.
+    match n {
+        1 => return push_moments_fixed::<1>(x, w, out),
+        2 => return push_moments_fixed::<2>(x, w, out),
+        3 => return push_moments_fixed::<3>(x, w, out),
+        4 => return push_moments_fixed::<4>(x, w, out),
+        _ => {}
+    }
+    push_moments_general(x, w, n, out);
+}
+
+/// [`push_moments`] for any dimension.
+fn push_moments_general(x: &[f64], w: &[f64], n: usize, out: &mut FilterOutput) {
     let mut mean = vec![0.0; n];
     for (row, &wk) in x.chunks_exact(n).zip(w) {
         for (m, v) in mean.iter_mut().zip(row) {
@@ -197,4 +240,73 @@ fn push_moments(x: &[f64], w: &[f64], n: usize, out: &mut FilterOutput) {
     }
     out.mean.extend_from_slice(&mean);
     out.cov.extend_from_slice(&cov);
+}
+
+/// [`push_moments`] for `N` states.
+// Triangular index loops, as in the general version (which they must match
+// bit for bit), read more plainly than iterator chains here.
+#[allow(clippy::needless_range_loop)]
+fn push_moments_fixed<const N: usize>(x: &[f64], w: &[f64], out: &mut FilterOutput) {
+    let mut mean = [0.0; N];
+    for (row, &wk) in x.chunks_exact(N).zip(w) {
+        for (m, v) in mean.iter_mut().zip(row) {
+            *m += wk * v;
+        }
+    }
+    let mut cov = [[0.0; N]; N];
+    for (row, &wk) in x.chunks_exact(N).zip(w) {
+        for i in 0..N {
+            let di = row[i] - mean[i];
+            for j in 0..=i {
+                cov[i][j] += wk * di * (row[j] - mean[j]);
+            }
+        }
+    }
+    for i in 0..N {
+        for j in 0..i {
+            cov[j][i] = cov[i][j];
+        }
+    }
+    out.mean.extend_from_slice(&mean);
+    for row in &cov {
+        out.cov.extend_from_slice(row);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+
+    fn empty(n: usize) -> FilterOutput {
+        FilterOutput {
+            steps: 0,
+            state_dim: n,
+            mean: vec![],
+            cov: vec![],
+            loglik: 0.0,
+        }
+    }
+
+    /// The fixed-size moments and gather for small dimensions must give the
+    /// general loops' bits.
+    #[test]
+    fn fixed_dimension_loops_match_the_general_ones_bit_for_bit() {
+        let mut r = rng::from_seed(3);
+        for n in 1..=6 {
+            let k = 41;
+            let x: Vec<f64> = (0..k * n).map(|_| r.random::<f64>() * 10.0 - 5.0).collect();
+            let w: Vec<f64> = (0..k).map(|_| r.random::<f64>() / k as f64).collect();
+            let (mut a, mut b) = (empty(n), empty(n));
+            push_moments(&x, &w, n, &mut a);
+            push_moments_general(&x, &w, n, &mut b);
+            assert_eq!((a.mean, a.cov), (b.mean, b.cov), "n = {n}");
+            let ancestors: Vec<usize> = (0..k).map(|_| r.random_range(0..k)).collect();
+            let mut dst = vec![0.0; k * n];
+            gather_rows(&x, &ancestors, n, &mut dst);
+            for (i, &a) in ancestors.iter().enumerate() {
+                assert_eq!(dst[i * n..(i + 1) * n], x[a * n..(a + 1) * n]);
+            }
+        }
+    }
 }

@@ -188,6 +188,101 @@ impl LinearGaussianModel {
         })
     }
 
+    /// [`StateSpaceModel::predict`] for any dimensions.
+    fn predict_general<R: Rng + ?Sized>(&self, previous: &[f64], rng: &mut R, next: &mut [f64]) {
+        let n = self.state_dim();
+        let qd = self.noise_dim();
+        let mut z = vec![0.0; qd];
+        for (x, out) in previous.chunks_exact(n).zip(next.chunks_exact_mut(n)) {
+            z.iter_mut().for_each(|v| *v = rng.sample(StandardNormal));
+            for ((o, f_row), gs_row) in out
+                .iter_mut()
+                .zip(self.f_rows.chunks_exact(n))
+                .zip(self.gs_rows.chunks_exact(qd))
+            {
+                let fx: f64 = f_row.iter().zip(x).map(|(a, b)| a * b).sum();
+                let gv: f64 = gs_row.iter().zip(&z).map(|(a, b)| a * b).sum();
+                *o = fx + gv;
+            }
+        }
+    }
+
+    /// [`StateSpaceModel::log_likelihood`] for any dimensions.
+    fn log_likelihood_general(&self, y: &[f64], particles: &[f64], out: &mut [f64]) {
+        let n = self.state_dim();
+        let d = self.observation_dim();
+        let mut e = vec![0.0; d];
+        for (x, lw) in particles.chunks_exact(n).zip(out.iter_mut()) {
+            for i in 0..d {
+                let hx: f64 = self.h_rows[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(x)
+                    .map(|(a, b)| a * b)
+                    .sum();
+                e[i] = y[i] - hx;
+            }
+            // Mahalanobis norm through the lower-triangular L^{-1}.
+            let mut quad = 0.0;
+            for i in 0..d {
+                let zi: f64 = (0..=i)
+                    .map(|j| self.r_chol_inv_rows[i * d + j] * e[j])
+                    .sum();
+                quad += zi * zi;
+            }
+            *lw = self.log_norm - 0.5 * quad;
+        }
+    }
+
+    /// [`StateSpaceModel::predict`] for `N` states and `Q` noise inputs.
+    // Index loops, as in the general version (which they must match bit for
+    // bit), read more plainly than iterator chains here.
+    #[allow(clippy::needless_range_loop)]
+    fn predict_fixed<const N: usize, const Q: usize, R: Rng + ?Sized>(
+        &self,
+        previous: &[f64],
+        rng: &mut R,
+        next: &mut [f64],
+    ) {
+        let f: [[f64; N]; N] =
+            std::array::from_fn(|i| std::array::from_fn(|j| self.f_rows[i * N + j]));
+        let g: [[f64; Q]; N] =
+            std::array::from_fn(|i| std::array::from_fn(|j| self.gs_rows[i * Q + j]));
+        for (x, out) in previous.chunks_exact(N).zip(next.chunks_exact_mut(N)) {
+            let z: [f64; Q] = std::array::from_fn(|_| rng.sample(StandardNormal));
+            for i in 0..N {
+                let fx: f64 = f[i].iter().zip(x).map(|(a, b)| a * b).sum();
+                let gv: f64 = g[i].iter().zip(&z).map(|(a, b)| a * b).sum();
+                out[i] = fx + gv;
+            }
+        }
+    }
+
+    /// [`StateSpaceModel::log_likelihood`] for `N` states and `D` observations.
+    #[allow(clippy::needless_range_loop)]
+    fn log_likelihood_fixed<const N: usize, const D: usize>(
+        &self,
+        y: &[f64],
+        particles: &[f64],
+        out: &mut [f64],
+    ) {
+        let h: [[f64; N]; D] =
+            std::array::from_fn(|i| std::array::from_fn(|j| self.h_rows[i * N + j]));
+        let l: [[f64; D]; D] =
+            std::array::from_fn(|i| std::array::from_fn(|j| self.r_chol_inv_rows[i * D + j]));
+        for (x, lw) in particles.chunks_exact(N).zip(out.iter_mut()) {
+            let e: [f64; D] = std::array::from_fn(|i| {
+                let hx: f64 = h[i].iter().zip(x).map(|(a, b)| a * b).sum();
+                y[i] - hx
+            });
+            let mut quad = 0.0;
+            for i in 0..D {
+                let zi: f64 = (0..=i).map(|j| l[i][j] * e[j]).sum();
+                quad += zi * zi;
+            }
+            *lw = self.log_norm - 0.5 * quad;
+        }
+    }
+
     /// The dimension q of the system noise `v_t`.
     pub fn noise_dim(&self) -> usize {
         self.g.ncols()
@@ -260,43 +355,85 @@ impl StateSpaceModel for LinearGaussianModel {
     fn predict<R: Rng + ?Sized>(&self, _t: usize, previous: &[f64], rng: &mut R, next: &mut [f64]) {
         let n = self.state_dim();
         let qd = self.noise_dim();
-        let mut z = vec![0.0; qd];
-        for (x, out) in previous.chunks_exact(n).zip(next.chunks_exact_mut(n)) {
-            z.iter_mut().for_each(|v| *v = rng.sample(StandardNormal));
-            for ((o, f_row), gs_row) in out
-                .iter_mut()
-                .zip(self.f_rows.chunks_exact(n))
-                .zip(self.gs_rows.chunks_exact(qd))
-            {
-                let fx: f64 = f_row.iter().zip(x).map(|(a, b)| a * b).sum();
-                let gv: f64 = gs_row.iter().zip(&z).map(|(a, b)| a * b).sum();
-                *o = fx + gv;
-            }
+        // Small dimensions get loops of fixed length, which the compiler unrolls
+        // into registers; the arithmetic, and so every bit, is that of the
+        // general loop (`predict_general`; tested bit for bit).
+        macro_rules! fixed {
+            ($($n:literal, $q:literal);*) => {
+                match (n, qd) {
+                    $(($n, $q) => return self.predict_fixed::<$n, $q, R>(previous, rng, next),)*
+                    _ => {}
+                }
+            };
         }
+        fixed!(1, 1; 1, 2; 2, 1; 2, 2; 2, 3; 3, 1; 3, 2; 3, 3; 4, 1; 4, 2; 4, 4);
+        self.predict_general(previous, rng, next);
     }
 
     fn log_likelihood(&self, _t: usize, y: &[f64], particles: &[f64], out: &mut [f64]) {
         let n = self.state_dim();
         let d = self.observation_dim();
-        let mut e = vec![0.0; d];
-        for (x, lw) in particles.chunks_exact(n).zip(out.iter_mut()) {
-            for i in 0..d {
-                let hx: f64 = self.h_rows[i * n..(i + 1) * n]
-                    .iter()
-                    .zip(x)
-                    .map(|(a, b)| a * b)
-                    .sum();
-                e[i] = y[i] - hx;
+        macro_rules! fixed {
+            ($($n:literal, $d:literal);*) => {
+                match (n, d) {
+                    $(($n, $d) => return self.log_likelihood_fixed::<$n, $d>(y, particles, out),)*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(1, 1; 2, 1; 2, 2; 3, 1; 3, 2; 3, 3; 4, 1; 4, 2; 4, 4);
+        self.log_likelihood_general(y, particles, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+    use nalgebra::{DMatrix, DVector};
+
+    fn model(n: usize, q: usize, d: usize, r: &mut crate::rng::Rng) -> LinearGaussianModel {
+        let mut m = |rows, cols| DMatrix::from_fn(rows, cols, |_, _| r.random::<f64>() - 0.5);
+        let (f, g, h) = (m(n, n), m(n, q), m(d, n));
+        // Positive-definite Q and R: A Aᵀ + I.
+        let (a, b) = (m(q, q), m(d, d));
+        let q_cov = &a * a.transpose() + DMatrix::identity(q, q);
+        let r_cov = &b * b.transpose() + DMatrix::identity(d, d);
+        LinearGaussianModel::new(
+            f,
+            g,
+            h,
+            q_cov,
+            r_cov,
+            DVector::zeros(n),
+            DMatrix::identity(n, n),
+        )
+        .unwrap()
+    }
+
+    /// The fixed-size loops for small dimensions must give the general loops'
+    /// bits: same draws, same products, same order of sums.
+    #[test]
+    fn fixed_dimension_loops_match_the_general_ones_bit_for_bit() {
+        let mut r = rng::from_seed(11);
+        for n in 1..=5 {
+            for q in 1..=5 {
+                for d in 1..=5 {
+                    let m = model(n, q, d, &mut r);
+                    let k = 37;
+                    let prev: Vec<f64> =
+                        (0..k * n).map(|_| r.random::<f64>() * 4.0 - 2.0).collect();
+                    let (mut a, mut b) = (vec![0.0; k * n], vec![0.0; k * n]);
+                    m.predict(1, &prev, &mut rng::from_seed(5), &mut a);
+                    m.predict_general(&prev, &mut rng::from_seed(5), &mut b);
+                    assert_eq!(a, b, "predict, n={n} q={q}");
+                    let y: Vec<f64> = (0..d).map(|_| r.random::<f64>()).collect();
+                    let (mut a, mut b) = (vec![0.0; k], vec![0.0; k]);
+                    m.log_likelihood(1, &y, &prev, &mut a);
+                    m.log_likelihood_general(&y, &prev, &mut b);
+                    assert_eq!(a, b, "log_likelihood, n={n} d={d}");
+                }
             }
-            // Mahalanobis norm through the lower-triangular L^{-1}.
-            let mut quad = 0.0;
-            for i in 0..d {
-                let zi: f64 = (0..=i)
-                    .map(|j| self.r_chol_inv_rows[i * d + j] * e[j])
-                    .sum();
-                quad += zi * zi;
-            }
-            *lw = self.log_norm - 0.5 * quad;
         }
     }
 }
