@@ -363,6 +363,10 @@ impl SharedLikelihoodFilter {
         let normal = StandardNormal;
         let k = self.n_particles();
         let free = &mut self.weights;
+        // The generator's state in a local for the loops: through `self` the
+        // compiler must assume each store of a value may overwrite it, and
+        // writes it back and reloads it for every draw (profiled at K = 500).
+        let mut rng = self.rng.clone();
         for (set, &std) in self.sets.iter_mut().zip(&self.config.process_std) {
             if self.pending && k > sort::LEVEL2 {
                 // Large sets: the sort's first pass runs inside the noise loop,
@@ -376,7 +380,7 @@ impl SharedLikelihoodFilter {
                 let hi = set[self.ancestors[k - 1] as usize] + FUSED_BOUND_SIGMAS * std;
                 let plan = self.sort_scratch.begin(k, lo, hi);
                 for (i, (dst, &a)) in free.iter_mut().zip(&self.ancestors).enumerate() {
-                    let e: f64 = normal.sample(&mut self.rng);
+                    let e: f64 = normal.sample(&mut rng);
                     let v = set[a as usize] + std * e;
                     *dst = v;
                     self.sort_scratch.record(&plan, i, v);
@@ -387,13 +391,13 @@ impl SharedLikelihoodFilter {
             }
             if self.pending {
                 for (dst, &a) in free.iter_mut().zip(&self.ancestors) {
-                    let e: f64 = normal.sample(&mut self.rng);
+                    let e: f64 = normal.sample(&mut rng);
                     *dst = set[a as usize] + std * e;
                 }
                 std::mem::swap(set, free);
             } else {
                 for v in set.iter_mut() {
-                    let e: f64 = normal.sample(&mut self.rng);
+                    let e: f64 = normal.sample(&mut rng);
                     *v += std * e;
                 }
             }
@@ -404,6 +408,7 @@ impl SharedLikelihoodFilter {
             }
             self.sort_scratch.finish(&plan, set, free);
         }
+        self.rng = rng;
         self.pending = false;
     }
 
