@@ -1,6 +1,6 @@
 """Side-by-side timings of pfpendulum against named peers, in one process.
 
-    python benches/compare.py            # full run (about two minutes)
+    python benches/compare.py            # full run (about four minutes)
     python benches/compare.py --quick    # smaller sizes and fewer repeats
 
 1. ``SharedLikelihoodFilter.run`` against a plain vectorised numpy implementation
@@ -27,9 +27,12 @@ import time
 
 # Single-threaded on both sides: numpy's BLAS (the peer's `sets @ w`) would
 # otherwise take the second core, and its threads spin after each call, on the
-# core pfpendulum runs on. Set before numpy is imported; an explicit setting wins.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# core pfpendulum runs on. Set before numpy is imported, unless any of these
+# variables is already set (then all are left as they are).
+_BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+if not any(v in os.environ for v in _BLAS_VARS):
+    for _var in _BLAS_VARS:
+        os.environ[_var] = "1"
 
 import numpy as np  # noqa: E402
 
@@ -54,14 +57,21 @@ def calls_for(fn, min_time: float = 0.02) -> int:
 
 
 def paired_times(ours, peer, repeats: int) -> tuple[float, float, float]:
-    """Times ``ours`` and ``peer`` interleaved: ``repeats`` pairs of samples, each
-    sample a batch of calls lasting at least 20 ms. Returns the median time per
-    call of each, and the median of the per-pair ratios peer/ours (the speed-up)."""
+    """Times ``ours`` and ``peer`` interleaved: ``repeats`` pairs of samples (made
+    odd, so that the median is one pair's), each sample a batch of calls lasting
+    at least 20 ms, the side that goes first alternating from pair to pair.
+    Returns the median time per call of each, and the median of the per-pair
+    ratios peer/ours (the speed-up)."""
+    repeats |= 1
     n_ours, n_peer = calls_for(ours), calls_for(peer)
     t_ours, t_peer = [], []
-    for _ in range(repeats):
-        t_ours.append(per_call(ours, n_ours))
-        t_peer.append(per_call(peer, n_peer))
+    for i in range(repeats):
+        if i % 2 == 0:
+            t_ours.append(per_call(ours, n_ours))
+            t_peer.append(per_call(peer, n_peer))
+        else:
+            t_peer.append(per_call(peer, n_peer))
+            t_ours.append(per_call(ours, n_ours))
     ratio = statistics.median(p / o for o, p in zip(t_ours, t_peer, strict=True))
     return statistics.median(t_ours), statistics.median(t_peer), ratio
 
@@ -224,7 +234,8 @@ def main():
         f"pfpendulum {pf.__version__}, numpy {np.__version__}, python {platform.python_version()}"
     )
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cpus")
-    print(f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
+    blas = ", ".join(f"{v}={os.environ.get(v, 'unset')}" for v in _BLAS_VARS)
+    print(f"BLAS threads: {blas}")
     rows = bench_shared(shared_sizes, repeats)
     rows += bench_bootstrap(boot_sizes, repeats)
     rows += bench_resample(res_sizes, repeats)

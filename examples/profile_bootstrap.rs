@@ -1,7 +1,8 @@
 //! Runs the bootstrap filter on a 2-D linear-Gaussian model (as the criterion
 //! bench does), for `perf record` and quick A/B timings: `cargo run --release
 //! --example profile_bootstrap -- K REPS [ESS_THRESHOLD]`. Prints the fastest and median time per
-//! particle-step, and a hash of every output (variants must agree bit for bit).
+//! particle-step, and a hash of every output (means, covariances, ESS, resampling
+//! flags, log-likelihood: variants must agree bit for bit).
 use nalgebra::{DMatrix, DVector};
 use pfpendulum::filter::{BootstrapConfig, BootstrapFilter};
 use pfpendulum::model::LinearGaussianModel;
@@ -49,14 +50,17 @@ fn main() {
         // FNV-1a over every output's bits: variants must agree exactly.
         hash = 0xcbf2_9ce4_8422_2325;
         let m = &out.moments;
-        for v in m
+        let values = m
             .mean
             .iter()
             .chain(&m.cov)
             .chain(&out.ess)
-            .chain([&m.loglik])
-        {
-            hash = (hash ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+            .chain([&m.loglik]);
+        let bits = values
+            .map(|v| v.to_bits())
+            .chain(out.resampled.iter().map(|&r| r as u64));
+        for b in bits {
+            hash = (hash ^ b).wrapping_mul(0x0100_0000_01b3);
         }
     }
     times.sort_by(f64::total_cmp);

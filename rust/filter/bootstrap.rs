@@ -90,6 +90,14 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
         &self.config
     }
 
+    /// Whether a step that follows one with effective sample size `ess`
+    /// resamples first: always when `ess_threshold >= 1`, else when
+    /// `ess < ess_threshold · K`.
+    fn resamples_after(&self, ess: f64) -> bool {
+        self.config.ess_threshold >= 1.0
+            || ess < self.config.ess_threshold * self.config.n_particles as f64
+    }
+
     /// Filters `ys`, row-major `(T, d)`, drawing from `rng`.
     ///
     /// # Errors
@@ -127,9 +135,7 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
                 self.model.sample_initial(rng, &mut x);
                 log_w.fill(-ln_k);
             } else {
-                let ess = out.ess[t - 1];
-                // The same test as `next_resamples` below.
-                if self.config.ess_threshold >= 1.0 || ess < self.config.ess_threshold * k as f64 {
+                if self.resamples_after(out.ess[t - 1]) {
                     resample(self.config.scheme, &w, rng, &mut ancestors);
                     gather_rows(&x, &ancestors, n, &mut x_prev);
                     log_w.fill(-ln_k);

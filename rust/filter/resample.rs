@@ -35,13 +35,17 @@ use rand_distr::{Distribution, Exp1};
 use crate::{Error, Result};
 
 /// An ancestor index type: `usize`, or `u32` where a large filter keeps its
-/// ancestors in half the memory. The caller guarantees that every index fits.
+/// ancestors in half the memory. The resampling functions check once per call
+/// that every index of the weights fits ([`Ancestor::MAX`]).
 pub trait Ancestor: Copy {
-    /// Index `j` as this type.
+    /// The largest index this type holds.
+    const MAX: usize;
+    /// Index `j <= MAX` as this type.
     fn from_index(j: usize) -> Self;
 }
 
 impl Ancestor for usize {
+    const MAX: usize = usize::MAX;
     #[inline(always)]
     fn from_index(j: usize) -> Self {
         j
@@ -49,11 +53,23 @@ impl Ancestor for usize {
 }
 
 impl Ancestor for u32 {
+    const MAX: usize = u32::MAX as usize;
     #[inline(always)]
     fn from_index(j: usize) -> Self {
-        debug_assert!(j <= u32::MAX as usize);
+        debug_assert!(j <= <Self as Ancestor>::MAX);
         j as u32
     }
+}
+
+/// Panics unless every index of `weights` fits in `A`.
+#[inline]
+fn check_fits<A: Ancestor>(weights: &[f64]) {
+    assert!(
+        weights.len() <= A::MAX.saturating_add(1),
+        "{} weights have indices beyond this ancestor type's largest, {}",
+        weights.len(),
+        A::MAX
+    );
 }
 
 /// A resampling scheme. Parse one from its name with [`str::parse`].
@@ -151,6 +167,7 @@ fn inverse_cdf_with<A: Ancestor>(
     mut position: impl FnMut(usize) -> f64,
     out: &mut [A],
 ) {
+    check_fits::<A>(weights);
     let mut j = 0;
     let mut cumulative = weights[0];
     for (i, a) in out.iter_mut().enumerate() {
@@ -210,6 +227,7 @@ fn residual<A: Ancestor>(
     out: &mut [A],
     residual_positions: impl FnOnce(usize, &mut [f64]),
 ) {
+    check_fits::<A>(weights);
     let k = out.len();
     let (total, _) = total_and_last_positive(weights);
     let scale = k as f64 / total;
@@ -268,6 +286,10 @@ fn residual<A: Ancestor>(
 ///
 /// The caller guarantees non-empty, finite, non-negative `weights` with a positive
 /// sum (see [`crate::filter::weights::check_weights`]); they need not be normalised.
+///
+/// # Panics
+/// If `A` cannot hold every index of `weights` (more than 2^32 weights into
+/// `u32` ancestors); the other resampling functions alike.
 pub fn resample<A: Ancestor, R: Rng + ?Sized>(
     scheme: Scheme,
     weights: &[f64],
@@ -384,6 +406,22 @@ pub fn resample_from_uniforms<A: Ancestor>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn u32_ancestors_match_usize_ones() {
+        let w = [0.1, 0.0, 0.5, 0.25, 0.15];
+        for scheme in [
+            Scheme::Systematic,
+            Scheme::Stratified,
+            Scheme::Multinomial,
+            Scheme::Residual,
+        ] {
+            let (mut a, mut b) = ([0usize; 7], [0u32; 7]);
+            resample(scheme, &w, &mut rng::from_seed(8), &mut a);
+            resample(scheme, &w, &mut rng::from_seed(8), &mut b);
+            assert!(a.iter().zip(&b).all(|(&x, &y)| x == y as usize), "{scheme}");
+        }
+    }
     use crate::rng;
 
     const ALL: [Scheme; 4] = [

@@ -366,7 +366,7 @@ impl StateSpaceModel for LinearGaussianModel {
                 }
             };
         }
-        fixed!(1, 1; 1, 2; 2, 1; 2, 2; 2, 3; 3, 1; 3, 2; 3, 3; 4, 1; 4, 2; 4, 4);
+        fixed!(1, 1; 1, 2; 1, 3; 1, 4; 2, 1; 2, 2; 2, 3; 2, 4; 3, 1; 3, 2; 3, 3; 3, 4; 4, 1; 4, 2; 4, 3; 4, 4);
         self.predict_general(previous, rng, next);
     }
 
@@ -381,7 +381,7 @@ impl StateSpaceModel for LinearGaussianModel {
                 }
             };
         }
-        fixed!(1, 1; 2, 1; 2, 2; 3, 1; 3, 2; 3, 3; 4, 1; 4, 2; 4, 4);
+        fixed!(1, 1; 1, 2; 1, 3; 1, 4; 2, 1; 2, 2; 2, 3; 2, 4; 3, 1; 3, 2; 3, 3; 3, 4; 4, 1; 4, 2; 4, 3; 4, 4);
         self.log_likelihood_general(y, particles, out);
     }
 }
