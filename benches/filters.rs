@@ -14,8 +14,10 @@ use pfpendulum::filter::{
     sort::{sort_ascending, SortScratch},
     BootstrapConfig, BootstrapFilter, Scheme, SharedConfig, SharedLikelihoodFilter,
 };
-use pfpendulum::model::LinearGaussianModel;
 use pfpendulum::rng;
+
+#[path = "support/lg_model.rs"]
+mod lg_model;
 
 const SIZES: [usize; 5] = [50, 100, 500, 10_000, 1_000_000];
 
@@ -182,20 +184,9 @@ fn resampling(c: &mut Criterion) {
 }
 
 fn bootstrap(c: &mut Criterion) {
-    use nalgebra::{DMatrix, DVector};
     let mut group = c.benchmark_group("bootstrap_2d_lg");
     let steps = 100;
-    let model = LinearGaussianModel::new(
-        DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]),
-        DMatrix::identity(2, 2),
-        DMatrix::from_row_slice(1, 2, &[1.0, 0.0]),
-        DMatrix::from_row_slice(2, 2, &[0.01, 0.0, 0.0, 0.01]),
-        DMatrix::from_row_slice(1, 1, &[0.25]),
-        DVector::zeros(2),
-        DMatrix::identity(2, 2),
-    )
-    .unwrap();
-    let (_, ys) = model.simulate(steps, &mut rng::from_seed(9)).unwrap();
+    let (model, ys) = lg_model::model_and_observations(steps);
     for &k in &[1_000usize, 100_000] {
         group.throughput(Throughput::Elements((k * steps) as u64));
         group.sample_size(20);

@@ -3,9 +3,11 @@
 //! --example profile_bootstrap -- K REPS [ESS_THRESHOLD]`. Prints the fastest and median time per
 //! particle-step, and a hash of every output (means, covariances, ESS, resampling
 //! flags, log-likelihood: variants must agree bit for bit).
-use nalgebra::{DMatrix, DVector};
 use pfpendulum::filter::{BootstrapConfig, BootstrapFilter};
-use pfpendulum::model::LinearGaussianModel;
+
+#[path = "../benches/support/lg_model.rs"]
+mod lg_model;
+
 fn main() {
     let arg = |i: usize, d: usize| {
         std::env::args()
@@ -19,19 +21,7 @@ fn main() {
         .map(|s| s.parse().unwrap())
         .unwrap_or(1.0);
     let steps = 100;
-    let model = LinearGaussianModel::new(
-        DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]),
-        DMatrix::identity(2, 2),
-        DMatrix::from_row_slice(1, 2, &[1.0, 0.0]),
-        DMatrix::from_row_slice(2, 2, &[0.01, 0.0, 0.0, 0.01]),
-        DMatrix::from_row_slice(1, 1, &[0.25]),
-        DVector::zeros(2),
-        DMatrix::identity(2, 2),
-    )
-    .unwrap();
-    let (_, ys) = model
-        .simulate(steps, &mut pfpendulum::rng::from_seed(9))
-        .unwrap();
+    let (model, ys) = lg_model::model_and_observations(steps);
     let filter = BootstrapFilter::new(
         model,
         BootstrapConfig {
