@@ -122,14 +122,43 @@ fn shared_filter_output_is_value_stable() {
     let mut f = SharedLikelihoodFilter::new(SharedConfig::default(), 2026).unwrap();
     let ys: Vec<f64> = (0..50).map(|t| 0.2 + 0.002 * t as f64).collect();
     let out = f.run(&ys).unwrap();
-    let fingerprint = out.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
-        (h ^ v.to_bits()).wrapping_mul(0x100_0000_01b3)
-    });
+    let fingerprint = fingerprint(&out);
     assert_eq!(
         fingerprint, PINNED,
         "output of seed 2026 changed: {fingerprint:#x}"
     );
 }
 
+/// FNV-1a over the bits of `values`.
+#[cfg(all(target_os = "linux", target_arch = "x86_64", target_env = "gnu"))]
+fn fingerprint<'a>(values: impl IntoIterator<Item = &'a f64>) -> u64 {
+    values.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+        (h ^ v.to_bits()).wrapping_mul(0x100_0000_01b3)
+    })
+}
+
 #[cfg(all(target_os = "linux", target_arch = "x86_64", target_env = "gnu"))]
 const PINNED: u64 = 0xf598_4ee0_3a36_95a9;
+
+/// The same pin for a set large enough for the sort's two-level path, whose
+/// first pass runs inside the noise loop (K above `sort::LEVEL2`): estimates
+/// and both sets' particles after 10 steps.
+#[cfg(all(target_os = "linux", target_arch = "x86_64", target_env = "gnu"))]
+#[test]
+fn large_shared_filter_output_is_value_stable() {
+    let config = SharedConfig {
+        n_particles: 20_000,
+        ..SharedConfig::default()
+    };
+    let mut f = SharedLikelihoodFilter::new(config, 2026).unwrap();
+    let ys: Vec<f64> = (0..10).map(|t| 0.2 + 0.01 * t as f64).collect();
+    let out = f.run(&ys).unwrap();
+    let fingerprint = fingerprint(out.iter().chain(f.particles().iter().flatten()));
+    assert_eq!(
+        fingerprint, PINNED_LARGE,
+        "output of seed 2026 at K = 20 000 changed: {fingerprint:#x}"
+    );
+}
+
+#[cfg(all(target_os = "linux", target_arch = "x86_64", target_env = "gnu"))]
+const PINNED_LARGE: u64 = 0xcd4a_b438_e49a_55d1;
