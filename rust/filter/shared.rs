@@ -379,11 +379,19 @@ impl SharedLikelihoodFilter {
                 let lo = set[self.ancestors[0] as usize] - FUSED_BOUND_SIGMAS * std;
                 let hi = set[self.ancestors[k - 1] as usize] + FUSED_BOUND_SIGMAS * std;
                 let plan = self.sort_scratch.begin(k, lo, hi);
-                for (i, (dst, &a)) in free.iter_mut().zip(&self.ancestors).enumerate() {
-                    let e: f64 = normal.sample(&mut rng);
-                    let v = set[a as usize] + std * e;
-                    *dst = v;
-                    self.sort_scratch.record(&plan, i, v);
+                let gathered = free.iter_mut().zip(&self.ancestors);
+                if let Some((ids, counts)) = self.sort_scratch.tallies(&plan) {
+                    for ((dst, &a), id) in gathered.zip(ids) {
+                        let e: f64 = normal.sample(&mut rng);
+                        let v = set[a as usize] + std * e;
+                        *dst = v;
+                        plan.tally(id, counts, v);
+                    }
+                } else {
+                    for (dst, &a) in gathered {
+                        let e: f64 = normal.sample(&mut rng);
+                        *dst = set[a as usize] + std * e;
+                    }
                 }
                 std::mem::swap(set, free);
                 self.sort_scratch.finish(&plan, set, free);
@@ -401,12 +409,7 @@ impl SharedLikelihoodFilter {
                     *v += std * e;
                 }
             }
-            let (lo, hi) = sort::bounds(set);
-            let plan = self.sort_scratch.begin(k, lo, hi);
-            for (i, &v) in set.iter().enumerate() {
-                self.sort_scratch.record(&plan, i, v);
-            }
-            self.sort_scratch.finish(&plan, set, free);
+            sort::sort_ascending(set, &mut self.sort_scratch, free);
         }
         self.rng = rng;
         self.pending = false;

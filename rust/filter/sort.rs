@@ -66,6 +66,15 @@ pub struct Presort {
 }
 
 impl Presort {
+    /// Records `v`: its bucket into `id`, counted in `counts` (see
+    /// [`SortScratch::tallies`]).
+    #[inline(always)]
+    pub fn tally(&self, id: &mut u32, counts: &mut [u32], v: f64) {
+        let b = self.bucket(v);
+        *id = b as u32;
+        counts[b + 1] += 1;
+    }
+
     /// The bucket of `v`, clamped into `[0, buckets)`.
     #[inline(always)]
     fn bucket(&self, v: f64) -> usize {
@@ -142,6 +151,19 @@ impl SortScratch {
             }
         }
         plan
+    }
+
+    /// For a loop that records every value in order: when `plan` buckets,
+    /// the bucket ids (one slot a value, in order) and the counters, to pass
+    /// with each value to [`Presort::tally`]. Equivalent to calling
+    /// [`record`](Self::record) for `i = 0, 1, ...`, but the loop can keep
+    /// everything it needs in registers.
+    pub fn tallies(&mut self, plan: &Presort) -> Option<(&mut [u32], &mut [u32])> {
+        if plan.bucketed {
+            Some((&mut self.ids[..plan.n], &mut self.counts[..]))
+        } else {
+            None
+        }
     }
 
     /// Records value `i` (each `i < n` exactly once).
@@ -262,8 +284,10 @@ fn finish_fine(values: &mut [f64], counts: &[u32], buckets: usize, largest: usiz
 pub fn sort_ascending(set: &mut Vec<f64>, scratch: &mut SortScratch, spare: &mut Vec<f64>) {
     let (lo, hi) = bounds(set);
     let plan = scratch.begin(set.len(), lo, hi);
-    for (i, &v) in set.iter().enumerate() {
-        scratch.record(&plan, i, v);
+    if let Some((ids, counts)) = scratch.tallies(&plan) {
+        for (id, &v) in ids.iter_mut().zip(set.iter()) {
+            plan.tally(id, counts, v);
+        }
     }
     scratch.finish(&plan, set, spare);
 }
