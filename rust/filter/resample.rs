@@ -170,16 +170,28 @@ fn inverse_cdf_with<A: Ancestor>(
     check_fits::<A>(weights);
     let mut j = 0;
     let mut cumulative = weights[0];
-    for (i, a) in out.iter_mut().enumerate() {
-        let target = position(i) * total;
-        // Invariant: cumulative = w_0 + ... + w_j, and j <= last_positive.
-        while cumulative <= target && j < last_positive {
-            j += 1;
-            cumulative += weights[j];
+    // The targets a block at a time, ahead of the walk: computed inside it,
+    // each target's division would restart after every mispredicted exit of
+    // the inner loop, on the walk's critical path.
+    let mut targets = [0.0; TARGET_BLOCK];
+    for (b, block) in out.chunks_mut(TARGET_BLOCK).enumerate() {
+        let targets = &mut targets[..block.len()];
+        for (t, target) in targets.iter_mut().enumerate() {
+            *target = position(b * TARGET_BLOCK + t) * total;
         }
-        *a = A::from_index(j);
+        for (a, &target) in block.iter_mut().zip(targets.iter()) {
+            // Invariant: cumulative = w_0 + ... + w_j, and j <= last_positive.
+            while cumulative <= target && j < last_positive {
+                j += 1;
+                cumulative += weights[j];
+            }
+            *a = A::from_index(j);
+        }
     }
 }
+
+/// Resampling targets computed at a time (2 KiB).
+const TARGET_BLOCK: usize = 256;
 
 /// Systematic resampling with a given `u` in `[0, 1)`: positions `(u + i)/K`.
 pub fn systematic_from_uniform<A: Ancestor>(weights: &[f64], u: f64, out: &mut [A]) {
