@@ -34,9 +34,10 @@ use rand_distr::{Distribution, Exp1};
 
 use crate::{Error, Result};
 
-/// An ancestor index type: `usize`, or `u32` where a large filter keeps its
-/// ancestors in half the memory. The resampling functions check once per call
-/// that every index of the weights fits ([`Ancestor::MAX`]).
+/// An ancestor index type: `usize`, `u32` where a large filter keeps its
+/// ancestors in half the memory, or `i64`, numpy's index type (written
+/// straight into the array returned to Python). The resampling functions check
+/// once per call that every index of the weights fits ([`Ancestor::MAX`]).
 pub trait Ancestor: Copy {
     /// The largest index this type holds.
     const MAX: usize;
@@ -52,14 +53,20 @@ impl Ancestor for usize {
     }
 }
 
-impl Ancestor for u32 {
-    const MAX: usize = u32::MAX as usize;
-    #[inline(always)]
-    fn from_index(j: usize) -> Self {
-        debug_assert!(j <= <Self as Ancestor>::MAX);
-        j as u32
-    }
+macro_rules! narrow_ancestor {
+    ($($t:ty),*) => {$(
+        impl Ancestor for $t {
+            const MAX: usize = <$t>::MAX as usize;
+            #[inline(always)]
+            fn from_index(j: usize) -> Self {
+                debug_assert!(j <= <Self as Ancestor>::MAX);
+                j as $t
+            }
+        }
+    )*};
 }
+
+narrow_ancestor!(u32, i64);
 
 /// Panics unless every index of `weights` fits in `A`.
 #[inline]

@@ -130,24 +130,39 @@ pub fn check_weights(argument: &str, weights: &[f64]) -> crate::Result<f64> {
     if weights.is_empty() {
         return Err(Error::invalid(argument, "must not be empty"));
     }
-    // One branch-free pass; the bad value is looked for only if there is one.
-    let mut sum = 0.0;
-    let mut valid = true;
-    for &w in weights {
-        valid &= w.is_finite() & (w >= 0.0);
-        sum += w;
+    // One pass of four partial sums and minima, which vectorises; the bad
+    // value is looked for only if the pass shows there is one: a NaN or an
+    // infinity makes the sum non-finite (the values cannot cancel), a negative
+    // value makes the minimum negative. (One chain of dependent additions cost
+    // more, at 10^6 weights, than the resampling walk.)
+    let mut sums = [0.0; 4];
+    let mut mins = [f64::INFINITY; 4];
+    let chunks = weights.chunks_exact(4);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for ((s, m), &w) in sums.iter_mut().zip(&mut mins).zip(chunk) {
+            *s += w;
+            *m = if w < *m { w } else { *m };
+        }
     }
-    if !valid {
-        let (i, w) = weights
+    for &w in rest {
+        sums[0] += w;
+        mins[0] = if w < mins[0] { w } else { mins[0] };
+    }
+    let sum = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+    let min = mins.iter().fold(f64::INFINITY, |m, &w| m.min(w));
+    if !(sum.is_finite() && min >= 0.0) {
+        let bad = weights
             .iter()
             .enumerate()
-            .find(|(_, w)| !(w.is_finite() && **w >= 0.0))
-            .map(|(i, &w)| (i, w))
-            .unwrap_or((0, f64::NAN));
-        return Err(Error::invalid(
-            argument,
-            format!("must be finite and >= 0, got {w} at index {i}"),
-        ));
+            .find(|(_, w)| !(w.is_finite() && **w >= 0.0));
+        if let Some((i, w)) = bad {
+            return Err(Error::invalid(
+                argument,
+                format!("must be finite and >= 0, got {w} at index {i}"),
+            ));
+        }
+        // Otherwise the finite values' sum overflowed: reported below.
     }
     if !(sum > 0.0 && sum.is_finite()) {
         return Err(Error::invalid(
@@ -241,5 +256,35 @@ mod tests {
         assert!(check_weights("w", &[0.0, 0.0]).is_err());
         assert!(check_weights("w", &[f64::INFINITY]).is_err());
         assert_eq!(check_weights("w", &[0.0, 2.0]), Ok(2.0));
+    }
+
+    /// The pass runs in four lanes plus a remainder: a bad value is found and
+    /// named wherever it sits, and an overflowing sum of valid values is
+    /// reported as such.
+    #[test]
+    fn check_weights_names_the_bad_value_in_any_lane() {
+        let reason = |w: &[f64]| match check_weights("w", w) {
+            Err(crate::Error::InvalidValue { reason, .. }) => reason,
+            other => panic!("{other:?}"),
+        };
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.0] {
+            for at in 0..9 {
+                let mut w = vec![0.5; 9];
+                w[at] = bad;
+                assert_eq!(
+                    reason(&w),
+                    format!("must be finite and >= 0, got {bad} at index {at}")
+                );
+            }
+        }
+        let mut w = vec![0.5; 9];
+        w[2] = f64::INFINITY;
+        w[7] = f64::NEG_INFINITY;
+        assert!(reason(&w).ends_with("at index 2"));
+        assert_eq!(
+            reason(&[1e308, 1e308, 1.0]),
+            "must have a positive, finite sum, got inf"
+        );
+        assert_eq!(check_weights("w", &[1.0; 9]), Ok(9.0));
     }
 }

@@ -83,6 +83,22 @@ pub fn vec1(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     Ok(values(&a))
 }
 
+/// Calls `f` with a 1-D float array-like's values: the array's own memory
+/// when it is a contiguous float64 array (read-only, no copy), a copy
+/// otherwise. For large inputs that are only read.
+pub fn with_slice1<T>(
+    argument: &str,
+    value: &Bound<'_, PyAny>,
+    f: impl FnOnce(&[f64]) -> PyResult<T>,
+) -> PyResult<T> {
+    let a = floats(argument, value)?;
+    expect_ndim(argument, &a, 1, "a 1-D array")?;
+    match a.as_slice() {
+        Ok(slice) => f(slice),
+        Err(_) => f(&values(&a)),
+    }
+}
+
 /// A 2-D float array-like as row-major values and its shape.
 pub fn rows2(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize, usize)> {
     let a = floats(argument, value)?;

@@ -26,15 +26,17 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// Ancestor indices drawn with probabilities proportional to ``weights``.
 ///
-/// ``weights`` (1-D, finite, non-negative, positive sum) are normalised first.
+/// ``weights`` (1-D, finite, non-negative, positive sum) need not be normalised,
+/// and are only read (a contiguous float64 array is not copied).
 /// ``scheme`` is one of ``RESAMPLING_SCHEMES``. With ``uniforms`` given, no
 /// randomness is drawn: systematic takes one ``u`` in [0, 1) and uses the
 /// positions (u + i)/K; stratified takes K values and uses (u_i + i)/K;
 /// multinomial takes K values (sorted); residual takes K values and uses the first
 /// R of them, R being the remainder after the deterministic copies. Otherwise
 /// uniforms come from ``seed`` (fresh OS entropy when None). The chosen index for
-/// a position is the first j whose cumulative weight exceeds it. Returns an int64
-/// array of K non-decreasing indices.
+/// a position s is the first j whose cumulative weight exceeds s times the sum
+/// of the weights: the same as normalising them first. Returns an int64 array of
+/// K non-decreasing indices.
 #[pyfunction]
 #[pyo3(signature = (weights, scheme = None, *, uniforms = None, seed = None))]
 fn resample<'py>(
@@ -48,33 +50,31 @@ fn resample<'py>(
         Some(s) => scheme_arg("scheme", s)?,
         None => Scheme::Systematic,
     };
-    let mut w = convert::vec1("weights", weights)?;
-    let total = weights::check_weights("weights", &w).py()?;
-    w.iter_mut().for_each(|v| *v /= total);
-    let mut ancestors = vec![0usize; w.len()];
-    match (uniforms, seed) {
-        (Some(_), Some(_)) => {
-            return Err(PyValueError::new_err(
-                "uniforms: give either uniforms or seed, not both",
-            ))
+    // The weights are only read: no copy of a float64 array, and no
+    // normalised copy (the walk scales its positions by the sum instead).
+    convert::with_slice1("weights", weights, |w| {
+        weights::check_weights("weights", w).py()?;
+        let mut ancestors = vec![0i64; w.len()];
+        match (uniforms, seed) {
+            (Some(_), Some(_)) => {
+                return Err(PyValueError::new_err(
+                    "uniforms: give either uniforms or seed, not both",
+                ))
+            }
+            (Some(u), None) => {
+                let u = convert::vec1("uniforms", u)?;
+                filter::resample_from_uniforms(scheme, w, &u, &mut ancestors).py()?;
+            }
+            (None, seed) => {
+                let mut r = match seed {
+                    Some(s) => rng::from_seed(convert::seed("seed", s)?),
+                    None => rng::from_entropy(),
+                };
+                filter::resample(scheme, w, &mut r, &mut ancestors);
+            }
         }
-        (Some(u), None) => {
-            let u = convert::vec1("uniforms", u)?;
-            filter::resample_from_uniforms(scheme, &w, &u, &mut ancestors).py()?;
-        }
-        (None, seed) => {
-            let mut r = match seed {
-                Some(s) => rng::from_seed(convert::seed("seed", s)?),
-                None => rng::from_entropy(),
-            };
-            filter::resample(scheme, &w, &mut r, &mut ancestors);
-        }
-    }
-    Ok(ancestors
-        .into_iter()
-        .map(|a| a as i64)
-        .collect::<Vec<_>>()
-        .into_pyarray(py))
+        Ok(ancestors.into_pyarray(py))
+    })
 }
 
 /// The effective sample size (sum w)^2 / sum w^2 of 1-D non-negative weights
