@@ -43,6 +43,30 @@ def test_weights_are_normalised_first():
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
+def test_weights_are_read_in_place_and_left_as_they_were(scheme):
+    """A contiguous float64 array is read without a copy; it must come back
+    unchanged, and a strided or integer array must give the same draw as its
+    contiguous float64 copy."""
+    rng = np.random.default_rng(3)
+    w = rng.random(2001)
+    before = w.copy()
+    drawn = pf.resample(w, scheme, seed=4)
+    assert np.array_equal(w, before)
+    assert np.array_equal(drawn, pf.resample(before, scheme, seed=4))
+    strided = w[::2]
+    assert not strided.flags.c_contiguous
+    assert np.array_equal(
+        pf.resample(strided, scheme, seed=4),
+        pf.resample(np.ascontiguousarray(strided), scheme, seed=4),
+    )
+    counts = np.arange(1, 40)
+    assert np.array_equal(
+        pf.resample(counts, scheme, seed=4), pf.resample(counts.astype(float), scheme, seed=4)
+    )
+    assert pf.effective_sample_size(strided) == pf.effective_sample_size(strided.copy())
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
 def test_every_scheme_is_unbiased(scheme):
     """Mean offspring counts over R seeded draws equal K·w within five standard
     errors; the multinomial variance K·w·(1-w) bounds every scheme's."""

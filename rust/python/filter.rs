@@ -81,9 +81,10 @@ fn resample<'py>(
 /// (normalised or not). It lies in [1, K].
 #[pyfunction]
 fn effective_sample_size(weights: &Bound<'_, PyAny>) -> PyResult<f64> {
-    let w = convert::vec1("weights", weights)?;
-    weights::check_weights("weights", &w).py()?;
-    Ok(weights::effective_sample_size(&w))
+    convert::with_slice1("weights", weights, |w| {
+        weights::check_weights("weights", w).py()?;
+        Ok(weights::effective_sample_size(w))
+    })
 }
 
 /// The likelihood-sharing filter of Saito & Kobayashi (WCECS 2013), section IV.
