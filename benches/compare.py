@@ -1,6 +1,6 @@
 """Side-by-side timings of pfpendulum against named peers, in one process.
 
-    python benches/compare.py            # full run (about four minutes)
+    python benches/compare.py            # full run (about a minute)
     python benches/compare.py --quick    # smaller sizes and fewer repeats
 
 1. ``SharedLikelihoodFilter.run`` against a plain vectorised numpy implementation
