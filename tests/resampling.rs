@@ -211,3 +211,24 @@ fn large_k_follows_the_rule() {
         }
     }
 }
+
+/// Weights whose sum is subnormal (here K copies of the smallest positive
+/// float): every scheme still returns K valid, non-decreasing indices, and
+/// residual resampling, whose K / sum overflows, gives each particle its one
+/// deterministic copy. (It used to overflow into a count of usize::MAX and
+/// then trim it one at a time, without end.)
+#[test]
+fn weights_with_a_subnormal_sum() {
+    let k = 10;
+    let w = vec![f64::from_bits(1); k];
+    let mut r = rng::from_seed(3);
+    for scheme in SCHEMES {
+        let mut out = vec![0usize; k];
+        resample(scheme, &w, &mut r, &mut out);
+        assert!(out.iter().all(|&a| a < k), "{scheme}: {out:?}");
+        assert!(out.windows(2).all(|p| p[0] <= p[1]), "{scheme}: {out:?}");
+        if scheme == Scheme::Residual {
+            assert_eq!(out, (0..k).collect::<Vec<_>>());
+        }
+    }
+}

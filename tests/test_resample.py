@@ -66,6 +66,19 @@ def test_weights_are_read_in_place_and_left_as_they_were(scheme):
     assert pf.effective_sample_size(strided) == pf.effective_sample_size(strided.copy())
 
 
+@pytest.mark.parametrize("tiny", [5e-324, 1e-310, 1e-300])
+def test_equal_weights_of_any_magnitude_give_one_offspring_each(tiny):
+    """Regression (review): positions scaled by a subnormal sum were rounded to
+    a few bits, and residual resampling's K / sum overflowed and never ended."""
+    w = np.full(10, tiny)
+    one_each = np.arange(10)
+    assert np.array_equal(pf.resample(w, uniforms=[0.5]), one_each)
+    assert np.array_equal(pf.resample(w, "stratified", uniforms=np.full(10, 0.5)), one_each)
+    assert np.array_equal(pf.resample(w, "residual", seed=1), one_each)
+    drawn = pf.resample(w, "multinomial", seed=1)
+    assert np.all((drawn >= 0) & (drawn < 10)) and np.all(np.diff(drawn) >= 0)
+
+
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_every_scheme_is_unbiased(scheme):
     """Mean offspring counts over R seeded draws equal K·w within five standard

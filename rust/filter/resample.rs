@@ -250,11 +250,19 @@ fn residual<A: Ancestor>(
     let k = out.len();
     let (total, _) = total_and_last_positive(weights);
     let scale = k as f64 / total;
+    // K / total overflows for a sum of weights below about K · 1e-308; then
+    // each weight is divided by the sum first (w / total <= 1, so K w / total
+    // stays finite and each count at most K).
+    let finite_scale = scale.is_finite();
     let mut counts = vec![0usize; weights.len()];
     let mut residuals = vec![0.0; weights.len()];
     let mut assigned = 0usize;
     for ((c, r), &w) in counts.iter_mut().zip(residuals.iter_mut()).zip(weights) {
-        let expected = w * scale;
+        let expected = if finite_scale {
+            w * scale
+        } else {
+            w / total * k as f64
+        };
         let whole = expected.floor();
         *c = whole as usize;
         *r = expected - whole;
@@ -305,6 +313,9 @@ fn residual<A: Ancestor>(
 ///
 /// The caller guarantees non-empty, finite, non-negative `weights` with a positive
 /// sum (see [`crate::filter::weights::check_weights`]); they need not be normalised.
+/// But the positions are scaled by the sum: below a sum of about 1e-290 they
+/// fall among the subnormal floats and lose precision, so normalise such
+/// weights first (the Python binding does).
 ///
 /// # Panics
 /// If `A` cannot hold every index of `weights` (more than 2^32 weights into

@@ -24,6 +24,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
+/// Below this sum of weights, `resample` normalises a copy of the weights:
+/// positions scaled by the sum, `s · sum(w)` with `s >= 1/K`, would otherwise
+/// fall below the smallest normal float (about 2.2e-308) for any K up to 10^18,
+/// and be rounded to a few bits.
+const MIN_UNSCALED_SUM: f64 = 1e-290;
+
 /// Ancestor indices drawn with probabilities proportional to ``weights``.
 ///
 /// ``weights`` (1-D, finite, non-negative, positive sum) need not be normalised,
@@ -51,9 +57,14 @@ fn resample<'py>(
         None => Scheme::Systematic,
     };
     // The weights are only read: no copy of a float64 array, and no
-    // normalised copy (the walk scales its positions by the sum instead).
+    // normalised copy (the walk scales its positions by the sum instead),
+    // unless the sum is so small that scaled positions would lose precision
+    // in the subnormal range.
     convert::with_slice1("weights", weights, |w| {
-        weights::check_weights("weights", w).py()?;
+        let total = weights::check_weights("weights", w).py()?;
+        let normalised: Option<Vec<f64>> =
+            (total < MIN_UNSCALED_SUM).then(|| w.iter().map(|v| v / total).collect());
+        let w = normalised.as_deref().unwrap_or(w);
         let mut ancestors = vec![0i64; w.len()];
         match (uniforms, seed) {
             (Some(_), Some(_)) => {
