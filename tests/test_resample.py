@@ -79,6 +79,18 @@ def test_equal_weights_of_any_magnitude_give_one_offspring_each(tiny):
     assert np.all((drawn >= 0) & (drawn < 10)) and np.all(np.diff(drawn) >= 0)
 
 
+def test_weights_summing_near_the_largest_float():
+    """Sums near 1.8e308 are normalised first too: every scheme stays in range
+    and equal weights give one offspring each."""
+    w = np.full(10, 1.7e307)
+    one_each = np.arange(10)
+    assert np.array_equal(pf.resample(w, uniforms=[0.5]), one_each)
+    assert np.array_equal(pf.resample(w, "residual", seed=1), one_each)
+    for scheme in SCHEMES:
+        drawn = pf.resample(w, scheme, seed=2)
+        assert np.all((drawn >= 0) & (drawn < 10)) and np.all(np.diff(drawn) >= 0)
+
+
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_every_scheme_is_unbiased(scheme):
     """Mean offspring counts over R seeded draws equal K·w within five standard

@@ -24,11 +24,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// Below this sum of weights, `resample` normalises a copy of the weights:
-/// positions scaled by the sum, `s · sum(w)` with `s >= 1/K`, would otherwise
-/// fall below the smallest normal float (about 2.2e-308) for any K up to 10^18,
-/// and be rounded to a few bits.
-const MIN_UNSCALED_SUM: f64 = 1e-290;
+/// Outside this range of sums of weights, `resample` normalises a copy of the
+/// weights. Below it, positions scaled by the sum, `s · sum(w)` with
+/// `s >= 1/K`, could fall below the smallest normal float (about 2.2e-308) for
+/// K up to 10^18 and be rounded to a few bits; above it, the walk's running sum
+/// (in another order than the check's) could overflow.
+const UNSCALED_SUMS: std::ops::RangeInclusive<f64> = 1e-290..=1e290;
 
 /// Ancestor indices drawn with probabilities proportional to ``weights``.
 ///
@@ -58,12 +59,11 @@ fn resample<'py>(
     };
     // The weights are only read: no copy of a float64 array, and no
     // normalised copy (the walk scales its positions by the sum instead),
-    // unless the sum is so small that scaled positions would lose precision
-    // in the subnormal range.
+    // unless the sum is extreme (see UNSCALED_SUMS).
     convert::with_slice1("weights", weights, |w| {
         let total = weights::check_weights("weights", w).py()?;
         let normalised: Option<Vec<f64>> =
-            (total < MIN_UNSCALED_SUM).then(|| w.iter().map(|v| v / total).collect());
+            (!UNSCALED_SUMS.contains(&total)).then(|| w.iter().map(|v| v / total).collect());
         let w = normalised.as_deref().unwrap_or(w);
         let mut ancestors = vec![0i64; w.len()];
         match (uniforms, seed) {
