@@ -8,7 +8,8 @@
 //!
 //! 1. while the values are produced, each one's bucket
 //!    `b(x) = floor((x - lo) · B / (hi - lo))` is recorded and counted
-//!    ([`SortScratch::begin`], [`SortScratch::record`]): no extra pass;
+//!    ([`SortScratch::begin`], [`SortScratch::tallies`], [`Presort::tally`]):
+//!    no extra pass;
 //! 2. each value moves to its bucket's slot in a second buffer (B = 2K buckets
 //!    for K up to [`LEVEL2`]);
 //! 3. for K above [`LEVEL2`], the B = K/2048 buckets are cache-sized, and each is
@@ -130,8 +131,8 @@ impl SortScratch {
     }
 
     /// Plans the sort of `n` values expected to lie in `[lo, hi]`, and resets
-    /// the counters. Then [`record`](Self::record) every value, and
-    /// [`finish`](Self::finish).
+    /// the counters. Then record every value with [`tallies`](Self::tallies),
+    /// and [`finish`](Self::finish).
     pub fn begin(&mut self, n: usize, lo: f64, hi: f64) -> Presort {
         // Two buckets a value: half the collisions of one, so fewer inversions
         // for the insertion finish (3 % per filter step at K = 500; four a value
@@ -153,26 +154,16 @@ impl SortScratch {
         plan
     }
 
-    /// For a loop that records every value in order: when `plan` buckets,
+    /// For the loop that records the `n` values in order: when `plan` buckets,
     /// the bucket ids (one slot a value, in order) and the counters, to pass
-    /// with each value to [`Presort::tally`]. Equivalent to calling
-    /// [`record`](Self::record) for `i = 0, 1, ...`, but the loop can keep
-    /// everything it needs in registers.
+    /// with each value to [`Presort::tally`]; `None` when a comparison sort
+    /// will do the work and nothing needs recording. Borrowed as slices, so
+    /// that the loop keeps everything it needs in registers.
     pub fn tallies(&mut self, plan: &Presort) -> Option<(&mut [u32], &mut [u32])> {
         if plan.bucketed {
             Some((&mut self.ids[..plan.n], &mut self.counts[..]))
         } else {
             None
-        }
-    }
-
-    /// Records value `i` (each `i < n` exactly once).
-    #[inline(always)]
-    pub fn record(&mut self, plan: &Presort, i: usize, v: f64) {
-        if plan.bucketed {
-            let b = plan.bucket(v);
-            self.ids[i] = b as u32;
-            self.counts[b + 1] += 1;
         }
     }
 
@@ -415,8 +406,10 @@ mod tests {
                 let mut w = v.clone();
                 let mut scratch = SortScratch::default();
                 let plan = scratch.begin(n, lo, hi);
-                for (i, &x) in w.iter().enumerate() {
-                    scratch.record(&plan, i, x);
+                if let Some((ids, counts)) = scratch.tallies(&plan) {
+                    for (id, &x) in ids.iter_mut().zip(&w) {
+                        plan.tally(id, counts, x);
+                    }
                 }
                 scratch.finish(&plan, &mut w, &mut Vec::new());
                 assert_eq!(w, expected, "bounds ({lo}, {hi})");
