@@ -78,9 +78,7 @@ fn expect_ndim(argument: &str, array: &FloatsDyn<'_>, ndim: usize, what: &str) -
 
 /// A 1-D float array-like, copied into a vector.
 pub fn vec1(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    let a = floats(argument, value)?;
-    expect_ndim(argument, &a, 1, "a 1-D array")?;
-    Ok(values(&a))
+    with_slice1(argument, value, |slice| Ok(slice.to_vec()))
 }
 
 /// Calls `f` with a 1-D float array-like's values: the array's own memory
