@@ -74,13 +74,13 @@ fn episodes(c: &mut Criterion) {
     let mut group = c.benchmark_group("episode_20s");
     group.sample_size(10);
     group.throughput(Throughput::Elements(1000));
-    let mut pf = Scenario {
+    let pf = Scenario {
         controller: ControllerKind::Pf,
         track_half_length: 1e6,
+        force_sign: ForceSign::Flipped,
+        hinge_damping: 0.2,
         ..Scenario::default()
     };
-    pf.law.force_sign = ForceSign::Flipped;
-    pf.params.hinge_damping = 0.2;
     let cases = [
         ("world_pf_k500_22_debris", pf.clone()),
         (

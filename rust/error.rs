@@ -41,6 +41,10 @@ pub enum Error {
         /// Every valid name.
         valid: &'static [&'static str],
     },
+    /// A long run was cancelled from outside (Ctrl-C in Python) before it
+    /// finished; nothing of it is returned.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl Error {
@@ -75,6 +79,17 @@ impl Error {
                 given,
                 valid,
             },
+            Error::Interrupted => Error::Interrupted,
+        }
+    }
+
+    /// The argument the error is about (None for [`Error::Interrupted`]).
+    pub fn argument(&self) -> Option<&str> {
+        match self {
+            Error::InvalidValue { argument, .. }
+            | Error::Shape { argument, .. }
+            | Error::UnknownName { argument, .. } => Some(argument),
+            Error::Interrupted => None,
         }
     }
 }

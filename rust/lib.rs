@@ -11,9 +11,12 @@
 //! * [`plant`]: the cart-pole of eqs (3)-(4) and its rapier2d world with debris;
 //! * [`control`]: the laws of eqs (5)-(6) and (7)-(9), and an LQR baseline;
 //! * [`episode`]: closed-loop episodes on either plant;
-//! * [`rng`]: the seeded streams every random draw comes from.
+//! * [`rng`]: the seeded streams every random draw comes from;
+//! * [`named`]: the enums of named values (schemes, plants, laws, ...).
 //!
-//! The core is plain Rust. The Python bindings live in `python/` and nowhere else.
+//! The core is plain Rust. The Python bindings live in `python/` and nowhere
+//! else, behind the default cargo feature `python`: `cargo test
+//! --no-default-features` builds and tests the core without pyo3 or numpy.
 
 #![warn(missing_docs)]
 
@@ -22,9 +25,11 @@ pub mod episode;
 pub mod error;
 pub mod filter;
 pub mod model;
+pub mod named;
 pub mod plant;
 pub mod rng;
 
+#[cfg(feature = "python")]
 mod python;
 
 pub use error::{Error, Result};

@@ -2,7 +2,7 @@
 
 use pfpendulum::control::eom::{eq6, f1};
 use pfpendulum::control::lqr::{discretise, linearise, LqrConfig};
-use pfpendulum::control::shared_pf::{eq9, SharedPfConfig};
+use pfpendulum::control::pf::{eq9, PfConfig};
 use pfpendulum::control::*;
 use pfpendulum::plant::analytic::derivatives;
 use pfpendulum::plant::CartPoleParams;
@@ -73,9 +73,7 @@ fn eq9_switches_on_the_sign_of_p() {
 #[test]
 fn pf_controller_outputs_r_times_its_force_estimate() {
     let params = CartPoleParams::default();
-    let mut c =
-        SharedPfController::new(params, LawOptions::default(), SharedPfConfig::default(), 11)
-            .unwrap();
+    let mut c = PfController::new(params, LawOptions::default(), PfConfig::default(), 11).unwrap();
     // p = l sin(0.25) > 0, so f = −r f̂.
     let f = c.force(&obs(0.25, [0.0, 0.0, 0.25, 0.0]));
     let f_hat = c.force_estimate();
@@ -83,9 +81,7 @@ fn pf_controller_outputs_r_times_its_force_estimate() {
     assert!((f_hat - 5.0).abs() < 1.5, "{f_hat}");
     assert!((c.angle_estimate() - 0.25).abs() < 0.05);
     // The same seed gives the same estimate.
-    let mut d =
-        SharedPfController::new(params, LawOptions::default(), SharedPfConfig::default(), 11)
-            .unwrap();
+    let mut d = PfController::new(params, LawOptions::default(), PfConfig::default(), 11).unwrap();
     assert_eq!(d.force(&obs(0.25, [0.0, 0.0, 0.25, 0.0])), f);
 }
 

@@ -5,13 +5,12 @@ use pfpendulum::control::{ForceSign, PositionSignal};
 use pfpendulum::episode::*;
 
 fn lqr(plant: PlantKind, debris: usize) -> Scenario {
-    let mut s = Scenario {
+    Scenario {
         plant,
         controller: ControllerKind::Lqr,
+        debris_count: debris,
         ..Scenario::default()
-    };
-    s.debris.count = debris;
-    s
+    }
 }
 
 /// The LQR holds the pole for the full 20 s on the analytic plant and on the
@@ -85,13 +84,13 @@ fn bits(e: &Episode) -> Vec<Vec<u64>> {
 /// episode. Also through the parallel batch entry point.
 #[test]
 fn episodes_are_deterministic() {
-    let mut s = Scenario {
+    let s = Scenario {
         duration: 3.0,
         sensor_noise: 0.01,
         seed: 5,
+        force_sign: ForceSign::Flipped,
         ..Scenario::default()
     };
-    s.law.force_sign = ForceSign::Flipped;
     let a = run_episode(&s).unwrap();
     let b = run_episode(&s).unwrap();
     assert_eq!(bits(&a), bits(&b));
@@ -112,19 +111,32 @@ fn episodes_are_deterministic() {
     );
 }
 
-/// The literal laws run (and fall: docs/interpretation.md measures why).
+/// Regression: this test said the literal laws fall but asserted only that
+/// an episode recorded two rows. Read literally (p the cart's position, the
+/// paper's f as our force), neither law holds the pole on either plant:
+/// docs/interpretation.md measures why. Each falls well before the 20 s.
 #[test]
-fn literal_laws_run_on_both_plants() {
+fn literal_laws_fall_on_both_plants() {
     for plant in [PlantKind::Analytic, PlantKind::World] {
         for controller in [ControllerKind::Eom, ControllerKind::Pf] {
-            let mut s = Scenario {
+            let s = Scenario {
                 plant,
                 controller,
+                position_signal: PositionSignal::Cart,
                 ..Scenario::default()
             };
-            s.law.position = PositionSignal::Cart;
             let e = run_episode(&s).unwrap();
-            assert!(e.len() >= 2);
+            println!(
+                "{plant} {controller}: {:?} at {:?}",
+                e.end_reason,
+                e.fall_time()
+            );
+            assert_eq!(
+                e.end_reason,
+                Some(EndReason::Fallen),
+                "{plant} {controller}"
+            );
+            assert!(e.fall_time().unwrap() < 10.0);
             let has_filter = controller == ControllerKind::Pf;
             assert_eq!(e.angle_estimate[0].is_finite(), has_filter);
             assert_eq!(e.force_estimate[0].is_finite(), has_filter);
@@ -194,30 +206,64 @@ fn bad_scenarios_are_refused_by_name() {
             "substeps",
         ),
     ];
-    let mut s = base();
-    s.params.cart_mass = 0.0;
-    cases.push((s, "cart_mass"));
-    let mut s = base();
-    s.params.pole_half_length = f64::NAN;
-    cases.push((s, "pole_half_length"));
-    let mut s = base();
-    s.debris.side = 0.0;
-    cases.push((s, "debris_size"));
-    let mut s = base();
-    s.debris.count = 5000;
-    cases.push((s, "debris_count"));
-    let mut s = base();
-    s.pf.filter.n_particles = 0;
-    cases.push((s, "n_particles"));
-    let mut s = base();
-    s.pf.filter.observation_std = -1.0;
-    cases.push((s, "pf_observation_std"));
-    let mut s = base();
-    s.law.force_limit = 0.0;
-    cases.push((s, "force_limit"));
-    let mut s = base();
-    s.lqr.r = 0.0;
-    cases.push((s, "lqr_r"));
+    cases.extend([
+        (
+            Scenario {
+                cart_mass: 0.0,
+                ..base()
+            },
+            "cart_mass",
+        ),
+        (
+            Scenario {
+                pole_half_length: f64::NAN,
+                ..base()
+            },
+            "pole_half_length",
+        ),
+        (
+            Scenario {
+                debris_size: 0.0,
+                ..base()
+            },
+            "debris_size",
+        ),
+        (
+            Scenario {
+                debris_count: 5000,
+                ..base()
+            },
+            "debris_count",
+        ),
+        (
+            Scenario {
+                n_particles: 0,
+                ..base()
+            },
+            "n_particles",
+        ),
+        (
+            Scenario {
+                pf_observation_std: -1.0,
+                ..base()
+            },
+            "pf_observation_std",
+        ),
+        (
+            Scenario {
+                force_limit: Some(0.0),
+                ..base()
+            },
+            "force_limit",
+        ),
+        (
+            Scenario {
+                lqr_r: 0.0,
+                ..base()
+            },
+            "lqr_r",
+        ),
+    ]);
     for (s, name) in cases {
         let e = run_episode(&s).unwrap_err().to_string();
         assert!(e.starts_with(name), "{name}: {e}");
@@ -233,13 +279,13 @@ fn blow_ups_end_the_episode_with_a_reason() {
         let mut s = Scenario {
             plant,
             controller: ControllerKind::Eom,
+            force_scale: 1e300,
             ..Scenario::default()
         };
-        s.law.force_scale = 1e300;
         let e = run_episode(&s).unwrap();
         println!("{plant}: {:?} after {} rows", e.end_reason, e.len());
         assert_ne!(e.end_reason, Some(EndReason::Duration));
-        s.law.force_scale = 1e308;
+        s.force_scale = 1e308;
         s.initial_angle = 0.5;
         let e = run_episode(&s).unwrap();
         // Eq (6) gives 0 N at rest (φ̇ = 0), then an infinite force.

@@ -1,7 +1,7 @@
 //! Controllers of the cart-pole, behind one [`Controller`] trait:
 //!
 //! * [`eom`]: control with the equation of motion, eqs (5)-(6) of section V-C;
-//! * [`shared_pf`]: control by the likelihood-sharing filter, eqs (7)-(9) of
+//! * [`pf`]: control by the likelihood-sharing filter, eqs (7)-(9) of
 //!   section V-D;
 //! * [`lqr`]: a full-state linear-quadratic regulator, the textbook baseline;
 //! * [`Zero`]: no force at all.
@@ -12,14 +12,15 @@
 
 pub mod eom;
 pub mod lqr;
-pub mod shared_pf;
+pub mod pf;
 
 pub use eom::EomController;
 pub use lqr::LqrController;
-pub use shared_pf::SharedPfController;
+pub use pf::{PfConfig, PfController};
 
 use crate::error::{check_finite, check_positive};
-use crate::plant::{named_enum, CartPoleParams, State, P, PHI};
+use crate::named::named_enum;
+use crate::plant::{CartPoleParams, State, P, PHI};
 use crate::{Error, Result};
 
 /// What a controller is given at each control step.

@@ -26,12 +26,10 @@
 //! References: Douc, Cappé & Moulines (2005), "Comparison of resampling schemes
 //! for particle filtering"; N. Chopin's `particles.resampling`.
 
-use std::fmt;
-use std::str::FromStr;
-
 use rand::Rng;
 use rand_distr::{Distribution, Exp1};
 
+use crate::named::named_enum;
 use crate::{Error, Result};
 
 /// An ancestor index type: `usize`, `u32` where a large filter keeps its
@@ -79,64 +77,20 @@ fn check_fits<A: Ancestor>(weights: &[f64]) {
     );
 }
 
-/// A resampling scheme. Parse one from its name with [`str::parse`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Scheme {
-    /// K iid draws (`"multinomial"`).
-    Multinomial,
-    /// Residual resampling (`"residual"`).
-    Residual,
-    /// One uniform per stratum (`"stratified"`).
-    Stratified,
-    /// One uniform for all positions (`"systematic"`), the default: lowest variance
-    /// in practice and the cheapest.
-    #[default]
-    Systematic,
-}
-
-impl Scheme {
-    /// Every valid name, in the order of the variants.
-    pub const NAMES: &'static [&'static str] =
-        &["multinomial", "residual", "stratified", "systematic"];
-
-    /// The scheme's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Scheme::Multinomial => "multinomial",
-            Scheme::Residual => "residual",
-            Scheme::Stratified => "stratified",
-            Scheme::Systematic => "systematic",
-        }
-    }
-
-    /// Parses `name`, reporting an error against `argument`.
-    pub fn parse_named(argument: &str, name: &str) -> Result<Self> {
-        name.parse::<Scheme>().map_err(|e| e.renamed(argument))
-    }
-}
-
-impl fmt::Display for Scheme {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Scheme {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "multinomial" => Ok(Scheme::Multinomial),
-            "residual" => Ok(Scheme::Residual),
-            "stratified" => Ok(Scheme::Stratified),
-            "systematic" => Ok(Scheme::Systematic),
-            _ => Err(Error::UnknownName {
-                argument: "scheme".into(),
-                what: "resampling scheme",
-                given: s.into(),
-                valid: Scheme::NAMES,
-            }),
-        }
+named_enum! {
+    /// A resampling scheme. Parse one from its name with [`str::parse`].
+    #[derive(Default)]
+    pub enum Scheme ("resampling scheme") {
+        /// K iid draws (`"multinomial"`).
+        Multinomial = "multinomial",
+        /// Residual resampling (`"residual"`).
+        Residual = "residual",
+        /// One uniform per stratum (`"stratified"`).
+        Stratified = "stratified",
+        /// One uniform for all positions (`"systematic"`), the default: lowest variance
+        /// in practice and the cheapest.
+        #[default]
+        Systematic = "systematic",
     }
 }
 

@@ -14,7 +14,8 @@
 //! 2007) with viscous instead of Coulomb friction; both damping terms default to 0,
 //! which gives the paper's equations exactly.
 
-use super::{named_enum, CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
+use super::{CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
+use crate::named::named_enum;
 use crate::{error, Error, Result};
 
 named_enum! {

@@ -53,6 +53,7 @@ use rapier2d_f64::prelude::*;
 
 use super::debris::DebrisConfig;
 use super::{CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
+use crate::named::named_enum;
 use crate::plant::analytic::check_state;
 use crate::{rng, Error, Result};
 
@@ -70,25 +71,15 @@ pub const POLE_HALF_WIDTH: f64 = 0.01;
 /// Height of the cart's centre of mass above the ground at rest, m.
 pub const CART_REST_HEIGHT: f64 = CART_HALF_HEIGHT + SKID_RADIUS;
 
-/// Which body a [`BodyPose`] is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BodyKind {
-    /// The cart (a box; its skids hang below it).
-    Cart,
-    /// The pole.
-    Pole,
-    /// A debris piece.
-    Debris,
-}
-
-impl BodyKind {
-    /// `"cart"`, `"pole"` or `"debris"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            BodyKind::Cart => "cart",
-            BodyKind::Pole => "pole",
-            BodyKind::Debris => "debris",
-        }
+named_enum! {
+    /// Which body a [`BodyPose`] is.
+    pub enum BodyKind ("body kind") {
+        /// The cart (a box; its skids hang below it).
+        Cart = "cart",
+        /// The pole.
+        Pole = "pole",
+        /// A debris piece.
+        Debris = "debris",
     }
 }
 

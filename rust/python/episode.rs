@@ -1,23 +1,26 @@
 //! Bindings of `crate::episode`: `Scenario`, `Episode`, `run_episode` and
 //! `run_episodes`.
 //!
-//! A `Scenario` wraps the core's `episode::Scenario`. Its Python fields are the
-//! core's, flattened; [`FIELDS`] lists them, `set_field` and `get_field` map each
-//! one, and the defaults live in the core alone (`Scenario::default()`).
+//! A `Scenario` wraps the core's `episode::Scenario`. Its fields come from the
+//! core's one declaration (`scenario_fields!`): this file expands it into the
+//! constructor's keywords, one getter each, `to_dict`, `field_info` and the
+//! signature that `help()` and `inspect.signature` show. The defaults and the
+//! validation live in the core alone.
 
 use numpy::{IntoPyArray, PyArray1, PyArray3, PyArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyAttributeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyDict, PyList};
 use pyo3::IntoPyObjectExt;
 
-// Scenario fields read floats and names as every binding does.
-use super::convert::{self, real as float, text as name};
+use super::convert;
 use super::error::IntoPy;
+use super::field::PyField;
 use crate::control::{AngleInput, ForceSign, PositionSignal};
-use crate::episode::{self, ControllerKind, EndReason, PlantKind};
+use crate::episode::{self, scenario_fields, ControllerKind, EndReason, PlantKind};
 use crate::filter::Scheme;
 use crate::plant::Integrator;
+use crate::Error;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
@@ -33,200 +36,206 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// Every field of a Python `Scenario`, in the order `to_dict` and `repr` give them.
-const FIELDS: &[&str] = &[
-    "plant",
-    "controller",
-    "n_particles",
-    "debris_count",
-    "debris_size",
-    "dt",
-    "duration",
-    "initial_angle",
-    "initial_angular_velocity",
-    "sensor_noise",
-    "seed",
-    "position_signal",
-    "angle_input",
-    "force_sign",
-    "force_scale",
-    "force_limit",
-    "pf_gain",
-    "pf_angle_range",
-    "pf_force_range",
-    "pf_process_std",
-    "pf_observation_std",
-    "pf_resampling",
-    "lqr_q",
-    "lqr_r",
-    "pole_half_length",
-    "pole_mass",
-    "cart_mass",
-    "gravity",
-    "hinge_damping",
-    "cart_damping",
-    "integrator",
-    "substeps",
-    "solver_iterations",
-    "cart_friction",
-    "ground_friction",
-    "debris_spread",
-    "debris_density",
-    "debris_friction",
-    "track_half_length",
-    "pose_every",
-];
-
-fn floats<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
-    let values = convert::vec1(name, v)?;
-    <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
-        PyValueError::new_err(format!(
-            "{name}: shape mismatch: expected {N} values, got {}",
-            values.len()
-        ))
-    })
-}
-
-fn set_field(s: &mut episode::Scenario, field: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
-    match field {
-        "plant" => s.plant = PlantKind::parse_named(field, &name(field, v)?).py()?,
-        "controller" => s.controller = ControllerKind::parse_named(field, &name(field, v)?).py()?,
-        "n_particles" => s.pf.filter.n_particles = convert::count(field, v, 1)?,
-        "debris_count" => s.debris.count = convert::count(field, v, 0)?,
-        "debris_size" => s.debris.side = float(field, v)?,
-        "dt" => s.dt = float(field, v)?,
-        "duration" => s.duration = float(field, v)?,
-        "initial_angle" => s.initial_angle = float(field, v)?,
-        "initial_angular_velocity" => s.initial_angular_velocity = float(field, v)?,
-        "sensor_noise" => s.sensor_noise = float(field, v)?,
-        "seed" => s.seed = convert::seed(field, v)?,
-        "position_signal" => {
-            s.law.position = PositionSignal::parse_named(field, &name(field, v)?).py()?
-        }
-        "angle_input" => {
-            s.law.angle_input = AngleInput::parse_named(field, &name(field, v)?).py()?
-        }
-        "force_sign" => s.law.force_sign = ForceSign::parse_named(field, &name(field, v)?).py()?,
-        "force_scale" => s.law.force_scale = float(field, v)?,
-        "force_limit" => {
-            s.law.force_limit = if v.is_none() {
-                f64::INFINITY
-            } else {
-                float(field, v)?
-            }
-        }
-        "pf_gain" => s.pf.gain = float(field, v)?,
-        "pf_angle_range" => {
-            let [a, b] = floats::<2>(field, v)?;
-            s.pf.filter.ranges[0] = (a, b);
-        }
-        "pf_force_range" => {
-            let [a, b] = floats::<2>(field, v)?;
-            s.pf.filter.ranges[1] = (a, b);
-        }
-        "pf_process_std" => s.pf.filter.process_std = floats::<2>(field, v)?.to_vec(),
-        "pf_observation_std" => s.pf.filter.observation_std = float(field, v)?,
-        "pf_resampling" => {
-            s.pf.filter.scheme = Scheme::parse_named(field, &name(field, v)?).py()?
-        }
-        "lqr_q" => s.lqr.q = floats::<4>(field, v)?,
-        "lqr_r" => s.lqr.r = float(field, v)?,
-        "pole_half_length" => s.params.pole_half_length = float(field, v)?,
-        "pole_mass" => s.params.pole_mass = float(field, v)?,
-        "cart_mass" => s.params.cart_mass = float(field, v)?,
-        "gravity" => s.params.gravity = float(field, v)?,
-        "hinge_damping" => s.params.hinge_damping = float(field, v)?,
-        "cart_damping" => s.params.cart_damping = float(field, v)?,
-        "integrator" => s.integrator = Integrator::parse_named(field, &name(field, v)?).py()?,
-        "substeps" => s.substeps = convert::count(field, v, 1)?,
-        "solver_iterations" => s.solver_iterations = convert::count(field, v, 1)?,
-        "cart_friction" => s.cart_friction = float(field, v)?,
-        "ground_friction" => s.ground_friction = float(field, v)?,
-        "debris_spread" => {
-            let [a, b] = floats::<2>(field, v)?;
-            s.debris.spread = (a, b);
-        }
-        "debris_density" => s.debris.density = float(field, v)?,
-        "debris_friction" => s.debris.friction = float(field, v)?,
-        "track_half_length" => s.track_half_length = float(field, v)?,
-        "pose_every" => s.pose_every = convert::count(field, v, 0)?,
-        _ => {
-            return Err(PyTypeError::new_err(format!(
-                "Scenario: unknown field {field:?}; the fields are {}",
-                FIELDS.join(", ")
-            )))
-        }
-    }
-    Ok(())
-}
-
-fn get_field(py: Python<'_>, s: &episode::Scenario, field: &str) -> PyResult<Py<PyAny>> {
-    let pair = |(a, b): (f64, f64)| (a, b).into_py_any(py);
-    match field {
-        "plant" => s.plant.name().into_py_any(py),
-        "controller" => s.controller.name().into_py_any(py),
-        "n_particles" => s.pf.filter.n_particles.into_py_any(py),
-        "debris_count" => s.debris.count.into_py_any(py),
-        "debris_size" => s.debris.side.into_py_any(py),
-        "dt" => s.dt.into_py_any(py),
-        "duration" => s.duration.into_py_any(py),
-        "initial_angle" => s.initial_angle.into_py_any(py),
-        "initial_angular_velocity" => s.initial_angular_velocity.into_py_any(py),
-        "sensor_noise" => s.sensor_noise.into_py_any(py),
-        "seed" => s.seed.into_py_any(py),
-        "position_signal" => s.law.position.name().into_py_any(py),
-        "angle_input" => s.law.angle_input.name().into_py_any(py),
-        "force_sign" => s.law.force_sign.name().into_py_any(py),
-        "force_scale" => s.law.force_scale.into_py_any(py),
-        "force_limit" => {
-            if s.law.force_limit.is_infinite() {
-                Ok(py.None())
-            } else {
-                s.law.force_limit.into_py_any(py)
-            }
-        }
-        "pf_gain" => s.pf.gain.into_py_any(py),
-        "pf_angle_range" => pair(s.pf.filter.ranges[0]),
-        "pf_force_range" => pair(s.pf.filter.ranges[1]),
-        "pf_process_std" => pair((s.pf.filter.process_std[0], s.pf.filter.process_std[1])),
-        "pf_observation_std" => s.pf.filter.observation_std.into_py_any(py),
-        "pf_resampling" => s.pf.filter.scheme.name().into_py_any(py),
-        "lqr_q" => PyTuple::new(py, s.lqr.q)?.into_py_any(py),
-        "lqr_r" => s.lqr.r.into_py_any(py),
-        "pole_half_length" => s.params.pole_half_length.into_py_any(py),
-        "pole_mass" => s.params.pole_mass.into_py_any(py),
-        "cart_mass" => s.params.cart_mass.into_py_any(py),
-        "gravity" => s.params.gravity.into_py_any(py),
-        "hinge_damping" => s.params.hinge_damping.into_py_any(py),
-        "cart_damping" => s.params.cart_damping.into_py_any(py),
-        "integrator" => s.integrator.name().into_py_any(py),
-        "substeps" => s.substeps.into_py_any(py),
-        "solver_iterations" => s.solver_iterations.into_py_any(py),
-        "cart_friction" => s.cart_friction.into_py_any(py),
-        "ground_friction" => s.ground_friction.into_py_any(py),
-        "debris_spread" => pair(s.debris.spread),
-        "debris_density" => s.debris.density.into_py_any(py),
-        "debris_friction" => s.debris.friction.into_py_any(py),
-        "track_half_length" => s.track_half_length.into_py_any(py),
-        "pose_every" => s.pose_every.into_py_any(py),
-        _ => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
-            "'Scenario' object has no attribute {field:?}"
-        ))),
-    }
-}
-
 /// One closed-loop episode's configuration: a plain, immutable value.
 ///
-/// Every field is a keyword argument with a default (the paper's setting where
-/// it gives one, see docs/interpretation.md for the rest); ``Scenario.fields()``
-/// lists them. The whole configuration is validated at construction: a bad value
-/// raises ``ValueError`` naming the field, an unknown field ``TypeError``.
-/// ``replace(**changes)`` returns a modified copy; ``to_dict()`` gives all
-/// fields and ``Scenario.from_dict(d)`` takes them back (scenarios pickle).
+/// Every field is a keyword-only argument with a default (the paper's setting
+/// where it gives one; docs/scenario.md lists every field with its unit and
+/// valid range, docs/interpretation.md the readings the paper leaves open) and
+/// an attribute of the same name. The whole configuration is validated at
+/// construction: a bad value raises ``ValueError`` naming the field, a wrong
+/// type or an unknown field ``TypeError``. A scenario is immutable:
+/// ``s.replace(dt=0.01)`` returns a modified copy. ``to_dict()`` gives every
+/// field and ``Scenario.from_dict(d)`` takes them back; scenarios compare and
+/// hash by value, and pickle.
 #[pyclass(module = "pfpendulum._core", frozen, eq, skip_from_py_object)]
 #[derive(Clone, PartialEq)]
 pub struct Scenario {
     pub(super) inner: episode::Scenario,
+}
+
+fn unknown_field(field: &str) -> PyErr {
+    PyTypeError::new_err(format!(
+        "Scenario: unknown field {field:?}; the fields are {}",
+        FIELDS.join(", ")
+    ))
+}
+
+/// The unit, for a getter's doc.
+macro_rules! unit_doc {
+    ("") => {
+        ""
+    };
+    ($unit:literal) => {
+        concat!(" Unit: ", $unit, ".")
+    };
+}
+
+macro_rules! py_scenario {
+    ($(
+        $(#[doc = $doc:literal])+
+        $name:ident : $ty:ty = $default:expr, unit $unit:literal, check $check:expr;
+    )+) => {
+        /// Every field's name, in declaration order.
+        const FIELDS: &[&str] = &[$(stringify!($name)),+];
+
+        fn set_field(s: &mut episode::Scenario, field: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+            match field {
+                $( stringify!($name) => s.$name = <$ty as PyField>::extract(field, v)?, )+
+                _ => return Err(unknown_field(field)),
+            }
+            Ok(())
+        }
+
+        fn get_field(py: Python<'_>, s: &episode::Scenario, field: &str) -> PyResult<Py<PyAny>> {
+            match field {
+                $( stringify!($name) => PyField::to_py(&s.$name, py), )+
+                _ => Err(unknown_field(field)),
+            }
+        }
+
+        /// Each field's Python type, in declaration order.
+        fn py_types() -> Vec<String> {
+            vec![$(<$ty as PyField>::py_type()),+]
+        }
+
+        #[pymethods]
+        impl Scenario {
+            $(
+                $(#[doc = $doc])+
+                #[doc = unit_doc!($unit)]
+                #[getter]
+                fn $name(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+                    PyField::to_py(&self.inner.$name, py)
+                }
+            )+
+
+            #[new]
+            #[pyo3(signature = (**fields), text_signature = None)]
+            fn new(fields: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                Self::build(episode::Scenario::default(), fields)
+            }
+
+            /// A copy with ``changes`` applied (validated like the constructor).
+            #[pyo3(signature = (**changes))]
+            fn replace(&self, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                Self::build(self.inner.clone(), changes)
+            }
+
+            /// A scenario from a dict of fields (the inverse of ``to_dict``).
+            #[staticmethod]
+            fn from_dict(fields: &Bound<'_, PyAny>) -> PyResult<Self> {
+                let fields = fields.cast::<PyDict>().map_err(|_| {
+                    PyTypeError::new_err(format!(
+                        "fields: must be a dict, got {}",
+                        convert::type_name(fields)
+                    ))
+                })?;
+                Self::build(episode::Scenario::default(), Some(fields))
+            }
+
+            /// Pickles as ``Scenario.from_dict(self.to_dict())``.
+            fn __reduce__<'py>(
+                slf: &Bound<'py, Self>,
+                py: Python<'py>,
+            ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
+                let from_dict = slf.get_type().getattr("from_dict")?;
+                Ok((from_dict, (slf.get().to_dict(py)?,)))
+            }
+
+            /// Every field's name, in declaration order.
+            #[staticmethod]
+            fn fields() -> Vec<&'static str> {
+                FIELDS.to_vec()
+            }
+
+            /// Every field's description, in declaration order: a list of dicts
+            /// with ``name``, ``type`` (as in the stubs), ``default``, ``unit``,
+            /// ``rule`` (the valid values) and ``doc``.
+            #[staticmethod]
+            fn field_info(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+                let defaults = episode::Scenario::default();
+                let list = PyList::empty(py);
+                for (info, ty) in episode::Scenario::FIELDS.iter().zip(py_types()) {
+                    let d = PyDict::new(py);
+                    d.set_item("name", info.name)?;
+                    d.set_item("type", ty)?;
+                    d.set_item("default", get_field(py, &defaults, info.name)?)?;
+                    d.set_item("unit", info.unit)?;
+                    d.set_item("rule", info.check.to_string())?;
+                    let doc: Vec<&str> = info.doc.lines().map(str::trim).collect();
+                    d.set_item("doc", doc.join(" ").trim().to_string())?;
+                    list.append(d)?;
+                }
+                Ok(list)
+            }
+
+            /// The keyword-only signature, with each field's default and type.
+            #[classattr]
+            fn __signature__(py: Python<'_>) -> PyResult<Py<PyAny>> {
+                let inspect = py.import("inspect")?;
+                let parameter = inspect.getattr("Parameter")?;
+                let keyword_only = parameter.getattr("KEYWORD_ONLY")?;
+                let defaults = episode::Scenario::default();
+                // The stubs' type expressions, evaluated, so that help() shows
+                // `plant: Literal['analytic', 'world'] = 'world'`.
+                let names = PyDict::new(py);
+                names.set_item("Literal", py.import("typing")?.getattr("Literal")?)?;
+                let eval = py.import("builtins")?.getattr("eval")?;
+                let mut params = Vec::with_capacity(FIELDS.len());
+                for (name, ty) in FIELDS.iter().zip(py_types()) {
+                    let kwargs = PyDict::new(py);
+                    kwargs.set_item("default", get_field(py, &defaults, name)?)?;
+                    kwargs.set_item("annotation", eval.call1((ty, &names))?)?;
+                    params.push(parameter.call((*name, &keyword_only), Some(&kwargs))?);
+                }
+                inspect.getattr("Signature")?.call1((params,))?.into_py_any(py)
+            }
+
+            /// Every field and its value.
+            fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                let d = PyDict::new(py);
+                for &f in FIELDS {
+                    d.set_item(f, get_field(py, &self.inner, f)?)?;
+                }
+                Ok(d)
+            }
+
+            fn __setattr__(&self, name: &str, _value: &Bound<'_, PyAny>) -> PyResult<()> {
+                Err(immutable(name))
+            }
+
+            fn __delattr__(&self, name: &str) -> PyResult<()> {
+                Err(immutable(name))
+            }
+
+            fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+                let mut parts = Vec::with_capacity(FIELDS.len());
+                for &f in FIELDS {
+                    parts.push(format!("{f}={}", get_field(py, &self.inner, f)?.bind(py).repr()?));
+                }
+                Ok(format!("Scenario({})", parts.join(", ")))
+            }
+
+            /// Hashes agree with ``==`` (``0.0`` and ``-0.0`` hash alike).
+            fn __hash__(&self) -> u64 {
+                use std::hash::{Hash, Hasher};
+                let mut h = std::collections::hash_map::DefaultHasher::new();
+                self.inner.hash(&mut h);
+                h.finish()
+            }
+        }
+    };
+}
+
+scenario_fields!(py_scenario);
+
+fn immutable(name: &str) -> PyErr {
+    let hint = if FIELDS.contains(&name) {
+        format!("; use s.replace({name}=...) for a modified copy")
+    } else {
+        "; s.replace(**changes) gives a modified copy".to_string()
+    };
+    PyAttributeError::new_err(format!("Scenario is immutable: cannot set {name:?}{hint}"))
 }
 
 impl Scenario {
@@ -234,7 +243,13 @@ impl Scenario {
         let mut inner = base;
         if let Some(changes) = changes {
             for (k, v) in changes.iter() {
-                let field: String = k.extract()?;
+                let field: String = k.extract().map_err(|_| {
+                    PyTypeError::new_err(format!(
+                        "Scenario: field names must be str, got {} ({})",
+                        convert::type_name(&k),
+                        k.repr().map(|r| r.to_string()).unwrap_or_default()
+                    ))
+                })?;
                 set_field(&mut inner, &field, &v)?;
             }
         }
@@ -243,95 +258,24 @@ impl Scenario {
     }
 }
 
-#[pymethods]
-impl Scenario {
-    #[new]
-    #[pyo3(signature = (**fields))]
-    fn new(fields: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Self::build(episode::Scenario::default(), fields)
-    }
-
-    /// A copy with ``changes`` applied (validated like the constructor).
-    #[pyo3(signature = (**changes))]
-    fn replace(&self, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Self::build(self.inner.clone(), changes)
-    }
-
-    /// A scenario from a dict of fields (what pickling uses).
-    #[staticmethod]
-    fn from_dict(fields: &Bound<'_, PyDict>) -> PyResult<Self> {
-        Self::build(episode::Scenario::default(), Some(fields))
-    }
-
-    /// Pickles as ``Scenario.from_dict(self.to_dict())``.
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
-        let from_dict = slf.get_type().getattr("from_dict")?;
-        Ok((from_dict, (slf.get().to_dict(py)?,)))
-    }
-
-    /// Every field's name.
-    #[staticmethod]
-    fn fields() -> Vec<&'static str> {
-        FIELDS.to_vec()
-    }
-
-    /// Every field and its value.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for &f in FIELDS {
-            d.set_item(f, get_field(py, &self.inner, f)?)?;
-        }
-        Ok(d)
-    }
-
-    fn __getattr__(&self, py: Python<'_>, field: &str) -> PyResult<Py<PyAny>> {
-        get_field(py, &self.inner, field)
-    }
-
-    fn __dir__(&self) -> Vec<&'static str> {
-        let mut v = FIELDS.to_vec();
-        v.extend(["fields", "from_dict", "replace", "to_dict"]);
-        v
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        let mut parts = Vec::with_capacity(FIELDS.len());
-        for &f in FIELDS {
-            parts.push(format!(
-                "{f}={}",
-                get_field(py, &self.inner, f)?.bind(py).repr()?
-            ));
-        }
-        Ok(format!("Scenario({})", parts.join(", ")))
-    }
-
-    /// Scenarios are immutable and compare by value, so they hash by value
-    /// too (their repr lists every field), and can key dicts and sets.
-    fn __hash__(&self, py: Python<'_>) -> PyResult<isize> {
-        use std::hash::{Hash, Hasher};
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        self.__repr__(py)?.hash(&mut h);
-        Ok(h.finish() as isize)
-    }
-}
-
 /// A recorded episode: row k is control step k at ``time[k] = k·dt``. Arrays
-/// (float64 unless said): ``time`` (s), ``cart_position`` (m), ``cart_velocity``
-/// (m/s), ``angle`` (rad), ``angular_velocity`` (rad/s), ``observed_angle`` (the
-/// sensor's φ), ``force`` (N, held over [t_k, t_k + dt)), ``angle_estimate`` and
-/// ``force_estimate`` (the filter's φ̂ and f̂; NaN without a filter), and
-/// ``debris_contacts`` (int64, cart-debris pairs in contact). The last row is the
-/// state the episode ended in; its force and estimates are NaN. ``end_reason``
-/// is one of ``END_REASONS``; ``fallen`` and ``fall_time`` (s, None unless fallen)
-/// follow from it. ``scenario`` is the configuration that produced it.
+/// (float64 unless said, read-only): ``time`` (s), ``cart_position`` (m),
+/// ``cart_velocity`` (m/s), ``angle`` (rad), ``angular_velocity`` (rad/s),
+/// ``observed_angle`` (the sensor's φ), ``force`` (N, held over [t_k, t_k + dt)),
+/// ``angle_estimate`` and ``force_estimate`` (the filter's φ̂ and f̂; NaN without
+/// a filter), and ``debris_contacts`` (int64, cart-debris pairs in contact). The
+/// last row is the state the episode ended in; its force and estimates are NaN.
+/// ``end_reason`` is one of ``END_REASONS``; ``fallen`` and ``fall_time`` (s,
+/// None unless fallen) follow from it. ``scenario`` is the configuration that
+/// produced it.
 ///
 /// With ``Scenario(pose_every=n)``, frames for drawing: ``pose_time`` (F,) and
 /// ``poses`` (F, B, 5), each body's ``[x, y, angle, half_width, half_height]``
 /// (m, m, rad counter-clockwise, m, m; the ground's top is y = 0), bodies in the
 /// order of ``body_kinds`` (cart, pole, then debris). Both are None without frames.
+///
+/// ``to_dict()`` gives every array and scalar; episodes pickle (to ship them
+/// between processes) and compare by value.
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct Episode {
     #[pyo3(get)]
@@ -370,6 +314,19 @@ pub struct Episode {
     body_kinds: Vec<&'static str>,
     len: usize,
 }
+
+/// The float arrays of an Episode, in the order of its doc and of ``to_dict``.
+const ARRAYS: [&str; 9] = [
+    "time",
+    "cart_position",
+    "cart_velocity",
+    "angle",
+    "angular_velocity",
+    "observed_angle",
+    "force",
+    "angle_estimate",
+    "force_estimate",
+];
 
 impl Episode {
     fn new(py: Python<'_>, e: episode::Episode, scenario: Scenario) -> PyResult<Self> {
@@ -423,6 +380,46 @@ impl Episode {
             len,
         })
     }
+
+    fn arrays(&self) -> [&Py<PyArray1<f64>>; 9] {
+        [
+            &self.time,
+            &self.cart_position,
+            &self.cart_velocity,
+            &self.angle,
+            &self.angular_velocity,
+            &self.observed_angle,
+            &self.force,
+            &self.angle_estimate,
+            &self.force_estimate,
+        ]
+    }
+}
+
+/// A float64 array of `d[key]` with `n` rows (`n = None`: any length), copied
+/// and read-only.
+fn stored_array(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    key: &str,
+    n: Option<usize>,
+) -> PyResult<Py<PyArray1<f64>>> {
+    let v = item(d, key)?;
+    let values = convert::vec1(key, &v)?;
+    if let Some(n) = n {
+        if values.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{key}: expected {n} rows like time, got {}",
+                values.len()
+            )));
+        }
+    }
+    convert::read_only(values.into_pyarray(py))
+}
+
+fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    d.get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("state: missing {key:?}")))
 }
 
 #[pymethods]
@@ -431,43 +428,281 @@ impl Episode {
         self.len
     }
 
-    fn __repr__(&self) -> String {
-        let fall = self
-            .fall_time
-            .map_or_else(|| "None".to_string(), |t| format!("{t:?}"));
-        format!(
-            "Episode(steps={}, end_reason={:?}, fall_time={fall})",
-            self.len, self.end_reason
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let fall = self.fall_time.into_py_any(py)?;
+        Ok(format!(
+            "Episode(steps={}, end_reason={}, fall_time={})",
+            self.len,
+            self.end_reason.into_py_any(py)?.bind(py).repr()?,
+            fall.bind(py).repr()?
+        ))
+    }
+
+    /// Every array (numpy, read-only) and scalar of the episode, and its
+    /// ``scenario`` (a Scenario): what ``pickle`` ships.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, a) in ARRAYS.iter().zip(self.arrays()) {
+            d.set_item(k, a.clone_ref(py))?;
+        }
+        d.set_item("debris_contacts", self.debris_contacts.clone_ref(py))?;
+        d.set_item("end_reason", self.end_reason)?;
+        d.set_item("fallen", self.fallen)?;
+        d.set_item("fall_time", self.fall_time)?;
+        d.set_item("scenario", self.scenario.clone_ref(py))?;
+        d.set_item(
+            "pose_time",
+            self.pose_time.as_ref().map(|a| a.clone_ref(py)),
+        )?;
+        d.set_item("poses", self.poses.as_ref().map(|a| a.clone_ref(py)))?;
+        d.set_item("body_kinds", self.body_kinds.clone())?;
+        Ok(d)
+    }
+
+    /// An Episode from ``to_dict()``'s output (what unpickling calls). Every
+    /// array is checked and copied.
+    #[staticmethod]
+    fn _from_dict(py: Python<'_>, state: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let d = state.cast::<PyDict>().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "state: must be a dict, got {}",
+                convert::type_name(state)
+            ))
+        })?;
+        let time = stored_array(py, d, "time", None)?;
+        let n = time.bind(py).len()?;
+        let arr = |k: &str| stored_array(py, d, k, Some(n));
+        let scenario = item(d, "scenario")?
+            .cast::<Scenario>()
+            .map_err(|_| PyTypeError::new_err("scenario: must be a Scenario"))?
+            .get()
+            .clone();
+        let end = EndReason::parse_named(
+            "end_reason",
+            &convert::text("end_reason", &item(d, "end_reason")?)?,
         )
+        .py()?;
+        let contacts: Vec<i64> = item(d, "debris_contacts")?
+            .extract()
+            .map_err(|_| PyTypeError::new_err("debris_contacts: must be a sequence of ints"))?;
+        if contacts.len() != n {
+            return Err(PyValueError::new_err(
+                "debris_contacts: expected as many rows as time",
+            ));
+        }
+        let (pose_time, poses, body_kinds) =
+            match (item(d, "pose_time")?.is_none(), item(d, "poses")?.is_none()) {
+                (true, true) => (None, None, Vec::new()),
+                (false, false) => {
+                    let pose_time = stored_array(py, d, "pose_time", None)?;
+                    let (flat, frames, bodies) = convert::rows2(
+                        "poses",
+                        &item(d, "poses")?.call_method1("reshape", ((-1, 5),))?,
+                    )?;
+                    let kinds: Vec<String> = item(d, "body_kinds")?.extract()?;
+                    let frames_n = pose_time.bind(py).len()?;
+                    if bodies != 5
+                        || frames_n == 0
+                        || frames % frames_n != 0
+                        || frames / frames_n != kinds.len()
+                    {
+                        return Err(PyValueError::new_err(
+                            "poses: expected shape (len(pose_time), len(body_kinds), 5)",
+                        ));
+                    }
+                    let kinds = kinds
+                        .iter()
+                        .map(|k| {
+                            crate::plant::BodyKind::parse_named("body_kinds", k).map(|k| k.name())
+                        })
+                        .collect::<Result<Vec<_>, Error>>()
+                        .py()?;
+                    let poses = convert::read_only(flat.into_pyarray(py).reshape([
+                        frames_n,
+                        kinds.len(),
+                        5,
+                    ])?)?;
+                    (Some(pose_time), Some(poses), kinds)
+                }
+                _ => {
+                    return Err(PyValueError::new_err(
+                        "poses: give both pose_time and poses, or neither",
+                    ))
+                }
+            };
+        let fallen = end == EndReason::Fallen;
+        let fall_time = if fallen {
+            time.bind(py).readonly().as_slice()?.last().copied()
+        } else {
+            None
+        };
+        Ok(Self {
+            time,
+            cart_position: arr("cart_position")?,
+            cart_velocity: arr("cart_velocity")?,
+            angle: arr("angle")?,
+            angular_velocity: arr("angular_velocity")?,
+            observed_angle: arr("observed_angle")?,
+            force: arr("force")?,
+            angle_estimate: arr("angle_estimate")?,
+            force_estimate: arr("force_estimate")?,
+            debris_contacts: convert::read_only(contacts.into_pyarray(py))?,
+            fallen,
+            fall_time,
+            end_reason: end.name(),
+            scenario: Py::new(py, scenario)?,
+            pose_time,
+            poses,
+            body_kinds,
+            len: n,
+        })
+    }
+
+    /// Pickles as ``Episode._from_dict(self.to_dict())``.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
+        let from_dict = slf.get_type().getattr("_from_dict")?;
+        Ok((from_dict, (slf.get().to_dict(py)?,)))
+    }
+
+    /// Episodes are equal when every array (NaN equal to NaN), scalar and
+    /// scenario is.
+    fn __eq__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let Ok(other) = other.cast::<Episode>() else {
+            return Ok(false);
+        };
+        let other = other.get();
+        if self.end_reason != other.end_reason
+            || self.len != other.len
+            || self.scenario.get().inner != other.scenario.get().inner
+            || self.body_kinds != other.body_kinds
+        {
+            return Ok(false);
+        }
+        let same = |a: &Py<PyArray1<f64>>, b: &Py<PyArray1<f64>>| -> PyResult<bool> {
+            let (a, b) = (a.bind(py).readonly(), b.bind(py).readonly());
+            let (a, b) = (a.as_slice()?, b.as_slice()?);
+            Ok(a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()))
+        };
+        for (a, b) in self.arrays().into_iter().zip(other.arrays()) {
+            if !same(a, b)? {
+                return Ok(false);
+            }
+        }
+        let contacts = |e: &Episode| -> PyResult<Vec<i64>> {
+            Ok(e.debris_contacts.bind(py).readonly().as_slice()?.to_vec())
+        };
+        if contacts(self)? != contacts(other)? {
+            return Ok(false);
+        }
+        match (&self.pose_time, &other.pose_time, &self.poses, &other.poses) {
+            (None, None, None, None) => Ok(true),
+            (Some(ta), Some(tb), Some(pa), Some(pb)) => {
+                let (pa, pb) = (pa.bind(py).readonly(), pb.bind(py).readonly());
+                Ok(same(ta, tb)? && pa.as_array() == pb.as_array())
+            }
+            _ => Ok(false),
+        }
+    }
+}
+
+/// Runs `scenarios` on the pool with the GIL released, checking for Ctrl-C
+/// (and reporting progress) from this thread between results.
+fn run_batch(
+    py: Python<'_>,
+    scenarios: &[episode::Scenario],
+    threads: Option<usize>,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Vec<crate::Result<episode::Episode>>> {
+    let progress = progress.map(|p| p.clone().unbind());
+    let mut raised: Option<PyErr> = None;
+    let mut reported = 0;
+    let result = py.detach(|| {
+        episode::run_episodes_polling(scenarios, threads, |done| {
+            Python::attach(|py| {
+                let r = py.check_signals().and_then(|()| match &progress {
+                    Some(p) if done > reported => {
+                        reported = done;
+                        p.call1(py, (done,)).map(drop)
+                    }
+                    _ => Ok(()),
+                });
+                match r {
+                    Ok(()) => true,
+                    Err(e) => {
+                        raised = Some(e);
+                        false
+                    }
+                }
+            })
+        })
+    });
+    match (result, raised) {
+        // Ctrl-C, or an exception in the progress callback: it reaches the
+        // caller as it was raised.
+        (_, Some(e)) => Err(e),
+        (r, None) => r.py(),
     }
 }
 
 /// Runs one closed-loop episode of ``scenario`` in Rust, with the GIL released,
 /// and returns its ``Episode``. The same scenario (seed included) gives the same
-/// episode, bit for bit.
+/// episode, bit for bit. Ctrl-C interrupts it.
 #[pyfunction]
-fn run_episode(py: Python<'_>, scenario: PyRef<'_, Scenario>) -> PyResult<Episode> {
-    let s = scenario.clone();
-    let e = py.detach(|| episode::run_episode(&s.inner)).py()?;
+fn run_episode(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Episode> {
+    let s = scenario
+        .cast::<Scenario>()
+        .map_err(|_| {
+            PyTypeError::new_err(format!(
+                "scenario: must be a Scenario, got {}",
+                convert::type_name(scenario)
+            ))
+        })?
+        .get()
+        .clone();
+    let e = run_batch(py, std::slice::from_ref(&s.inner), Some(1), None)?
+        .pop()
+        .unwrap_or(Err(Error::Interrupted))
+        .py()?;
     Episode::new(py, e, s)
 }
 
-/// Runs every scenario of ``scenarios`` (a sequence of ``Scenario``) in Rust with
-/// the GIL released, in parallel across episodes on ``threads`` worker threads
-/// (None: one per core). Returns the episodes in order; each equals what
-/// ``run_episode`` returns for its scenario.
+/// Runs every scenario of ``scenarios`` (an iterable of ``Scenario``) in Rust
+/// with the GIL released, in parallel across episodes on ``threads`` worker
+/// threads (None: one per core; at most 1024). Returns the episodes in order;
+/// each equals what ``run_episode`` returns for its scenario. ``progress``, if
+/// given, is called as ``progress(done)`` with the number of finished episodes
+/// as they finish. Ctrl-C interrupts the batch.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads = None))]
+#[pyo3(signature = (scenarios, threads = None, *, progress = None))]
 fn run_episodes<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyAny>,
     threads: Option<&Bound<'py, PyAny>>,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = threads
+        .filter(|t| !t.is_none())
         .map(|t| convert::count("threads", t, 1))
         .transpose()?;
+    if let Some(p) = progress.filter(|p| !p.is_none()) {
+        if !p.is_callable() {
+            return Err(PyTypeError::new_err(format!(
+                "progress: must be callable, got {}",
+                convert::type_name(p)
+            )));
+        }
+    }
+    let items = scenarios.try_iter().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "scenarios: must be an iterable of Scenario, got {}",
+            convert::type_name(scenarios)
+        ))
+    })?;
     let mut list = Vec::new();
-    for (i, item) in scenarios.try_iter()?.enumerate() {
+    for (i, item) in items.enumerate() {
         let item = item?;
         let s = item.cast::<Scenario>().map_err(|_| {
             PyTypeError::new_err(format!(
@@ -478,14 +713,7 @@ fn run_episodes<'py>(
         list.push(s.get().clone());
     }
     let cores: Vec<episode::Scenario> = list.iter().map(|s| s.inner.clone()).collect();
-    // Batches of a few episodes a worker, with a check for Ctrl-C between them
-    // (an episode itself runs to its end).
-    let workers = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    let mut results = Vec::with_capacity(cores.len());
-    for batch in cores.chunks(4 * workers) {
-        results.extend(py.detach(|| episode::run_episodes(batch, threads)).py()?);
-        py.check_signals()?;
-    }
+    let results = run_batch(py, &cores, threads, progress.filter(|p| !p.is_none()))?;
     let mut out = Vec::with_capacity(results.len());
     for (i, (r, s)) in results.into_iter().zip(list).enumerate() {
         let e = r.map_err(|e| PyValueError::new_err(format!("scenarios[{i}]: {e}")))?;

@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod convert;
 mod episode;
 mod error;
+mod field;
 mod filter;
 mod model;
 mod plant;

@@ -29,7 +29,7 @@ use crate::Result;
 
 /// The settings of the "pf" law beyond [`LawOptions`]. [`Default`] is section V-D.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SharedPfConfig {
+pub struct PfConfig {
     /// The filter: K, the ranges of eqs (7)-(8), its noise levels and resampling.
     /// Default [`SharedConfig::default`] (K = 500, ranges (7)-(8)).
     pub filter: SharedConfig,
@@ -37,7 +37,7 @@ pub struct SharedPfConfig {
     pub gain: f64,
 }
 
-impl Default for SharedPfConfig {
+impl Default for PfConfig {
     fn default() -> Self {
         Self {
             filter: SharedConfig::default(),
@@ -48,7 +48,7 @@ impl Default for SharedPfConfig {
 
 /// The controller of eqs (7)-(9).
 #[derive(Debug, Clone)]
-pub struct SharedPfController {
+pub struct PfController {
     params: CartPoleParams,
     options: LawOptions,
     gain: f64,
@@ -56,12 +56,12 @@ pub struct SharedPfController {
     estimate: [f64; 2],
 }
 
-impl SharedPfController {
+impl PfController {
     /// The law for a plant with `params`, its filter seeded by `seed`.
     pub fn new(
         params: CartPoleParams,
         options: LawOptions,
-        config: SharedPfConfig,
+        config: PfConfig,
         seed: u64,
     ) -> Result<Self> {
         params.validate()?;
@@ -101,7 +101,7 @@ pub fn eq9(f_hat: f64, p: f64, r: f64) -> f64 {
     }
 }
 
-impl Controller for SharedPfController {
+impl Controller for PfController {
     fn force(&mut self, obs: &Observation) -> f64 {
         let y = self.options.angle_of(obs.angle);
         // A non-finite reading can only come from a plant that already blew up;

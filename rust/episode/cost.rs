@@ -1,0 +1,172 @@
+//! The cost model: every scenario that validates finishes in bounded time and
+//! memory.
+//!
+//! An episode's run time is estimated from what its loop does, as an upper
+//! bound of this machine's measured rates (benches/README.md, "cost model"):
+//!
+//! ```text
+//! time ≈ N · ( plant + controller )
+//! plant      = substeps · T_substep                                   (analytic)
+//!            = substeps · (T_world + solver_iterations · bodies · T_contact)   (world)
+//! controller = n_particles · T_particle                               (pf law)
+//! ```
+//!
+//! with N = duration / dt control steps and `bodies` = cart + pole + every
+//! piece of debris (as if every piece were in contact at every step: the
+//! worst case). A scenario whose estimate exceeds [`MAX_SECONDS`] is refused,
+//! naming the fields that drive the cost; so is one whose recording would
+//! exceed [`MAX_STEPS`] rows or whose frames would exceed [`MAX_POSE_BYTES`].
+//! A run that is long but accepted can still be interrupted: the loop polls a
+//! cancel flag ([`super::run_episode_cancellable`]).
+
+use super::kinds::{ControllerKind, PlantKind};
+use super::Scenario;
+use crate::plant::BodyPose;
+use crate::{Error, Result};
+
+/// The most control steps of one episode (`duration / dt`): 10 million, a
+/// recording of about 800 MB.
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// The longest estimated run time of one accepted episode, s: one hour.
+pub const MAX_SECONDS: f64 = 3600.0;
+
+/// The most memory the recorded frames of one episode may take, bytes (1 GiB).
+pub const MAX_POSE_BYTES: f64 = (1u64 << 30) as f64;
+
+/// An analytic integration substep (RK4, the dearest integrator), s.
+const T_SUBSTEP: f64 = 100e-9;
+/// A rapier step's fixed cost, s.
+const T_WORLD: f64 = 5e-6;
+/// One solver iteration over one body in contact, s.
+const T_CONTACT: f64 = 100e-9;
+/// One particle of the pf law's filter, per control step, s.
+const T_PARTICLE: f64 = 50e-9;
+
+/// The estimated run time of `s`, s (an upper bound of measured rates).
+pub fn estimated_seconds(s: &Scenario) -> f64 {
+    let steps = s.steps();
+    let substeps = s.substeps as f64;
+    let plant = match s.plant {
+        PlantKind::Analytic => substeps * T_SUBSTEP,
+        PlantKind::World => {
+            let bodies = 2.0 + s.debris_count as f64;
+            substeps * (T_WORLD + s.solver_iterations as f64 * bodies * T_CONTACT)
+        }
+    };
+    let controller = match s.controller {
+        ControllerKind::Pf => s.n_particles as f64 * T_PARTICLE,
+        _ => 0.0,
+    };
+    steps * (plant + controller)
+}
+
+/// Refuses a scenario whose run would not finish in bounded time or memory.
+pub fn check(s: &Scenario) -> Result<()> {
+    let steps = s.steps();
+    if !(1.0..=MAX_STEPS as f64).contains(&steps) {
+        return Err(Error::invalid(
+            "duration",
+            format!(
+                "must be between dt and {MAX_STEPS} dt, got {} s at dt = {} s",
+                s.duration, s.dt
+            ),
+        ));
+    }
+    let seconds = estimated_seconds(s);
+    if seconds > MAX_SECONDS {
+        let drivers = match (s.plant, s.controller) {
+            (PlantKind::World, ControllerKind::Pf) => {
+                "substeps, solver_iterations, debris_count or n_particles"
+            }
+            (PlantKind::World, _) => "substeps, solver_iterations or debris_count",
+            (PlantKind::Analytic, ControllerKind::Pf) => "substeps or n_particles",
+            (PlantKind::Analytic, _) => "substeps",
+        };
+        return Err(Error::invalid(
+            "duration",
+            format!(
+                "{steps} control steps would take about {:.1} h by the cost model \
+                 (the cap is {:.0} h an episode); shorten duration, raise dt or lower {drivers}",
+                seconds / 3600.0,
+                MAX_SECONDS / 3600.0
+            ),
+        ));
+    }
+    if s.pose_every > 0 {
+        let frames = (steps / s.pose_every as f64).floor() + 2.0;
+        let bodies = match s.plant {
+            PlantKind::Analytic => 2.0,
+            PlantKind::World => 2.0 + s.debris_count as f64,
+        };
+        let bytes = frames * bodies * std::mem::size_of::<BodyPose>() as f64;
+        if bytes > MAX_POSE_BYTES {
+            return Err(Error::invalid(
+                "pose_every",
+                format!(
+                    "{frames} frames of {bodies} bodies would take {:.1} GiB (the cap is 1 GiB); raise pose_every",
+                    bytes / MAX_POSE_BYTES
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: the old cap counted integration steps only, so that 1000
+    /// substeps of 1000 solver iterations over the most debris for 800 s were
+    /// accepted: thousands of hours.
+    #[test]
+    fn the_fuzzers_thousand_hour_world_is_refused_by_name() {
+        let s = Scenario {
+            substeps: 1000,
+            solver_iterations: 1000,
+            debris_count: crate::plant::MAX_DEBRIS,
+            debris_spread: (-1000.0, 1000.0),
+            duration: 800.0,
+            ..Scenario::default()
+        };
+        let e = check(&s).unwrap_err().to_string();
+        assert!(
+            e.starts_with("duration:") && e.contains("solver_iterations"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_default_is_far_below_the_cap() {
+        let s = Scenario::default();
+        assert!(estimated_seconds(&s) < 1.0);
+        check(&s).unwrap();
+    }
+
+    #[test]
+    fn a_million_particles_for_a_million_steps_is_refused() {
+        let s = Scenario {
+            plant: PlantKind::Analytic,
+            n_particles: 1_000_000,
+            duration: 20_000.0,
+            ..Scenario::default()
+        };
+        assert!(check(&s).unwrap_err().to_string().contains("n_particles"));
+    }
+
+    #[test]
+    fn frames_beyond_a_gibibyte_are_refused_naming_pose_every() {
+        let s = Scenario {
+            pose_every: 1,
+            duration: 20_000.0,
+            debris_count: 200,
+            debris_spread: (-10.0, 10.0),
+            ..Scenario::default()
+        };
+        assert!(check(&s)
+            .unwrap_err()
+            .to_string()
+            .starts_with("pose_every:"));
+    }
+}

@@ -1,0 +1,26 @@
+//! Closed-loop episodes: one Rust loop per episode, on either plant.
+//!
+//! * [`scenario`]: [`Scenario`], every setting of an episode, declared once;
+//! * [`field`]: what a scenario field is made of (its type, rule and description);
+//! * [`kinds`]: the names of plants, laws and end reasons;
+//! * [`cost`]: the cost model that bounds every accepted scenario's run;
+//! * [`run`]: the closed loop of one episode;
+//! * [`recorder`]: [`Episode`], what an episode records;
+//! * [`batch`]: many episodes on one thread pool.
+
+pub mod batch;
+pub mod cost;
+pub mod field;
+pub mod kinds;
+pub mod recorder;
+pub mod run;
+pub mod scenario;
+
+pub use batch::{run_episodes, run_episodes_polling, MAX_THREADS};
+pub use cost::MAX_STEPS;
+pub use field::{Check, Field, FieldInfo};
+pub use kinds::{ControllerKind, EndReason, PlantKind};
+pub use recorder::Episode;
+pub use run::{run_episode, run_episode_cancellable};
+pub(crate) use scenario::scenario_fields;
+pub use scenario::{Scenario, MAX_SENSOR_NOISE, MAX_SOLVER_ITERATIONS, MAX_SUBSTEPS};

@@ -1,0 +1,120 @@
+//! [`Episode`]: the record of one closed-loop run, as a struct of arrays.
+
+use super::kinds::EndReason;
+use crate::plant::{BodyPose, State, P, PHI, PHI_DOT, P_DOT};
+
+/// A recorded episode, as a struct of arrays: row k is control step k at
+/// `time[k] = k·dt`. The last row is the state the episode ended in, with NaN
+/// force, observation and estimates.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Episode {
+    /// t_k, s.
+    pub time: Vec<f64>,
+    /// p, m.
+    pub cart_position: Vec<f64>,
+    /// ṗ, m/s.
+    pub cart_velocity: Vec<f64>,
+    /// φ, rad.
+    pub angle: Vec<f64>,
+    /// φ̇, rad/s.
+    pub angular_velocity: Vec<f64>,
+    /// The sensor's reading of φ, rad.
+    pub observed_angle: Vec<f64>,
+    /// The force held over `[t_k, t_k + dt)`, N.
+    pub force: Vec<f64>,
+    /// The filter's φ̂ (NaN without a filter), rad.
+    pub angle_estimate: Vec<f64>,
+    /// The filter's f̂ (NaN without a filter), before eq (9)'s sign and gain.
+    pub force_estimate: Vec<f64>,
+    /// Cart-debris collider pairs in contact during the step that led to row k.
+    pub debris_contacts: Vec<u32>,
+    /// Why the episode ended.
+    pub end_reason: Option<EndReason>,
+    /// The times (s) of the recorded frames
+    /// ([`Scenario::pose_every`](super::Scenario::pose_every)).
+    pub pose_time: Vec<f64>,
+    /// The frames: for each time of `pose_time`, every body's pose (cart,
+    /// pole, then the debris), concatenated.
+    pub poses: Vec<BodyPose>,
+}
+
+impl Episode {
+    /// Whether the pole fell (|φ| > π/2).
+    pub fn fallen(&self) -> bool {
+        self.end_reason == Some(EndReason::Fallen)
+    }
+
+    /// The time the pole fell, s (None if it did not).
+    pub fn fall_time(&self) -> Option<f64> {
+        if self.fallen() {
+            self.time.last().copied()
+        } else {
+            None
+        }
+    }
+
+    /// Rows recorded.
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+
+    /// Bodies per frame (0 when no frame was recorded).
+    pub fn bodies_per_frame(&self) -> usize {
+        self.poses
+            .len()
+            .checked_div(self.pose_time.len())
+            .unwrap_or(0)
+    }
+
+    pub(super) fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Self {
+            time: v(),
+            cart_position: v(),
+            cart_velocity: v(),
+            angle: v(),
+            angular_velocity: v(),
+            observed_angle: v(),
+            force: v(),
+            angle_estimate: v(),
+            force_estimate: v(),
+            debris_contacts: Vec::with_capacity(n),
+            end_reason: None,
+            pose_time: Vec::new(),
+            poses: Vec::new(),
+        }
+    }
+
+    pub(super) fn push_state(&mut self, t: f64, s: &State, contacts: usize) {
+        self.time.push(t);
+        self.cart_position.push(s[P]);
+        self.cart_velocity.push(s[P_DOT]);
+        self.angle.push(s[PHI]);
+        self.angular_velocity.push(s[PHI_DOT]);
+        self.debris_contacts
+            .push(u32::try_from(contacts).unwrap_or(u32::MAX));
+    }
+
+    pub(super) fn push_control(&mut self, observed: f64, force: f64, phi_hat: f64, f_hat: f64) {
+        self.observed_angle.push(observed);
+        self.force.push(force);
+        self.angle_estimate.push(phi_hat);
+        self.force_estimate.push(f_hat);
+    }
+
+    /// Squares the rows after a run that may have stopped between a state and
+    /// its control (an engine panic): the missing controls are NaN.
+    pub(super) fn finish(&mut self, reason: EndReason) {
+        let n = self.time.len();
+        self.observed_angle.resize(n, f64::NAN);
+        self.force.resize(n, f64::NAN);
+        self.angle_estimate.resize(n, f64::NAN);
+        self.force_estimate.resize(n, f64::NAN);
+        self.end_reason = Some(reason);
+    }
+}

@@ -1,0 +1,532 @@
+//! [`Scenario`]: everything an episode depends on, declared once.
+//!
+//! Each field is one entry of [`scenario_fields!`]: its doc, name, type,
+//! default, unit and the rule its values obey. From that one entry come the
+//! Rust struct and its [`Default`], the per-field validation, [`Scenario::FIELDS`]
+//! (what the docs' field table and the Python stubs are generated from), and,
+//! in the bindings, the Python constructor's keywords, getters, `to_dict` and
+//! signature. Adding a field is one entry here, plus its use where it acts.
+//!
+//! [`Default`] is the paper's setting where it gives one (section V-A's
+//! cart-pole, 500 particles, eqs (7)-(9), 22 pieces of 5 mm debris) and a
+//! documented choice elsewhere (docs/interpretation.md).
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::hash::{Hash, Hasher};
+
+use rand::RngCore;
+
+use super::cost;
+use super::field::{Check, Field, FieldInfo};
+use super::kinds::{ControllerKind, PlantKind};
+use crate::control::lqr::LqrConfig;
+use crate::control::pf::PfConfig;
+use crate::control::{
+    AngleInput, Controller, EomController, ForceSign, LawOptions, LqrController, PfController,
+    PositionSignal, Zero,
+};
+use crate::filter::{Scheme, SharedConfig};
+use crate::plant::{
+    CartPole, CartPoleParams, DebrisConfig, Integrator, Plant, State, WorldBuilder, MAX_DEBRIS,
+};
+use crate::{rng, Error, Result};
+
+/// The most integration substeps a control step may have.
+pub const MAX_SUBSTEPS: usize = 1000;
+
+/// The most rapier solver iterations a world step may have.
+pub const MAX_SOLVER_ITERATIONS: usize = 1000;
+
+/// The largest sensor noise standard deviation, rad.
+pub const MAX_SENSOR_NOISE: f64 = PI;
+
+/// Calls `$callback!` with every field of [`Scenario`], one entry a field:
+///
+/// ```text
+/// /// doc (first line: the summary)
+/// name: Type = default, unit "unit", check Check::Rule;
+/// ```
+///
+/// The default is a literal of `<Type as Field>::Literal` (a name for the
+/// named enums). The order is the order of `to_dict`, `repr` and the docs.
+macro_rules! scenario_fields {
+    ($callback:ident) => {
+        $callback! {
+            /// The plant: "analytic" (eqs (3)-(4), integrated) or "world" (the rapier2d
+            /// world with debris; the paper ran PhysX).
+            plant: PlantKind = "world", unit "", check Check::Any;
+            /// The law: "eom" (eqs 5-6), "pf" (eqs 7-9, the paper's method), "lqr"
+            /// (full-state baseline) or "none".
+            controller: ControllerKind = "pf", unit "", check Check::Any;
+            /// K, particles per set of the pf law's filter (section V-D).
+            n_particles: usize = 500, unit "", check Check::Count(1, u32::MAX as usize);
+            /// Pieces of debris (world only; the analytic plant has none).
+            debris_count: usize = 22, unit "", check Check::Count(0, MAX_DEBRIS);
+            /// Side of each square debris piece (the paper's 5 mm and 10 mm).
+            debris_size: f64 = 0.005, unit "m", check Check::Positive;
+            /// Control period: one sensor reading and one force per dt.
+            dt: f64 = 0.02, unit "s", check Check::Positive;
+            /// Episode length; it may end earlier (fallen, off the track, non-finite).
+            duration: f64 = 20.0, unit "s", check Check::Positive;
+            /// φ at t = 0, from upright; the cart starts at rest at p = 0.
+            initial_angle: f64 = 0.1, unit "rad", check Check::AbsBelow(FRAC_PI_2);
+            /// φ̇ at t = 0.
+            initial_angular_velocity: f64 = 0.0, unit "rad/s", check Check::Finite;
+            /// Standard deviation of the sensor's Gaussian noise on φ (0: PhysX reads
+            /// φ exactly).
+            sensor_noise: f64 = 0.0, unit "rad", check Check::Within(0.0, MAX_SENSOR_NOISE);
+            /// The seed of every random stream (debris layout, sensor, filter); None
+            /// in Python draws one from the OS.
+            seed: u64 = 0, unit "", check Check::Any;
+            /// What p means in eqs (6) and (9): "cart" (the cart's position) or
+            /// "pole_offset" (l·sin φ, what Figs 7, 9, 11 plot).
+            position_signal: PositionSignal = "pole_offset", unit "", check Check::Any;
+            /// The angle fed to f1 in eq (6) and to the filter in eq (7): "signed" φ or
+            /// "abs" |φ|.
+            angle_input: AngleInput = "abs", unit "", check Check::Any;
+            /// The paper's f against our force: "as_written" (literal) or "flipped".
+            force_sign: ForceSign = "as_written", unit "", check Check::Any;
+            /// A factor on eq (6)'s output: the unit of f1 in newtons.
+            force_scale: f64 = 1.0, unit "N", check Check::Finite;
+            /// The largest |force| the actuator gives; larger forces are clipped.
+            /// None: no limit (the paper states none).
+            force_limit: Option<f64> = None, unit "N", check Check::Positive;
+            /// r of eq (9), newtons per unit of f̂.
+            pf_gain: f64 = 5.0, unit "N", check Check::Positive;
+            /// The initial range of φ̂, eq (7).
+            pf_angle_range: (f64, f64) = (0.0, 0.5), unit "rad", check Check::Ordered;
+            /// The initial range of f̂, eq (8), in the paper's force units.
+            pf_force_range: (f64, f64) = (0.0, 10.0), unit "", check Check::Ordered;
+            /// The random-walk standard deviations of φ̂ and f̂ per step (step 2); the
+            /// paper gives none.
+            pf_process_std: (f64, f64) = (0.01, 0.2), unit "rad, f̂ units", check Check::NonNegative;
+            /// The standard deviation of the Gaussian likelihood of step 5; the paper
+            /// gives none.
+            pf_observation_std: f64 = 0.02, unit "rad", check Check::Positive;
+            /// The resampling scheme of step 7.
+            pf_resampling: Scheme = "systematic", unit "", check Check::Any;
+            /// The diagonal of the LQR's state weight Q for [p, ṗ, φ, φ̇].
+            lqr_q: (f64, f64, f64, f64) = (1.0, 1.0, 10.0, 1.0), unit "1/m², s²/m², 1/rad², s²/rad²", check Check::NonNegative;
+            /// The LQR's force weight R.
+            lqr_r: f64 = 0.1, unit "1/N²", check Check::Positive;
+            /// l, the pivot to the pole's centre of mass (half the rod).
+            pole_half_length: f64 = 0.5, unit "m", check Check::Positive;
+            /// m, the pole's mass.
+            pole_mass: f64 = 0.3, unit "kg", check Check::Positive;
+            /// m_c, the cart's mass.
+            cart_mass: f64 = 3.0, unit "kg", check Check::Positive;
+            /// g, the acceleration of gravity.
+            gravity: f64 = 9.8, unit "m/s²", check Check::Positive;
+            /// Viscous damping torque of the hinge (torque -b_h φ̇ on the pole); eqs
+            /// (3)-(4) have none.
+            hinge_damping: f64 = 0.0, unit "N·m·s/rad", check Check::NonNegative;
+            /// Viscous damping force on the cart (force -b_c ṗ).
+            cart_damping: f64 = 0.0, unit "N·s/m", check Check::NonNegative;
+            /// The analytic plant's integrator: "euler", "semi-implicit" or "rk4" (the
+            /// world ignores it).
+            integrator: Integrator = "rk4", unit "", check Check::Any;
+            /// Integrator or rapier steps per control step.
+            substeps: usize = 4, unit "", check Check::Count(1, MAX_SUBSTEPS);
+            /// Rapier solver iterations per step (world only).
+            solver_iterations: usize = 8, unit "", check Check::Count(1, MAX_SOLVER_ITERATIONS);
+            /// Friction coefficient of the cart's skids (world only).
+            cart_friction: f64 = 0.0, unit "", check Check::NonNegative;
+            /// Friction coefficient of the ground (world only).
+            ground_friction: f64 = 0.8, unit "", check Check::NonNegative;
+            /// The interval of x the debris lies in (world only).
+            debris_spread: (f64, f64) = (-1.0, 1.0), unit "m", check Check::Ordered;
+            /// Areal density of the debris (rapier2d's bodies are 2-D): a 5 mm piece
+            /// weighs 25 g at the default.
+            debris_density: f64 = 1000.0, unit "kg/m²", check Check::Positive;
+            /// Friction coefficient of the debris with the ground and the cart.
+            debris_friction: f64 = 0.8, unit "", check Check::NonNegative;
+            /// The track's half-length: |p| beyond it ends the episode.
+            track_half_length: f64 = 5.0, unit "m", check Check::Positive;
+            /// Record every body's pose every this many control steps (and at the last
+            /// row), for drawing frames; 0 records none.
+            pose_every: usize = 0, unit "", check Check::Count(0, usize::MAX);
+        }
+    };
+}
+pub(crate) use scenario_fields;
+
+/// The doc comment's first line.
+macro_rules! first_line {
+    ($first:literal $($rest:literal)*) => {
+        $first
+    };
+}
+
+macro_rules! define_scenario {
+    ($(
+        $(#[doc = $doc:literal])+
+        $name:ident : $ty:ty = $default:expr, unit $unit:literal, check $check:expr;
+    )+) => {
+        /// Everything an episode depends on: a plain value. [`Default`] is the
+        /// paper's setting where it gives one. [`Scenario::validate`] checks every
+        /// field, whichever plant and controller are chosen.
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct Scenario {
+            $( $(#[doc = $doc])+ pub $name: $ty, )+
+        }
+
+        impl Default for Scenario {
+            fn default() -> Self {
+                Self { $( $name: <$ty as Field>::from_literal($default), )+ }
+            }
+        }
+
+        impl Scenario {
+            /// Every field's description, in declaration order.
+            pub const FIELDS: &'static [FieldInfo] = &[$(
+                FieldInfo {
+                    name: stringify!($name),
+                    rust_type: stringify!($ty),
+                    default: stringify!($default),
+                    unit: $unit,
+                    check: $check,
+                    summary: first_line!($($doc)+),
+                    doc: concat!($($doc, "\n"),+),
+                },
+            )+];
+
+            /// Each field against its own rule.
+            fn check_fields(&self) -> Result<()> {
+                $( Field::check(&self.$name, stringify!($name), $check)?; )+
+                Ok(())
+            }
+        }
+
+        /// Hashes agree with `==`: `-0.0` hashes as `0.0`.
+        impl Hash for Scenario {
+            fn hash<H: Hasher>(&self, state: &mut H) {
+                $( Field::hash_into(&self.$name, state); )+
+            }
+        }
+    };
+}
+
+scenario_fields!(define_scenario);
+
+impl Scenario {
+    /// Validates every field (all of them, whichever plant and controller are
+    /// chosen), naming the one at fault: each field's own rule, then the rules
+    /// between fields, then whether the run's cost is bounded
+    /// ([`cost::check`]). A scenario that passes runs to its end.
+    pub fn validate(&self) -> Result<()> {
+        self.check_fields()?;
+        self.params().validate()?;
+        self.debris().validate()?;
+        self.law().validate()?;
+        self.pf_config()
+            .filter
+            .validate()
+            .map_err(rename_pf_error)?;
+        cost::check(self)?;
+        if self.controller == ControllerKind::Lqr {
+            // The Riccati solution exists or not for the whole run: find out now.
+            LqrController::new(
+                &self.params(),
+                self.dt,
+                &self.lqr_config(),
+                self.law().force_limit,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The number of control steps, `duration / dt`, rounded to the nearest.
+    pub fn steps(&self) -> f64 {
+        (self.duration / self.dt).round()
+    }
+
+    /// The initial state `[0, 0, initial_angle, initial_angular_velocity]`.
+    pub fn initial_state(&self) -> State {
+        [0.0, 0.0, self.initial_angle, self.initial_angular_velocity]
+    }
+
+    /// The cart-pole's physical parameters.
+    pub fn params(&self) -> CartPoleParams {
+        CartPoleParams {
+            pole_half_length: self.pole_half_length,
+            pole_mass: self.pole_mass,
+            cart_mass: self.cart_mass,
+            gravity: self.gravity,
+            hinge_damping: self.hinge_damping,
+            cart_damping: self.cart_damping,
+        }
+    }
+
+    /// The debris of the world plant.
+    pub fn debris(&self) -> DebrisConfig {
+        DebrisConfig {
+            count: self.debris_count,
+            side: self.debris_size,
+            spread: self.debris_spread,
+            density: self.debris_density,
+            friction: self.debris_friction,
+        }
+    }
+
+    /// The readings of eqs (6) and (9) and the force limit.
+    pub fn law(&self) -> LawOptions {
+        LawOptions {
+            position: self.position_signal,
+            angle_input: self.angle_input,
+            force_sign: self.force_sign,
+            force_scale: self.force_scale,
+            force_limit: self.force_limit.unwrap_or(f64::INFINITY),
+        }
+    }
+
+    /// The pf law's filter and gain r.
+    pub fn pf_config(&self) -> PfConfig {
+        PfConfig {
+            filter: SharedConfig {
+                n_particles: self.n_particles,
+                ranges: vec![self.pf_angle_range, self.pf_force_range],
+                process_std: vec![self.pf_process_std.0, self.pf_process_std.1],
+                observation_std: self.pf_observation_std,
+                scheme: self.pf_resampling,
+            },
+            gain: self.pf_gain,
+        }
+    }
+
+    /// The LQR's weights.
+    pub fn lqr_config(&self) -> LqrConfig {
+        let (a, b, c, d) = self.lqr_q;
+        LqrConfig {
+            q: [a, b, c, d],
+            r: self.lqr_r,
+        }
+    }
+
+    /// The plant this scenario runs on, built afresh.
+    pub fn build_plant(&self) -> Result<Box<dyn Plant + Send>> {
+        Ok(match self.plant {
+            PlantKind::Analytic => Box::new(CartPole::new(
+                self.params(),
+                self.integrator,
+                self.substeps,
+                self.initial_state(),
+            )?),
+            PlantKind::World => Box::new(
+                WorldBuilder::new()
+                    .params(self.params())
+                    .debris_config(self.debris())
+                    .cart_friction(self.cart_friction)
+                    .ground_friction(self.ground_friction)
+                    .substeps(self.substeps)
+                    .solver_iterations(self.solver_iterations)
+                    .initial_state(self.initial_state())
+                    .seed(self.seed)
+                    .build()?,
+            ),
+        })
+    }
+
+    /// The controller this scenario runs, built afresh.
+    pub fn build_controller(&self) -> Result<Box<dyn Controller + Send>> {
+        Ok(match self.controller {
+            ControllerKind::Eom => Box::new(EomController::new(self.params(), self.law())?),
+            ControllerKind::Pf => {
+                let seed = rng::stream(self.seed, 2).next_u64();
+                Box::new(PfController::new(
+                    self.params(),
+                    self.law(),
+                    self.pf_config(),
+                    seed,
+                )?)
+            }
+            ControllerKind::Lqr => Box::new(LqrController::new(
+                &self.params(),
+                self.dt,
+                &self.lqr_config(),
+                self.law().force_limit,
+            )?),
+            ControllerKind::None => Box::new(Zero),
+        })
+    }
+}
+
+/// The filter's own field names are reported under the scenario's `pf_` names.
+fn rename_pf_error(e: Error) -> Error {
+    let Some(name) = e.argument().map(str::to_owned) else {
+        return e;
+    };
+    let renamed = match name.as_str() {
+        "ranges[0]" => "pf_angle_range".into(),
+        "ranges[1]" => "pf_force_range".into(),
+        n if n.starts_with("process_std") => format!("pf_{n}"),
+        "observation_std" => "pf_observation_std".into(),
+        n => n.into(),
+    };
+    e.renamed(&renamed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_default_is_valid() {
+        Scenario::default().validate().unwrap();
+    }
+
+    /// The sub-configurations' own defaults (for users of the plant and
+    /// controller constructors) are the scenario's: one setting, not two.
+    #[test]
+    fn the_parts_defaults_agree_with_the_scenario() {
+        let s = Scenario::default();
+        assert_eq!(s.params(), CartPoleParams::default());
+        assert_eq!(s.law(), LawOptions::default());
+        assert_eq!(s.lqr_config(), LqrConfig::default());
+        assert_eq!(s.pf_config().filter, SharedConfig::default());
+        assert_eq!(s.pf_config(), PfConfig::default());
+        // The world's default has no debris; the scenario's is experiment 1's 22.
+        assert_eq!(
+            s.debris(),
+            DebrisConfig {
+                count: 22,
+                ..DebrisConfig::default()
+            }
+        );
+    }
+
+    #[test]
+    fn every_field_is_described_once() {
+        let mut names: Vec<_> = Scenario::FIELDS.iter().map(|f| f.name).collect();
+        let n = names.len();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), n);
+        for f in Scenario::FIELDS {
+            assert!(!f.summary.trim().is_empty(), "{} has no doc", f.name);
+        }
+    }
+
+    fn hash(s: &Scenario) -> u64 {
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        s.hash(&mut h);
+        h.finish()
+    }
+
+    /// Regression: the Python hash was taken over `repr`, so that two equal
+    /// scenarios (0.0 == -0.0) hashed differently.
+    #[test]
+    fn equal_scenarios_hash_alike_signed_zero_included() {
+        let a = Scenario {
+            initial_angular_velocity: 0.0,
+            ..Scenario::default()
+        };
+        let b = Scenario {
+            initial_angular_velocity: -0.0,
+            ..Scenario::default()
+        };
+        assert_eq!(a, b);
+        assert_eq!(hash(&a), hash(&b));
+        let c = Scenario {
+            initial_angular_velocity: 1e-300,
+            ..Scenario::default()
+        };
+        assert_ne!(hash(&a), hash(&c));
+    }
+
+    #[test]
+    fn each_rule_rejects_what_it_documents_naming_the_field() {
+        let cases: Vec<(Scenario, &str)> = vec![
+            (
+                Scenario {
+                    dt: 0.0,
+                    ..Default::default()
+                },
+                "dt",
+            ),
+            (
+                Scenario {
+                    dt: f64::NAN,
+                    ..Default::default()
+                },
+                "dt",
+            ),
+            (
+                Scenario {
+                    n_particles: 0,
+                    ..Default::default()
+                },
+                "n_particles",
+            ),
+            (
+                Scenario {
+                    substeps: 1001,
+                    ..Default::default()
+                },
+                "substeps",
+            ),
+            (
+                Scenario {
+                    initial_angle: FRAC_PI_2,
+                    ..Default::default()
+                },
+                "initial_angle",
+            ),
+            (
+                Scenario {
+                    sensor_noise: 4.0,
+                    ..Default::default()
+                },
+                "sensor_noise",
+            ),
+            (
+                Scenario {
+                    force_limit: Some(0.0),
+                    ..Default::default()
+                },
+                "force_limit",
+            ),
+            (
+                Scenario {
+                    pf_angle_range: (1.0, 0.0),
+                    ..Default::default()
+                },
+                "pf_angle_range",
+            ),
+            (
+                Scenario {
+                    pf_process_std: (-1.0, 0.2),
+                    ..Default::default()
+                },
+                "pf_process_std[0]",
+            ),
+            (
+                Scenario {
+                    lqr_q: (1.0, 1.0, f64::INFINITY, 1.0),
+                    ..Default::default()
+                },
+                "lqr_q[2]",
+            ),
+            (
+                Scenario {
+                    debris_count: MAX_DEBRIS + 1,
+                    ..Default::default()
+                },
+                "debris_count",
+            ),
+            (
+                Scenario {
+                    debris_spread: (0.0, f64::NAN),
+                    ..Default::default()
+                },
+                "debris_spread[1]",
+            ),
+        ];
+        for (s, name) in cases {
+            let e = s.validate().unwrap_err();
+            assert!(
+                e.to_string().starts_with(&format!("{name}:")),
+                "{name}: {e}"
+            );
+        }
+    }
+}
