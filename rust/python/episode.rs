@@ -55,7 +55,7 @@ pub struct Scenario {
 
 fn unknown_field(field: &str) -> PyErr {
     PyTypeError::new_err(format!(
-        "Scenario: unknown field {field:?}; the fields are {}",
+        "Scenario: unknown field '{field}'; the fields are {}",
         FIELDS.join(", ")
     ))
 }
@@ -235,7 +235,7 @@ fn immutable(name: &str) -> PyErr {
     } else {
         "; s.replace(**changes) gives a modified copy".to_string()
     };
-    PyAttributeError::new_err(format!("Scenario is immutable: cannot set {name:?}{hint}"))
+    PyAttributeError::new_err(format!("Scenario is immutable: cannot set '{name}'{hint}"))
 }
 
 impl Scenario {

@@ -1,0 +1,198 @@
+"""Scenario as a Python value: its one declaration's signature and help, hash and
+equality, immutability, round trips, errors by name, and the generated files."""
+
+import inspect
+import pickle
+import pydoc
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pfpendulum as pf
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_signature_is_keyword_only_with_every_field_and_its_default():
+    sig = inspect.signature(pf.Scenario)
+    assert list(sig.parameters) == pf.Scenario.fields()
+    default = pf.Scenario()
+    for name, p in sig.parameters.items():
+        assert p.kind is inspect.Parameter.KEYWORD_ONLY, name
+        assert p.default == getattr(default, name), name
+    assert str(sig.parameters["plant"]) == "plant: Literal['analytic', 'world'] = 'world'"
+    assert str(sig.parameters["pf_angle_range"]) == (
+        "pf_angle_range: tuple[float, float] = (0.0, 0.5)"
+    )
+
+
+def test_help_names_every_field_with_its_doc():
+    text = pydoc.render_doc(pf.Scenario, renderer=pydoc.plaintext)
+    info = {f["name"]: f for f in pf.Scenario.field_info()}
+    for name, f in info.items():
+        assert f"{name}:" in text or f"{name} " in text, name
+        # Each getter carries the field's doc (first words suffice: pydoc wraps).
+        assert " ".join(f["doc"].split()[:3]) in " ".join(text.split()), name
+
+
+def test_field_info_describes_every_field_once():
+    info = pf.Scenario.field_info()
+    assert [f["name"] for f in info] == pf.Scenario.fields()
+    default = pf.Scenario().to_dict()
+    for f in info:
+        assert set(f) == {"name", "type", "default", "unit", "rule", "doc"}
+        assert f["default"] == default[f["name"]]
+        assert f["doc"], f["name"]
+
+
+def test_generated_stub_and_field_table_are_up_to_date():
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "gen_scenario.py"), "--check"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_hash_agrees_with_equality_signed_zero_included():
+    """Regression: the hash was taken over repr, so -0.0 and 0.0 hashed apart."""
+    a = pf.Scenario(initial_angular_velocity=0.0)
+    b = pf.Scenario(initial_angular_velocity=-0.0)
+    assert a == b and hash(a) == hash(b)
+    assert len({a, b}) == 1
+    c = pf.Scenario(initial_angular_velocity=1e-9)
+    assert c != a and len({a, c}) == 2
+
+
+def test_assignment_says_immutable_and_points_to_replace():
+    s = pf.Scenario()
+    with pytest.raises(AttributeError, match=r"immutable.*replace\(dt="):
+        s.dt = 1
+    with pytest.raises(AttributeError, match="immutable"):
+        del s.dt
+    with pytest.raises(AttributeError, match="immutable"):
+        s.not_a_field = 1
+    assert s.dt == 0.02
+
+
+def test_round_trips_keep_every_field():
+    t = pf.Scenario(
+        plant="analytic",
+        debris_count=7,
+        force_limit=20.0,
+        lqr_q=(1, 2, 3, 4),
+        pf_resampling="residual",
+        seed=2**64 - 1,
+    )
+    assert pickle.loads(pickle.dumps(t)) == t
+    assert pf.Scenario.from_dict(t.to_dict()) == t
+    assert t.replace() == t
+    assert eval(repr(t), {"Scenario": pf.Scenario}) == t
+
+
+def test_seed_none_draws_from_the_os_and_keeps_the_draw():
+    a, b = pf.Scenario(seed=None), pf.Scenario(seed=None)
+    assert isinstance(a.seed, int) and a.seed != b.seed
+    # The drawn seed is the scenario's: the run repeats from it.
+    assert pf.Scenario(seed=a.seed) == a
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "message"),
+    [
+        (lambda: pf.Scenario.from_dict({1: 2}), TypeError, "field names must be str"),
+        (lambda: pf.Scenario.from_dict(None), TypeError, "fields: must be a dict"),
+        (lambda: pf.Scenario(nope=1), TypeError, "unknown field 'nope'"),
+        (lambda: pf.Scenario(dt="0.1"), TypeError, "dt: must be a float"),
+        (lambda: pf.Scenario(dt=True), TypeError, "dt: must be a float, got bool"),
+        (lambda: pf.Scenario(dt=0), ValueError, "dt: must be finite and > 0"),
+        (lambda: pf.Scenario(plant="moon"), ValueError, "plant: unknown plant .moon."),
+        (lambda: pf.Scenario(lqr_q=(1, 2)), ValueError, "lqr_q: shape mismatch"),
+        (lambda: pf.Scenario(substeps=0), ValueError, "substeps: must lie in"),
+        (lambda: pf.Scenario(seed=-1), ValueError, "seed: must be an integer in"),
+        (lambda: pf.run_episodes(None), TypeError, "scenarios: must be an iterable"),
+        (lambda: pf.run_episodes([1]), TypeError, r"scenarios\[0\]: must be a Scenario"),
+        (lambda: pf.run_episode(None), TypeError, "scenario: must be a Scenario"),
+        (lambda: pf.run_episodes([], progress=3), TypeError, "progress: must be callable"),
+    ],
+)
+def test_bad_input_is_refused_by_name(call, error, message):
+    with pytest.raises(error, match=message):
+        call()
+
+
+def test_huge_thread_counts_are_an_error_not_a_panic():
+    """Regression: threads=2**62 raised 'chunk size must be non-zero' from a
+    Rust panic (4 * workers wrapped round)."""
+    s = pf.Scenario(plant="analytic", duration=0.1)
+    for t in (2**62, 2**63, 1025):
+        with pytest.raises(ValueError, match="threads"):
+            pf.run_episodes([s], threads=t)
+
+
+def test_scenarios_that_would_run_for_hours_are_refused_at_construction():
+    """Regression: the step cap ignored solver iterations and bodies, so this
+    world (thousands of hours) was accepted."""
+    with pytest.raises(ValueError, match="^duration: .*cost model"):
+        pf.Scenario(
+            substeps=1000,
+            solver_iterations=1000,
+            debris_count=1000,
+            debris_spread=(-1000.0, 1000.0),
+            duration=800.0,
+        )
+
+
+def test_progress_reports_every_finished_episode_in_order():
+    scenarios = [pf.Scenario(plant="analytic", duration=0.2, seed=s) for s in range(5)]
+    seen = []
+    eps = pf.run_episodes(scenarios, threads=2, progress=seen.append)
+    assert len(eps) == 5
+    assert seen == sorted(seen) and seen[-1] == 5
+
+
+def test_an_exception_in_progress_reaches_the_caller():
+    def boom(done):
+        raise RuntimeError("from progress")
+
+    with pytest.raises(RuntimeError, match="from progress"):
+        pf.run_episodes([pf.Scenario(plant="analytic", duration=0.2)], progress=boom)
+
+
+def test_episode_to_dict_gives_numpy_arrays_and_scalars_and_pickles_exactly():
+    e = pf.run_episode(pf.Scenario(duration=1.0, pose_every=10, seed=4))
+    d = e.to_dict()
+    for name in ("time", "angle", "force", "force_estimate", "debris_contacts", "pose_time"):
+        assert isinstance(d[name], np.ndarray), name
+    assert d["poses"].shape == (len(d["pose_time"]), len(d["body_kinds"]), 5)
+    assert isinstance(d["end_reason"], str) and isinstance(d["fallen"], bool)
+    assert d["scenario"] == e.scenario
+    back = pickle.loads(pickle.dumps(e))
+    assert back == e
+    assert back.end_reason == e.end_reason and back.fall_time == e.fall_time
+    np.testing.assert_array_equal(back.poses, e.poses)
+    assert not back.angle.flags.writeable
+    other = pf.run_episode(pf.Scenario(duration=1.0, pose_every=10, seed=5))
+    assert other != e
+
+
+def test_a_bad_episode_state_is_refused_not_stored():
+    d = pf.run_episode(pf.Scenario(plant="analytic", duration=0.2)).to_dict()
+    d["angle"] = d["angle"][:-1]
+    with pytest.raises(ValueError, match="angle: expected"):
+        pf.Episode._from_dict(d)
+
+
+NUMERIC = [f["name"] for f in pf.Scenario.field_info() if f["type"] in ("float", "int", "int | None")]
+
+
+@pytest.mark.parametrize("field", NUMERIC)
+@pytest.mark.parametrize("flag", [True, np.bool_(False)], ids=["bool", "np.bool_"])
+def test_bools_are_refused_wherever_a_number_is_expected(field, flag):
+    """One rule everywhere: True and np.bool_ are not numbers (np.bool_ was
+    accepted as a count, a seed and a float)."""
+    with pytest.raises(TypeError, match=f"^{field}: .*bool"):
+        pf.Scenario(**{field: flag})
