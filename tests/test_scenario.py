@@ -136,7 +136,7 @@ def test_huge_thread_counts_are_an_error_not_a_panic():
 def test_scenarios_that_would_run_for_hours_are_refused_at_construction():
     """Regression: the step cap ignored solver iterations and bodies, so this
     world (thousands of hours) was accepted."""
-    with pytest.raises(ValueError, match="^duration: .*cost model"):
+    with pytest.raises(ValueError, match=r"^duration: .*cost model"):
         pf.Scenario(
             substeps=1000,
             solver_iterations=1000,
@@ -186,7 +186,9 @@ def test_a_bad_episode_state_is_refused_not_stored():
         pf.Episode._from_dict(d)
 
 
-NUMERIC = [f["name"] for f in pf.Scenario.field_info() if f["type"] in ("float", "int", "int | None")]
+NUMERIC = [
+    f["name"] for f in pf.Scenario.field_info() if f["type"] in ("float", "int", "int | None")
+]
 
 
 @pytest.mark.parametrize("field", NUMERIC)
