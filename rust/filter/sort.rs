@@ -24,8 +24,8 @@
 //! too narrow therefore never give a wrong order, only a slower sort. If a
 //! bucket holds many values (a far outlier stretching the range), it is sorted
 //! with the standard library's pattern-defeating quicksort instead, so the
-//! worst case stays O(K log K). Small sets (below [`SMALL`]) and degenerate
-//! ranges use that quicksort directly.
+//! worst case stays O(K log K). Small sets (below [`SMALL`]), degenerate
+//! ranges and sets holding a NaN or an infinity use that quicksort directly.
 
 /// Below this many values a comparison sort is as fast.
 pub const SMALL: usize = 48;
@@ -82,9 +82,9 @@ impl Presort {
         // max/min of NaN return the other operand, so b is in [0, last] for
         // every input, finite or not.
         let b = ((v - self.lo) * self.scale).max(0.0).min(self.last);
-        // SAFETY: b is finite and in [0, buckets - 1], and buckets fits in u32
-        // (checked in `plan`). The unchecked cast avoids saturation logic in the
-        // callers' hot loops.
+        // SAFETY: b is finite and in [0, last], and `plan` clamps last to at
+        // most u32::MAX for every plan, bucketed or not, so the cast is exact.
+        // The unchecked cast avoids saturation logic in the callers' hot loops.
         unsafe { b.to_int_unchecked::<u32>() as usize }
     }
 }
@@ -105,7 +105,11 @@ fn plan(n: usize, lo: f64, hi: f64, buckets: usize) -> Presort {
         n,
         lo,
         scale,
-        last: buckets.saturating_sub(1) as f64,
+        // Clamped so that `bucket`'s cast is in range whatever `buckets` is: a
+        // plan that does not bucket (more than u32::MAX buckets) may still be
+        // handed to `tally`, which then panics on its index, never casts out
+        // of range. u32::MAX is exact in f64.
+        last: buckets.saturating_sub(1).min(u32::MAX as usize) as f64,
         buckets,
         bucketed,
     }
@@ -133,6 +137,11 @@ impl SortScratch {
     /// Plans the sort of `n` values expected to lie in `[lo, hi]`, and resets
     /// the counters. Then record every value with [`tallies`](Self::tallies),
     /// and [`finish`](Self::finish).
+    ///
+    /// The values recorded must not be NaN (infinities are fine: they are
+    /// clamped into the end buckets). A NaN recorded lands in bucket 0 and
+    /// leaves the order unspecified, though `finish` still returns the same
+    /// multiset. [`sort_ascending`], which bounds the values itself, accepts NaN.
     pub fn begin(&mut self, n: usize, lo: f64, hi: f64) -> Presort {
         // Two buckets a value: half the collisions of one, so fewer inversions
         // for the insertion finish (3 % per filter step at K = 500; four a value
@@ -271,7 +280,8 @@ fn finish_fine(values: &mut [f64], counts: &[u32], buckets: usize, largest: usiz
 /// [`SortScratch::finish`]). On return `set` holds the same multiset of values,
 /// sorted; its allocation may be swapped with `spare`'s. Any f64 values are
 /// accepted: non-finite ones make it fall back to a comparison sort with the
-/// total order of `f64`.
+/// total order of `f64` ([`f64::total_cmp`]), so NaN goes to the end (or, with
+/// its sign bit set, to the start) and the other values are sorted between.
 pub fn sort_ascending(set: &mut Vec<f64>, scratch: &mut SortScratch, spare: &mut Vec<f64>) {
     let (lo, hi) = bounds(set);
     let plan = scratch.begin(set.len(), lo, hi);
@@ -283,19 +293,26 @@ pub fn sort_ascending(set: &mut Vec<f64>, scratch: &mut SortScratch, spare: &mut
     scratch.finish(&plan, set, spare);
 }
 
-/// The smallest and largest of `values` (`(inf, -inf)` when empty; NaN is
-/// ignored).
+/// The smallest and largest of `values` (`(inf, -inf)` when empty), or
+/// `(NaN, NaN)` if any value is NaN: NaN has no place in the order the buckets
+/// follow, so bounds that ignored it would bucket it (into bucket 0, where the
+/// insertion finish cannot move values past it) and leave the set unsorted.
+/// With NaN bounds [`sort_ascending`] falls back to the comparison sort.
 #[inline]
 pub fn bounds(values: &[f64]) -> (f64, f64) {
     // Eight independent lanes break the dependency chain so the loop vectorises.
+    // `poison` sums `v - v`: exactly 0 for finite v, NaN once a NaN or an
+    // infinity has passed, at the cost of one add a value in the same lanes.
     let mut lo = [f64::INFINITY; 8];
     let mut hi = [f64::NEG_INFINITY; 8];
+    let mut poison = [0.0; 8];
     let chunks = values.chunks_exact(8);
     let rest = chunks.remainder();
     for chunk in chunks {
         for i in 0..8 {
             lo[i] = if chunk[i] < lo[i] { chunk[i] } else { lo[i] };
             hi[i] = if chunk[i] > hi[i] { chunk[i] } else { hi[i] };
+            poison[i] += chunk[i] - chunk[i];
         }
     }
     let mut min = f64::INFINITY;
@@ -305,6 +322,12 @@ pub fn bounds(values: &[f64]) -> (f64, f64) {
     }
     for &v in hi.iter().chain(rest) {
         max = if v > max { v } else { max };
+    }
+    let poisoned = poison.iter().chain(rest).any(|p| p.is_nan());
+    // An infinity poisons too; only a NaN is reported (rarely taken: a second
+    // pass only for sets holding a non-finite value).
+    if poisoned && values.iter().any(|v| v.is_nan()) {
+        return (f64::NAN, f64::NAN);
     }
     (min, max)
 }
@@ -415,6 +438,61 @@ mod tests {
                 assert_eq!(w, expected, "bounds ({lo}, {hi})");
             }
         }
+    }
+
+    /// Regression: `bounds` ignored NaN, so for n >= SMALL a NaN was bucketed
+    /// (into bucket 0) and the insertion finish, whose comparisons with NaN are
+    /// all false, could not move values past it: even the finite values came
+    /// out unsorted. Now NaN sends the set to the comparison sort, as the docs
+    /// say: `total_cmp` puts NaN after +inf and a NaN with its sign bit set
+    /// before -inf, the finite values sorted between.
+    #[test]
+    fn nan_falls_back_to_the_total_order() {
+        let mut r = rng::from_seed(6);
+        for n in [SMALL, 500, 3 * LEVEL2] {
+            for at in [0, n / 2, n - 1] {
+                let mut v: Vec<f64> = (0..n).map(|_| r.random::<f64>()).collect();
+                v[at] = f64::NAN;
+                let mut scratch = SortScratch::default();
+                sort_ascending(&mut v, &mut scratch, &mut Vec::new());
+                assert!(v[n - 1].is_nan(), "n = {n}, NaN at {at}: not last");
+                assert!(
+                    v[..n - 1].windows(2).all(|p| p[0] <= p[1]),
+                    "n = {n}, NaN at {at}: finite values unsorted"
+                );
+                // -NaN (sign bit set) goes first. (Compared by bits: NaN != NaN.)
+                v[n / 3] = -f64::NAN;
+                let mut expected = v.clone();
+                expected.sort_unstable_by(f64::total_cmp);
+                sort_ascending(&mut v, &mut scratch, &mut Vec::new());
+                assert!(v[0].is_nan() && v[0].is_sign_negative());
+                let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&v), bits(&expected), "n = {n}, NaN at {at}");
+            }
+        }
+        // bounds reports NaN wherever it is, also in the remainder of 8.
+        for at in [0, 7, 8, 48, 52] {
+            let mut v: Vec<f64> = (0..53).map(f64::from).collect();
+            v[at] = f64::NAN;
+            let (lo, hi) = bounds(&v);
+            assert!(lo.is_nan() && hi.is_nan(), "NaN at {at}: ({lo}, {hi})");
+        }
+        // An infinity alone is still a bound (and makes the range infinite).
+        let mut v: Vec<f64> = (0..53).map(f64::from).collect();
+        v[9] = f64::INFINITY;
+        assert_eq!(bounds(&v), (0.0, f64::INFINITY));
+    }
+
+    /// A plan that does not bucket (here: more buckets than u32 can count)
+    /// keeps `bucket` within u32, so the unchecked cast stays in range.
+    #[test]
+    fn plan_clamps_the_last_bucket_into_u32() {
+        let plan = plan(u32::MAX as usize + 10, 0.0, 1.0, u32::MAX as usize + 10);
+        assert!(!plan.bucketed);
+        assert_eq!(plan.last, u32::MAX as f64);
+        assert_eq!(plan.bucket(f64::INFINITY), u32::MAX as usize);
+        assert_eq!(plan.bucket(2.0), u32::MAX as usize);
+        assert_eq!(plan.bucket(f64::NAN), 0);
     }
 
     #[test]
