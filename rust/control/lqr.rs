@@ -4,8 +4,8 @@
 //! 1. Linearise eqs (3)-(4) (with their damping terms) about upright at rest:
 //!    `ẋ = A x + B f`.
 //! 2. Discretise exactly for the zero-order hold of one control period dt:
-//!    `[A_d B_d; 0 1] = exp([A B; 0 0] dt)` (scaling and squaring of the Taylor
-//!    series; the 5×5 exponent is small).
+//!    `[A_d B_d; 0 1] = exp([A B; 0 0] dt)` (nalgebra's Padé scaling and
+//!    squaring), refusing an exponent too large to compute in bounded time.
 //! 3. Solve the discrete algebraic Riccati equation
 //!    `P = Q + A_dᵀ P A_d − A_dᵀ P B_d (R + B_dᵀ P B_d)⁻¹ B_dᵀ P A_d` by fixed-point
 //!    iteration from `P = Q` in Joseph form until the relative change is below 1e-12.
@@ -63,46 +63,135 @@ pub fn linearise(params: &CartPoleParams) -> (Matrix4<f64>, Vector4<f64>) {
     (a, b)
 }
 
-/// The exact zero-order-hold discretisation of `(a, b)` over `dt` seconds.
-pub fn discretise(a: &Matrix4<f64>, b: &Vector4<f64>, dt: f64) -> (Matrix4<f64>, Vector4<f64>) {
+/// The largest 1-norm of the exponent `[A B; 0 0]·dt` that [`discretise`]
+/// accepts. Beyond it the Padé scaling and squaring of nalgebra's `exp` is not
+/// bounded: it sizes its squarings from the norms of powers up to `M¹⁰`, and
+/// once those overflow the count of squarings becomes `u64::MAX` (this
+/// module's own series did the same with `i32::MAX`: about 96 s at dt = 1e308).
+/// Up to 1e30, `M¹⁰` stays below 1e300 and `exp` takes at most about a hundred
+/// squarings. Any realistic plant is far inside: the paper's has a norm of
+/// about 0.4 at dt = 20 ms.
+pub const MAX_EXPONENT_NORM: f64 = 1e30;
+
+/// The exact zero-order-hold discretisation of `(a, b)` over `dt` seconds:
+/// `[A_d B_d; 0 1] = exp([A B; 0 0] dt)`, by nalgebra's Padé scaling and
+/// squaring.
+///
+/// # Errors
+/// If the exponent has a non-finite entry or a 1-norm above
+/// [`MAX_EXPONENT_NORM`] (checked before `exp` runs), or if `(A_d, B_d)`
+/// overflows (a growing mode that gains more than 1e308 over `dt`); both are
+/// reported against `dt`.
+pub fn discretise(
+    a: &Matrix4<f64>,
+    b: &Vector4<f64>,
+    dt: f64,
+) -> Result<(Matrix4<f64>, Vector4<f64>)> {
     let mut m = Matrix5::zeros();
     m.fixed_view_mut::<4, 4>(0, 0).copy_from(&(a * dt));
     m.fixed_view_mut::<4, 1>(0, 4).copy_from(&(b * dt));
-    let e = expm(&m);
-    (
+    // The 1-norm (largest column sum).
+    let norm = m.abs().row_sum().max();
+    if !(m.iter().all(|v| v.is_finite()) && norm <= MAX_EXPONENT_NORM) {
+        return Err(Error::invalid(
+            "dt",
+            format!(
+                "dt = {dt:e} s is too long for this plant: the exponent [A B; 0 0]·dt of its \
+                 discretisation has norm {norm:e}, above {MAX_EXPONENT_NORM:e}"
+            ),
+        ));
+    }
+    let e = m.exp();
+    if !e.iter().all(|v| v.is_finite()) {
+        return Err(Error::invalid(
+            "dt",
+            format!(
+                "dt = {dt:e} s is too long for this plant: its unstable mode grows beyond \
+                 the largest float over one period (exp([A B; 0 0]·dt) overflows)"
+            ),
+        ));
+    }
+    Ok((
         e.fixed_view::<4, 4>(0, 0).into_owned(),
         e.fixed_view::<4, 1>(0, 4).into_owned(),
-    )
+    ))
 }
 
-/// The matrix exponential by scaling and squaring: scale to a norm below 0.5,
-/// sum 20 Taylor terms (truncation error below 0.5^21/21! ≈ 1e-26), square back.
-fn expm(m: &Matrix5<f64>) -> Matrix5<f64> {
-    let norm = m.abs().row_sum().max();
-    let squarings = if norm > 0.5 {
-        (norm / 0.5).log2().ceil() as i32
-    } else {
-        0
-    };
-    let scaled = m / 2f64.powi(squarings);
-    let mut term = Matrix5::identity();
-    let mut sum = Matrix5::identity();
-    for k in 1..=20 {
-        term = term * scaled / k as f64;
-        sum += term;
+/// Checks that the linearisation `(a, b)` of `params` is finite; if it is not,
+/// names the parameter whose default value would make it so (extreme damping
+/// against a light cart, for example), else `pole_half_length`.
+fn check_linearisation(params: &CartPoleParams, a: &Matrix4<f64>, b: &Vector4<f64>) -> Result<()> {
+    let finite =
+        |(a, b): (Matrix4<f64>, Vector4<f64>)| a.iter().chain(b.iter()).all(|v| v.is_finite());
+    if finite((*a, *b)) {
+        return Ok(());
     }
-    for _ in 0..squarings {
-        sum = sum * sum;
-    }
-    sum
+    let d = CartPoleParams::default();
+    let candidates = [
+        (
+            "cart_damping",
+            CartPoleParams {
+                cart_damping: d.cart_damping,
+                ..*params
+            },
+        ),
+        (
+            "hinge_damping",
+            CartPoleParams {
+                hinge_damping: d.hinge_damping,
+                ..*params
+            },
+        ),
+        (
+            "gravity",
+            CartPoleParams {
+                gravity: d.gravity,
+                ..*params
+            },
+        ),
+        (
+            "cart_mass",
+            CartPoleParams {
+                cart_mass: d.cart_mass,
+                ..*params
+            },
+        ),
+        (
+            "pole_mass",
+            CartPoleParams {
+                pole_mass: d.pole_mass,
+                ..*params
+            },
+        ),
+        (
+            "pole_half_length",
+            CartPoleParams {
+                pole_half_length: d.pole_half_length,
+                ..*params
+            },
+        ),
+    ];
+    let culprit = candidates
+        .iter()
+        .find(|(_, p)| finite(linearise(p)))
+        .map_or("pole_half_length", |(name, _)| *name);
+    Err(Error::invalid(
+        culprit,
+        format!(
+            "the plant's linearisation about upright overflows for {params:?}: \
+             the LQR cannot be designed"
+        ),
+    ))
 }
 
-/// The discrete LQR gain K (`f = −K x`) of `(ad, bd)` with weights `config`.
+/// The stabilising solution P of the discrete algebraic Riccati equation
+/// `P = Q + A_dᵀ P A_d − A_dᵀ P B_d (R + B_dᵀ P B_d)⁻¹ B_dᵀ P A_d`
+/// (step 3 of the module docs), for the weights `config`.
 ///
 /// # Errors
-/// If the Riccati iteration does not converge in 100 000 steps (the pair is not
+/// If the iteration does not converge in 100 000 steps (the pair is not
 /// stabilisable) or turns non-finite.
-pub fn dlqr(ad: &Matrix4<f64>, bd: &Vector4<f64>, config: &LqrConfig) -> Result<RowVector4<f64>> {
+pub fn dare(ad: &Matrix4<f64>, bd: &Vector4<f64>, config: &LqrConfig) -> Result<Matrix4<f64>> {
     let q = Matrix4::from_diagonal(&Vector4::from(config.q));
     let mut p = q;
     for _ in 0..100_000 {
@@ -120,9 +209,7 @@ pub fn dlqr(ad: &Matrix4<f64>, bd: &Vector4<f64>, config: &LqrConfig) -> Result<
         let change = (next - p).abs().max();
         p = next;
         if change <= 1e-12 * p.abs().max() {
-            let pb = p * bd;
-            let s = config.r + (bd.transpose() * pb)[0];
-            return Ok((pb.transpose() * ad) / s);
+            return Ok(p);
         }
     }
     // Q, R and the plant's discretisation (dt) decide together; name them all.
@@ -133,6 +220,18 @@ pub fn dlqr(ad: &Matrix4<f64>, bd: &Vector4<f64>, config: &LqrConfig) -> Result<
             config.q, config.r
         ),
     ))
+}
+
+/// The discrete LQR gain K (`f = −K x`) of `(ad, bd)` with weights `config`:
+/// `K = (R + B_dᵀ P B_d)⁻¹ B_dᵀ P A_d` with P from [`dare`].
+///
+/// # Errors
+/// As [`dare`].
+pub fn dlqr(ad: &Matrix4<f64>, bd: &Vector4<f64>, config: &LqrConfig) -> Result<RowVector4<f64>> {
+    let p = dare(ad, bd, config)?;
+    let pb = p * bd;
+    let s = config.r + (bd.transpose() * pb)[0];
+    Ok((pb.transpose() * ad) / s)
 }
 
 /// The LQR controller.
@@ -158,7 +257,10 @@ impl LqrController {
         }
         check_positive("lqr_r", config.r)?;
         let (a, b) = linearise(params);
-        let (ad, bd) = discretise(&a, &b, dt);
+        // Both checked before `exp` runs, so that every accepted input takes
+        // bounded time (see MAX_EXPONENT_NORM).
+        check_linearisation(params, &a, &b)?;
+        let (ad, bd) = discretise(&a, &b, dt)?;
         let gain = dlqr(&ad, &bd, config)?;
         Ok(Self { gain, force_limit })
     }
