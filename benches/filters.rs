@@ -174,7 +174,7 @@ fn resampling(c: &mut Criterion) {
             group.bench_with_input(BenchmarkId::new(scheme.name(), k), &k, |b, _| {
                 let mut out = vec![0usize; k];
                 b.iter(|| {
-                    resample(scheme, &w, &mut r, &mut out);
+                    resample(scheme, &w, &mut r, &mut out).unwrap();
                     black_box(out[k / 2])
                 });
             });

@@ -32,7 +32,7 @@ fn every_scheme_is_unbiased() {
         let mut out = vec![0usize; k];
         let mut r = rng::from_seed(5);
         for _ in 0..draws {
-            resample(scheme, &w, &mut r, &mut out);
+            resample(scheme, &w, &mut r, &mut out).unwrap();
             for &a in &out {
                 counts[a] += 1;
             }
@@ -112,7 +112,7 @@ fn indices_stay_in_range_when_weights_do_not_sum_to_one() {
                     assert!(out.iter().all(|&a| a < k), "{scheme}: {out:?}");
                     assert!(out.windows(2).all(|p| p[0] <= p[1]), "{scheme} not sorted");
                 }
-                resample(scheme, &w, &mut r, &mut out);
+                resample(scheme, &w, &mut r, &mut out).unwrap();
                 assert!(out.iter().all(|&a| a < k));
                 assert!(out.windows(2).all(|p| p[0] <= p[1]));
             }
@@ -144,8 +144,8 @@ fn seeded_resampling_is_reproducible() {
     let w: Vec<f64> = (1..=100).map(|i| i as f64).collect();
     for scheme in SCHEMES {
         let (mut a, mut b) = (vec![0usize; 100], vec![0usize; 100]);
-        resample(scheme, &w, &mut rng::from_seed(3), &mut a);
-        resample(scheme, &w, &mut rng::from_seed(3), &mut b);
+        resample(scheme, &w, &mut rng::from_seed(3), &mut a).unwrap();
+        resample(scheme, &w, &mut rng::from_seed(3), &mut b).unwrap();
         assert_eq!(a, b, "{scheme}");
     }
 }
@@ -224,11 +224,99 @@ fn weights_with_a_subnormal_sum() {
     let mut r = rng::from_seed(3);
     for scheme in SCHEMES {
         let mut out = vec![0usize; k];
-        resample(scheme, &w, &mut r, &mut out);
+        resample(scheme, &w, &mut r, &mut out).unwrap();
         assert!(out.iter().all(|&a| a < k), "{scheme}: {out:?}");
         assert!(out.windows(2).all(|p| p[0] <= p[1]), "{scheme}: {out:?}");
         if scheme == Scheme::Residual {
             assert_eq!(out, (0..k).collect::<Vec<_>>());
         }
     }
+}
+
+/// Regression: residual and multinomial resampling allocated their O(K)
+/// buffers infallibly, so at large K under a memory limit the process aborted
+/// (SIGABRT, uncatchable from Python) instead of returning an error. The
+/// check runs in a child process (this test binary again, running only
+/// `oom_child`), which caps its own address space with `prlimit` just above
+/// what it holds, then resamples: an abort shows here as a failed child.
+#[cfg(target_os = "linux")]
+#[test]
+fn resampling_under_a_memory_limit_is_an_error_not_an_abort() {
+    if std::process::Command::new("prlimit")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        eprintln!("prlimit (util-linux) is missing: cannot cap the child's memory");
+        return;
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "oom_child",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("PFPENDULUM_OOM_CHILD", "1")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.contains("oom_child: ok"),
+        "child failed ({:?}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The child of the test above; does nothing unless that test started it.
+#[cfg(target_os = "linux")]
+#[test]
+#[ignore = "run by resampling_under_a_memory_limit_is_an_error_not_an_abort"]
+fn oom_child() {
+    if std::env::var_os("PFPENDULUM_OOM_CHILD").is_none() {
+        return;
+    }
+    // 2^24 weights (128 MB), zeroed by the allocator and never written but
+    // for one, so they cost address space and almost no memory. Each scheme
+    // that allocates needs another K values (positions, a copy of the
+    // uniforms, or counts and residuals): more than the slack below, and more
+    // than the 64 MB a malloc arena may hold in reserve.
+    let k = 1usize << 24;
+    let mut w = vec![0.0; k];
+    w[0] = 1.0;
+    let u = vec![0.0; k];
+    let mut out = vec![0u32; k];
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap();
+    let pages: u64 = statm.split_whitespace().next().unwrap().parse().unwrap();
+    // The address space in use, plus 16 MB of slack for small allocations.
+    let limit = pages * 4096 + (16 << 20);
+    let status = std::process::Command::new("prlimit")
+        .args([
+            "--pid",
+            &std::process::id().to_string(),
+            &format!("--as={limit}:{limit}"),
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success(), "prlimit failed");
+    // Nothing of size K can be had now.
+    assert!(Vec::<f64>::new().try_reserve_exact(k).is_err());
+    for scheme in [Scheme::Multinomial, Scheme::Residual] {
+        let err = resample(scheme, &w, &mut rng::from_seed(1), &mut out).unwrap_err();
+        assert!(err.to_string().starts_with("weights"), "{scheme}: {err}");
+        let err = resample_from_uniforms(scheme, &w, &u, &mut out).unwrap_err();
+        assert!(
+            err.to_string().starts_with("weights") || err.to_string().starts_with("uniforms"),
+            "{scheme}: {err}"
+        );
+    }
+    // The schemes that allocate nothing still work under the limit (on a
+    // prefix of `out`, to leave its pages untouched).
+    for scheme in [Scheme::Systematic, Scheme::Stratified] {
+        resample(scheme, &w, &mut rng::from_seed(1), &mut out[..1000]).unwrap();
+        assert!(out[..1000].iter().all(|&a| a == 0));
+    }
+    println!("oom_child: ok");
 }

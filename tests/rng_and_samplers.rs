@@ -65,7 +65,7 @@ fn multinomial_counts_have_binomial_variance() {
     let mut counts: Vec<Vec<f64>> = (0..k).map(|_| Vec::with_capacity(draws)).collect();
     let mut out = vec![0; k];
     for _ in 0..draws {
-        resample(Scheme::Multinomial, &w, &mut r, &mut out);
+        resample(Scheme::Multinomial, &w, &mut r, &mut out).unwrap();
         let mut this = vec![0f64; k];
         out.iter().for_each(|&a| this[a] += 1.0);
         for (c, x) in counts.iter_mut().zip(this) {
@@ -95,7 +95,7 @@ fn systematic_counts_are_floor_or_ceil() {
         let w: Vec<f64> = (0..k).map(|_| r.random::<f64>()).collect();
         let total: f64 = w.iter().sum();
         let mut out = vec![0; k];
-        resample(Scheme::Systematic, &w, &mut r, &mut out);
+        resample(Scheme::Systematic, &w, &mut r, &mut out).unwrap();
         let mut counts = vec![0usize; k];
         out.iter().for_each(|&a| counts[a] += 1);
         for j in 0..k {

@@ -136,7 +136,8 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
                 log_w.fill(-ln_k);
             } else {
                 if self.resamples_after(out.ess[t - 1]) {
-                    resample(self.config.scheme, &w, rng, &mut ancestors);
+                    resample(self.config.scheme, &w, rng, &mut ancestors)
+                        .map_err(|e| e.renamed("n_particles"))?;
                     gather_rows(&x, &ancestors, n, &mut x_prev);
                     log_w.fill(-ln_k);
                     did_resample = true;

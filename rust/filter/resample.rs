@@ -239,13 +239,20 @@ fn sorted_uniforms<R: Rng + ?Sized>(rng: &mut R, out: &mut [f64]) {
     }
 }
 
+/// A buffer of `n` copies of `value`, or an error naming `weights` when the
+/// memory cannot be had: every buffer here grows with K, and an infallible
+/// allocation would abort the process under a memory limit.
+fn buffer<T: Clone>(n: usize, value: T) -> Result<Vec<T>> {
+    crate::error::try_vec("weights", n, value)
+}
+
 /// Residual resampling. `residual_positions(r, buf)` fills `buf` (length `r`) with
 /// sorted positions in `[0, 1)` for the `r` multinomial draws of the remainder.
 fn residual<A: Ancestor>(
     weights: &[f64],
     out: &mut [A],
     residual_positions: impl FnOnce(usize, &mut [f64]),
-) {
+) -> Result<()> {
     check_fits::<A>(weights);
     let k = out.len();
     let (total, _) = total_and_last_positive(weights);
@@ -254,8 +261,8 @@ fn residual<A: Ancestor>(
     // each weight is divided by the sum first (w / total <= 1, so K w / total
     // stays finite and each count at most K).
     let finite_scale = scale.is_finite();
-    let mut counts = vec![0usize; weights.len()];
-    let mut residuals = vec![0.0; weights.len()];
+    let mut counts = buffer(weights.len(), 0usize)?;
+    let mut residuals = buffer(weights.len(), 0.0)?;
     let mut assigned = 0usize;
     for ((c, r), &w) in counts.iter_mut().zip(residuals.iter_mut()).zip(weights) {
         let expected = if finite_scale {
@@ -292,9 +299,9 @@ fn residual<A: Ancestor>(
                 );
             counts[j] += remainder;
         } else {
-            let mut positions = vec![0.0; remainder];
+            let mut positions = buffer(remainder, 0.0)?;
             residual_positions(remainder, &mut positions);
-            let mut extra: Vec<usize> = vec![0; remainder];
+            let mut extra: Vec<usize> = buffer(remainder, 0)?;
             multinomial_from_sorted_uniforms(&residuals, &positions, &mut extra);
             for j in extra {
                 counts[j] += 1;
@@ -306,6 +313,7 @@ fn residual<A: Ancestor>(
         out[i..i + c].fill(A::from_index(j));
         i += c;
     }
+    Ok(())
 }
 
 /// Resamples with `scheme`, drawing from `rng`. Writes `out.len()` non-decreasing
@@ -317,6 +325,10 @@ fn residual<A: Ancestor>(
 /// fall among the subnormal floats and lose precision, so normalise such
 /// weights first (the Python binding does).
 ///
+/// # Errors
+/// If the buffers that multinomial and residual resampling need (O(K) values)
+/// cannot be allocated; systematic and stratified resampling allocate nothing.
+///
 /// # Panics
 /// If `A` cannot hold every index of `weights` (more than 2^32 weights into
 /// `u32` ancestors); the other resampling functions alike.
@@ -325,9 +337,9 @@ pub fn resample<A: Ancestor, R: Rng + ?Sized>(
     weights: &[f64],
     rng: &mut R,
     out: &mut [A],
-) {
+) -> Result<()> {
     if out.is_empty() {
-        return;
+        return Ok(());
     }
     match scheme {
         Scheme::Systematic => {
@@ -339,18 +351,22 @@ pub fn resample<A: Ancestor, R: Rng + ?Sized>(
             inverse_cdf(weights, |i| (i as f64 + rng.random::<f64>()) / k, out);
         }
         Scheme::Multinomial => {
-            let mut positions = vec![0.0; out.len()];
+            let mut positions = buffer(out.len(), 0.0)?;
             sorted_uniforms(rng, &mut positions);
             multinomial_from_sorted_uniforms(weights, &positions, out);
         }
-        Scheme::Residual => residual(weights, out, |_, buf| sorted_uniforms(rng, buf)),
+        Scheme::Residual => residual(weights, out, |_, buf| sorted_uniforms(rng, buf))?,
     }
+    Ok(())
 }
 
 /// [`resample`] for a caller that already has `total`, the sum of the weights
 /// accumulated in index order (`w_0 + w_1 + ...`, so that it equals the walk's
 /// own running sum bit for bit), and `last_positive`, the index of the last
 /// positive weight. Saves one pass over the weights; the result is identical.
+///
+/// # Errors
+/// As [`resample`].
 pub fn resample_with_total<A: Ancestor, R: Rng + ?Sized>(
     scheme: Scheme,
     weights: &[f64],
@@ -358,7 +374,7 @@ pub fn resample_with_total<A: Ancestor, R: Rng + ?Sized>(
     last_positive: usize,
     rng: &mut R,
     out: &mut [A],
-) {
+) -> Result<()> {
     let k = out.len() as f64;
     match scheme {
         Scheme::Systematic if !out.is_empty() => {
@@ -374,8 +390,9 @@ pub fn resample_with_total<A: Ancestor, R: Rng + ?Sized>(
                 out,
             );
         }
-        _ => resample(scheme, weights, rng, out),
+        _ => return resample(scheme, weights, rng, out),
     }
+    Ok(())
 }
 
 /// Resamples with `scheme` from caller-given uniforms, each in `[0, 1)`:
@@ -387,6 +404,10 @@ pub fn resample_with_total<A: Ancestor, R: Rng + ?Sized>(
 ///   positions of the remainder's draws.
 ///
 /// The caller guarantees valid weights, as for [`resample`].
+///
+/// # Errors
+/// If `uniforms` has the wrong length or a value outside `[0, 1)`, or as
+/// [`resample`] when a buffer cannot be allocated.
 pub fn resample_from_uniforms<A: Ancestor>(
     scheme: Scheme,
     weights: &[f64],
@@ -421,14 +442,15 @@ pub fn resample_from_uniforms<A: Ancestor>(
         Scheme::Systematic => systematic_from_uniform(weights, uniforms[0], out),
         Scheme::Stratified => stratified_from_uniforms(weights, uniforms, out),
         Scheme::Multinomial => {
-            let mut sorted = uniforms.to_vec();
+            let mut sorted = crate::error::try_vec("uniforms", k, 0.0)?;
+            sorted.copy_from_slice(uniforms);
             sorted.sort_unstable_by(f64::total_cmp);
             multinomial_from_sorted_uniforms(weights, &sorted, out);
         }
         Scheme::Residual => residual(weights, out, |r, buf| {
             buf.copy_from_slice(&uniforms[..r]);
             buf.sort_unstable_by(f64::total_cmp);
-        }),
+        })?,
     }
     Ok(())
 }
@@ -447,8 +469,8 @@ mod tests {
             Scheme::Residual,
         ] {
             let (mut a, mut b) = ([0usize; 7], [0u32; 7]);
-            resample(scheme, &w, &mut rng::from_seed(8), &mut a);
-            resample(scheme, &w, &mut rng::from_seed(8), &mut b);
+            resample(scheme, &w, &mut rng::from_seed(8), &mut a).unwrap();
+            resample(scheme, &w, &mut rng::from_seed(8), &mut b).unwrap();
             assert!(a.iter().zip(&b).all(|(&x, &y)| x == y as usize), "{scheme}");
         }
     }
@@ -493,7 +515,7 @@ mod tests {
             let mut r = rng::from_seed(3);
             for _ in 0..200 {
                 let mut out = [0usize; 5];
-                resample(s, &w, &mut r, &mut out);
+                resample(s, &w, &mut r, &mut out).unwrap();
                 assert!(out.iter().all(|&a| a == 1 || a == 3), "{s}: {out:?}");
             }
         }

@@ -296,7 +296,9 @@ impl SharedLikelihoodFilter {
     /// estimate of every set.
     ///
     /// # Errors
-    /// If `y` is infinite; the filter is then unchanged.
+    /// If `y` is infinite; the filter is then unchanged. If multinomial or
+    /// residual resampling cannot allocate its O(K) buffers; the filter is then
+    /// left mid-step and should be dropped.
     pub fn step(&mut self, y: f64) -> Result<&[f64]> {
         if y.is_infinite() {
             return Err(Error::invalid(
@@ -304,7 +306,7 @@ impl SharedLikelihoodFilter {
                 format!("observation must be finite or NaN (missing), got {y}"),
             ));
         }
-        self.step_unchecked(y);
+        self.step_unchecked(y)?;
         Ok(&self.estimate)
     }
 
@@ -318,13 +320,13 @@ impl SharedLikelihoodFilter {
         check_observations(ys)?;
         let mut out = Vec::with_capacity(ys.len() * self.n_sets());
         for &y in ys {
-            self.step_unchecked(y);
+            self.step_unchecked(y)?;
             out.extend_from_slice(&self.estimate);
         }
         Ok(out)
     }
 
-    fn step_unchecked(&mut self, y: f64) {
+    fn step_unchecked(&mut self, y: f64) -> Result<()> {
         self.predict_and_sort();
         if y.is_nan() {
             self.weights.fill(1.0);
@@ -343,10 +345,11 @@ impl SharedLikelihoodFilter {
                 self.last_positive,
                 &mut self.rng,
                 &mut self.ancestors,
-            );
+            )?;
             self.pending = true;
         }
         self.steps += 1;
+        Ok(())
     }
 
     /// Steps 2 and 3: the random walk, fused with the gather of the previous

@@ -81,7 +81,7 @@ fn resample<'py>(
                     Some(s) => rng::from_seed(convert::seed("seed", s)?),
                     None => rng::from_entropy(),
                 };
-                filter::resample(scheme, w, &mut r, &mut ancestors);
+                filter::resample(scheme, w, &mut r, &mut ancestors).py()?;
             }
         }
         Ok(ancestors.into_pyarray(py))
