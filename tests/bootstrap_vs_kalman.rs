@@ -268,3 +268,101 @@ fn bad_models_name_the_matrix() {
     nan[(0, 1)] = f64::NAN;
     assert!(err(nan, i2.clone(), h, i2.clone(), r, i2).starts_with("F"));
 }
+
+/// A 1-D model `x_t = f x_{t-1} + v`, `y = x + w`, unit noises.
+fn scalar(f: f64, q: f64) -> LinearGaussianModel {
+    let m = |v: f64| DMatrix::from_row_slice(1, 1, &[v]);
+    LinearGaussianModel::new(
+        m(f),
+        m(1.0),
+        m(1.0),
+        m(q),
+        m(1.0),
+        DVector::zeros(1),
+        m(1.0),
+    )
+    .unwrap()
+}
+
+/// Regression (found by fuzzing): overflow gave NaN or inf outputs instead of
+/// an error. The Kalman filter returned a NaN mean and log-likelihood for
+/// observations of ±1.8e308, the largest floats (the innovation overflows), and for F = [[1e154]]
+/// with observations of ±1e300 (the gain times the innovation does); with
+/// F = [[1e200]] the Kalman filter, the bootstrap filter's covariance and
+/// `simulate` returned inf. Each is now an error naming `ys` or `model`.
+#[test]
+fn overflow_is_an_error_never_nan_or_inf() {
+    let alternating = |v: f64, n: usize| -> Vec<f64> {
+        (0..n).map(|t| if t % 2 == 0 { v } else { -v }).collect()
+    };
+    let unit = scalar(1.0, 1.0);
+    let err = kalman_filter(&unit, &alternating(f64::MAX, 4)).unwrap_err();
+    assert!(err.to_string().starts_with("ys"), "{err}");
+    let err = kalman_filter(&scalar(1e154, 1.0), &alternating(1e300, 4)).unwrap_err();
+    assert!(
+        err.to_string().starts_with("ys") || err.to_string().starts_with("model"),
+        "{err}"
+    );
+    let explosive = scalar(1e200, 1.0);
+    let err = kalman_filter(&explosive, &[0.0; 4]).unwrap_err();
+    assert!(err.to_string().starts_with("model"), "{err}");
+    let err = explosive.simulate(4, &mut rng::from_seed(1)).unwrap_err();
+    assert!(err.to_string().starts_with("model"), "{err}");
+    let filter = BootstrapFilter::new(
+        explosive,
+        BootstrapConfig {
+            n_particles: 100,
+            ..BootstrapConfig::default()
+        },
+    )
+    .unwrap();
+    let err = filter.run(&[0.0; 4], &mut rng::from_seed(1)).unwrap_err();
+    assert!(err.to_string().starts_with("model"), "{err}");
+    // An observation beyond every particle: every likelihood underflows.
+    let filter = BootstrapFilter::new(
+        unit.clone(),
+        BootstrapConfig {
+            n_particles: 100,
+            ..BootstrapConfig::default()
+        },
+    )
+    .unwrap();
+    let err = filter
+        .run(&alternating(f64::MAX, 4), &mut rng::from_seed(1))
+        .unwrap_err();
+    assert!(err.to_string().starts_with("ys"), "{err}");
+    // Large but representable inputs still give finite answers.
+    let out = kalman_filter(&unit, &alternating(1e100, 4)).unwrap();
+    assert!(out.mean.iter().chain(&out.cov).all(|v| v.is_finite()) && out.loglik.is_finite());
+}
+
+/// Regression: the constructor accepted a Q whose square root overflows (all
+/// entries 1e308: its eigenvalue 2e308 is inf), and `simulate` then returned
+/// NaN. The factor is now checked at construction.
+#[test]
+fn a_noise_factor_that_overflows_is_refused_at_construction() {
+    let big = DMatrix::from_element(2, 2, 1e308);
+    let i2 = DMatrix::<f64>::identity(2, 2);
+    let h = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+    let r = DMatrix::from_row_slice(1, 1, &[1.0]);
+    let build = |g: &DMatrix<f64>, q: &DMatrix<f64>, p0: &DMatrix<f64>| {
+        LinearGaussianModel::new(
+            i2.clone(),
+            g.clone(),
+            h.clone(),
+            q.clone(),
+            r.clone(),
+            DVector::zeros(2),
+            p0.clone(),
+        )
+    };
+    let err = build(&i2, &big, &i2).unwrap_err();
+    assert!(err.to_string().starts_with("Q"), "{err}");
+    let err = build(&i2, &i2, &big).unwrap_err();
+    assert!(err.to_string().starts_with("P0"), "{err}");
+    // A finite root that G scales past the largest float.
+    let g = DMatrix::from_element(2, 2, 1e300);
+    let q = DMatrix::from_element(2, 2, 0.0) + DMatrix::identity(2, 2) * 1e100;
+    let err = build(&g, &q, &i2).unwrap_err();
+    assert!(err.to_string().starts_with("G"), "{err}");
+}

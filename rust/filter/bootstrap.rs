@@ -101,8 +101,10 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
     /// Filters `ys`, row-major `(T, d)`, drawing from `rng`.
     ///
     /// # Errors
-    /// If `ys` has the wrong row length or holds an infinite value. Nothing runs
-    /// before the check.
+    /// If `ys` has the wrong row length or holds an infinite value (nothing runs
+    /// before that check). If the particles, their mean or covariance overflow
+    /// (named `model`), or the log-likelihood estimate does (named `ys`): no
+    /// output is ever NaN or infinite.
     pub fn run<R: Rng + ?Sized>(&self, ys: &[f64], rng: &mut R) -> Result<BootstrapOutput> {
         let d = self.model.observation_dim();
         let n = self.model.state_dim();
@@ -182,6 +184,33 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
             }
             out.resampled.push(did_resample);
             push_moments(&x, &w, n, &mut out.moments);
+            // Finite particles can still overflow their moments: a covariance
+            // of states near 1e200 is near 1e400. And an observation far
+            // beyond every particle (±1e308) underflows every likelihood, so
+            // the log-likelihood estimate is -inf. Neither is an answer.
+            let (mean, cov) = (&out.moments.mean, &out.moments.cov);
+            if !mean[mean.len() - n..]
+                .iter()
+                .chain(&cov[cov.len() - n * n..])
+                .all(|v| v.is_finite())
+            {
+                return Err(Error::invalid(
+                    "model",
+                    format!(
+                        "the particles' mean or covariance overflowed at step {t}: \
+                         the model's states are too large for a float"
+                    ),
+                ));
+            }
+            if !out.moments.loglik.is_finite() {
+                return Err(Error::invalid(
+                    "ys",
+                    format!(
+                        "the log-likelihood estimate overflowed at step {t}: observation \
+                         {y:?} is too far from every particle"
+                    ),
+                ));
+            }
         }
         Ok(out)
     }

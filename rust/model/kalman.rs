@@ -30,7 +30,10 @@ pub struct FilterOutput {
 /// Runs the Kalman filter of `model` over `ys`, row-major `(T, d)`.
 ///
 /// # Errors
-/// If `ys` does not have rows of length d, or holds an infinite value.
+/// If `ys` does not have rows of length d, or holds an infinite value; if a
+/// prediction overflows f64 (an explosive `F`: named `model`); if an update or
+/// the log-likelihood does (an observation too far from its prediction, such
+/// as ±1.8e308: named `ys`). No output is ever NaN or infinite.
 pub fn kalman_filter(model: &LinearGaussianModel, ys: &[f64]) -> Result<FilterOutput> {
     let n = model.state_dim();
     let d = model.observation_dim();
@@ -48,6 +51,15 @@ pub fn kalman_filter(model: &LinearGaussianModel, ys: &[f64]) -> Result<FilterOu
         loglik: 0.0,
     };
     for t in 0..steps {
+        if !all_finite(&m_pred, &p_pred) {
+            return Err(crate::Error::invalid(
+                "model",
+                format!(
+                    "the prediction of step {t} overflowed: the model's states (F, G Q Gᵀ) \
+                     grow beyond the largest float"
+                ),
+            ));
+        }
         let y = &ys[t * d..(t + 1) * d];
         let (m, p) = if y.iter().any(|v| v.is_nan()) {
             (m_pred.clone(), p_pred.clone())
@@ -77,10 +89,25 @@ pub fn kalman_filter(model: &LinearGaussianModel, ys: &[f64]) -> Result<FilterOu
             let p = &a * &p_pred * a.transpose() + &gain * &model.r * gain.transpose();
             (m, p)
         };
+        // Overflow inside the update (an innovation of ±1e308, a gain times a
+        // huge innovation) shows as inf or NaN here: say so instead.
+        if !(all_finite(&m, &p) && out.loglik.is_finite()) {
+            return Err(crate::Error::invalid(
+                "ys",
+                format!(
+                    "the update of step {t} overflowed: observation {y:?} is too far from its \
+                     prediction for the filter's mean, covariance or log-likelihood to be a float"
+                ),
+            ));
+        }
         out.mean.extend(m.iter());
         out.cov.extend(p.transpose().iter());
         m_pred = &model.f * &m;
         p_pred = &model.f * &p * model.f.transpose() + &gqg;
     }
     Ok(out)
+}
+
+fn all_finite(m: &DVector<f64>, p: &DMatrix<f64>) -> bool {
+    m.iter().chain(p.iter()).all(|v| v.is_finite())
 }

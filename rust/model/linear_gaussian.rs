@@ -170,6 +170,23 @@ impl LinearGaussianModel {
             return Err(Error::invalid("R", "is too close to singular"));
         }
         let gs = &g * &q_sqrt;
+        // The factors drive every draw: one that overflowed (Q or P0 near the
+        // largest float, whose square root's eigen-decomposition overflows, or
+        // G times that root) would make simulate and the filters return NaN.
+        for (name, factor, what) in [
+            ("Q", &q_sqrt, "its square root"),
+            ("G", &gs, "G times the square root of Q"),
+            ("P0", &p0_sqrt, "its square root"),
+            ("R", &l, "its Cholesky factor"),
+            ("R", &l_inv, "the inverse of its Cholesky factor"),
+        ] {
+            if let Some(v) = factor.iter().find(|v| !v.is_finite()) {
+                return Err(Error::invalid(
+                    name,
+                    format!("is too large: {what} overflows (holds {v})"),
+                ));
+            }
+        }
         Ok(Self {
             f_rows: rows(&f),
             gs_rows: rows(&gs),
@@ -292,7 +309,9 @@ impl LinearGaussianModel {
     /// `(xs, ys)`, row-major `(steps, n)` and `(steps, d)`.
     ///
     /// # Errors
-    /// If the arrays cannot be allocated (`steps` absurdly large).
+    /// If the arrays cannot be allocated (`steps` absurdly large), or if a
+    /// state or observation overflows f64 (an explosive `F`, such as
+    /// `[[1e200]]`): named `model`, never a NaN or infinite output.
     pub fn simulate<R: Rng + ?Sized>(
         &self,
         steps: usize,
@@ -322,6 +341,15 @@ impl LinearGaussianModel {
                 *yi += (0..=i)
                     .map(|j| self.r_chol_rows[i * d + j] * noise[j])
                     .sum::<f64>();
+            }
+            if let Some(v) = x.iter().chain(y.iter()).find(|v| !v.is_finite()) {
+                return Err(Error::invalid(
+                    "model",
+                    format!(
+                        "the simulated state or observation became {v} at step {t}: \
+                         the model's states overflow"
+                    ),
+                ));
             }
         }
         Ok((xs, ys))
