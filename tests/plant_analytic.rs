@@ -3,21 +3,96 @@
 use pfpendulum::plant::analytic::{advance, derivatives};
 use pfpendulum::plant::{CartPole, CartPoleParams, Integrator, Plant};
 
-/// Values of eqs (3)-(4) worked by hand (and re-checked in Python) for the
-/// paper's parameters: φ̈ and p̈ at two states and forces.
+/// Eqs (3)-(4) at states where they reduce to numbers by hand, for the
+/// paper's parameters (m = 0.3 kg, m_c = 3 kg, M = 3.3 kg, l = 0.5 m, g = 9.8).
+/// These are exact rationals; the tolerance, 1e-14, is a few roundings of
+/// values of order 10 (eps = 2.2e-16), far below any wrong term's effect.
+///
+/// * Upright at rest, f = 4.1 N: sin φ = 0, so φ̈ = −f / (l (4M/3 − m)) =
+///   −4.1 / (0.5 · 4.1) = −2 rad/s², and p̈ = (f − m l φ̈)/M = 4.4/3.3 = 4/3.
+/// * Horizontal (φ = π/2), φ̇ = 2 rad/s, f = 0: cos φ = 0, so φ̈ = g/(4l/3) =
+///   14.7 and p̈ = m l φ̇² / M = 0.6/3.3 = 2/11 (cos(π/2) = 6e-17 in floats,
+///   which moves these by about 1e-16).
+/// * A cart of 1e12 kg does not move: the pole is a rod on a fixed pivot,
+///   I = m (2l)²/3, so φ̈ = 3 g sin φ / (4 l) (to m/M = 3e-13, relative).
 #[test]
-fn derivatives_match_hand_computed_eqs_3_and_4() {
+fn derivatives_match_hand_values_at_simple_states() {
     let p = CartPoleParams::default();
-    // sin 0.3 = 0.29552, cos 0.3 = 0.95534: numerator 2.89609 − 1.16427,
-    // denominator 0.5 (4/3 − 0.08297) = 0.62518, so φ̈ = 2.77012.
-    let d = derivatives(&p, &[0.0, 0.5, 0.3, -0.7], 4.0);
-    assert_eq!(d[0], 0.5);
-    assert_eq!(d[2], -0.7);
-    assert!((d[3] - 2.7701165188529178).abs() < 1e-12, "{d:?}");
-    assert!((d[1] - 1.0984126444700424).abs() < 1e-12, "{d:?}");
-    let d = derivatives(&p, &[1.0, 0.0, -1.2, 2.0], -10.0);
-    assert!((d[3] - -12.069840334347282).abs() < 1e-12, "{d:?}");
-    assert!((d[1] - -3.000964671367705).abs() < 1e-12, "{d:?}");
+    let d = derivatives(&p, &[0.7, 0.5, 0.0, 0.0], 4.1);
+    assert_eq!((d[0], d[2]), (0.5, 0.0));
+    assert!((d[3] - -2.0).abs() < 1e-14, "{d:?}");
+    assert!((d[1] - 4.0 / 3.0).abs() < 1e-14, "{d:?}");
+    let d = derivatives(&p, &[0.0, 0.0, std::f64::consts::FRAC_PI_2, 2.0], 0.0);
+    assert!((d[3] - 14.7).abs() < 1e-14, "{d:?}");
+    assert!((d[1] - 2.0 / 11.0).abs() < 1e-14, "{d:?}");
+    let heavy = CartPoleParams {
+        cart_mass: 1e12,
+        ..p
+    };
+    for phi in [0.3, -1.2, 2.5] {
+        let d = derivatives(&heavy, &[0.0, 0.0, phi, 0.0], 0.0);
+        let pendulum = 3.0 * 9.8 * f64::sin(phi) / (4.0 * 0.5);
+        assert!(
+            (d[3] - pendulum).abs() < 1e-11 * pendulum.abs(),
+            "φ = {phi}: {d:?}"
+        );
+        assert!(d[1].abs() < 1e-11, "φ = {phi}: {d:?}");
+    }
+}
+
+/// Mirroring the plant (p, ṗ, φ, φ̇, f → their negatives) mirrors its motion:
+/// sin is odd and cos even, exactly so in floats, so the derivatives are
+/// negated bit for bit. A term with the wrong parity (φ̇ for φ̇², cos for sin)
+/// breaks this.
+#[test]
+fn derivatives_are_odd_under_reflection() {
+    let p = CartPoleParams {
+        hinge_damping: 0.05,
+        cart_damping: 0.4,
+        ..CartPoleParams::default()
+    };
+    for (s, f) in [
+        ([0.3, -0.8, 0.4, 1.7], 3.0),
+        ([-2.0, 0.1, -2.9, -0.3], -7.5),
+        ([0.0, 1.0, 1.0, 0.0], 0.0),
+    ] {
+        let d = derivatives(&p, &s, f);
+        let m = derivatives(&p, &s.map(|v| -v), -f);
+        assert_eq!(m, d.map(|v| -v), "{s:?}, f = {f}");
+    }
+}
+
+/// Power balance, the check that the equations come from the cart-pole's
+/// Lagrangian: along the motion, dE/dt = F ṗ − b_c ṗ² − b_h φ̇² (the applied
+/// force's work less both dampers'), with E the mechanical energy of
+/// `CartPoleParams::energy`, computed independently of eqs (3)-(4). dE/dt is
+/// taken by a central difference of E along the derivative, step h = 1e-5:
+/// truncation h²/6 times the third derivative, about 1e-9 for states of order
+/// 1, and rounding eps·|E|/h, about 1e-10, so 1e-7 is the tolerance; a wrong
+/// coefficient (4/3, the centripetal term, a damping sign) is off by 0.01 to 10.
+#[test]
+fn derivatives_balance_power() {
+    let p = CartPoleParams {
+        hinge_damping: 0.05,
+        cart_damping: 0.4,
+        ..CartPoleParams::default()
+    };
+    let h = 1e-5;
+    for (s, f) in [
+        ([0.0, 0.5, 0.3, -0.7], 4.0),
+        ([1.0, 0.0, -1.2, 2.0], -10.0),
+        ([0.2, -1.5, 2.8, 0.9], 1.5),
+        ([0.0, 0.0, 0.0, 0.0], 2.0),
+    ] {
+        let d = derivatives(&p, &s, f);
+        let along = |a: f64| -> [f64; 4] { std::array::from_fn(|i| s[i] + a * d[i]) };
+        let de_dt = (p.energy(&along(h)) - p.energy(&along(-h))) / (2.0 * h);
+        let power = f * s[1] - p.cart_damping * s[1] * s[1] - p.hinge_damping * s[3] * s[3];
+        assert!(
+            (de_dt - power).abs() < 1e-7,
+            "{s:?}: dE/dt {de_dt} vs {power}"
+        );
+    }
 }
 
 /// The sign convention of DESIGN.md: a positive force accelerates the cart

@@ -127,8 +127,13 @@ impl CartPole {
 
     /// Simulates from `state0` under the piecewise-constant `forces` (N, one per
     /// step of `dt` seconds) and returns the `T + 1` states, row-major `(T+1, 4)`,
-    /// starting with `state0`. After a state turns non-finite, later rows stay
-    /// non-finite: there is no error for a blow-up.
+    /// starting with `state0`.
+    ///
+    /// # Errors
+    /// If `dt` is not positive and finite, a force is not finite, `params` or
+    /// `state0` is invalid, or the state turns non-finite (a blow-up: dt, the
+    /// forces or the parameters too large for the integrator), reported
+    /// against `dt` with the step and the state; no row is ever non-finite.
     pub fn simulate(
         params: CartPoleParams,
         integrator: Integrator,

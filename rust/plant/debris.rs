@@ -40,7 +40,7 @@ pub struct DebrisConfig {
     pub density: f64,
     /// Friction coefficient of the pieces with the ground and the cart
     /// (combined by rapier's average rule with the ground; the cart's own rule
-    /// decides against the cart). Default 0.5.
+    /// decides against the cart). Default 0.8.
     pub friction: f64,
 }
 

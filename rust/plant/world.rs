@@ -6,9 +6,10 @@
 //! * **Ground**: a fixed box 1000 m long whose top face is `y = 0`, so the cart
 //!   never runs off it; the episode decides where the track ends.
 //! * **Cart**: a *sliding box* of `cart_mass` kg, a 0.4 m × 0.15 m body with two
-//!   round skids (discs of radius 4 cm under its bottom corners, 0.3 m apart). The
-//!   skids make the cart ride up and over debris instead of shoving it like a
-//!   plough blade. No wheels: wheels on revolute joints add rotational inertia
+//!   round skids (discs of radius 5 cm, [`SKID_RADIUS`], centred on its bottom
+//!   face 0.3 m apart, [`SKID_OFFSET`] either side of its centre). The skids
+//!   make the cart ride up and over debris instead of shoving it like a plough
+//!   blade. No wheels: wheels on revolute joints add rotational inertia
 //!   (`I/r²` of extra apparent mass) and need ground friction to roll, and either
 //!   would break the debris-free match with eqs (3)-(4), which have a frictionless,
 //!   massless track. The cart may pitch and lift: that is how debris disturbs it.
@@ -27,8 +28,8 @@
 //! `Min` combine rule, which outranks the others' `Average`: the cart's friction
 //! against anything is `min(cart_friction, other)`, so the default cart is
 //! frictionless against the ground and the debris, as eqs (3)-(4) assume. The
-//! ground has `ground_friction` (default 0.5) and the debris `friction` (default
-//! 0.5); a piece grips the ground with their average. Restitution is 0 throughout.
+//! ground has `ground_friction` (default 0.8) and the debris `friction` (default
+//! 0.8); a piece grips the ground with their average. Restitution is 0 throughout.
 //!
 //! # Stepping
 //!
@@ -221,7 +222,7 @@ impl WorldBuilder {
         self
     }
 
-    /// The debris' friction coefficient. Default 0.5.
+    /// The debris' friction coefficient. Default 0.8.
     pub fn debris_friction(mut self, mu: f64) -> Self {
         self.debris.friction = mu;
         self
@@ -233,7 +234,7 @@ impl WorldBuilder {
         self
     }
 
-    /// The ground's friction coefficient. Default 0.5.
+    /// The ground's friction coefficient. Default 0.8.
     pub fn ground_friction(mut self, mu: f64) -> Self {
         self.ground_friction = mu;
         self
