@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import pfpendulum as pf
+from pfpendulum import claims, report, reproduce
 from pfpendulum import experiments as ex
 
 
@@ -170,3 +171,68 @@ def test_config_refuses_bad_sizes():
     with pytest.raises(ValueError, match="duration"):
         ex.Config(duration=0.0)
     assert ex.Config.quick().seeds < ex.Config.default().seeds
+
+
+def fake_results(config):
+    """Results of a run in which every batch is 20 survivors, without running it."""
+    up = ex.survival([ex.outcome(fake_episode(20.0, "duration")) for _ in range(20)])
+    keys = reproduce.batches(config)
+    return reproduce.Results(
+        config=config,
+        settings=ex.paper_settings(config),
+        paper={k[1:]: up for k in keys if k[0] == "paper"},
+        particles={k[1:]: up for k in keys if k[0] == "particles"},
+        particle_curves={},
+        sweep={k[1:]: up for k in keys if k[0] == "sweep"},
+        ablation={k[1:]: up for k in keys if k[0] == "ablation"},
+        episodes={},
+    )
+
+
+def claim_rows(text):
+    return [
+        line.split(" | ") for line in text.splitlines() if line.startswith("| ") and "**" in line
+    ]
+
+
+def test_the_report_renders_whatever_claims_holds(monkeypatch):
+    config = ex.Config(seeds=2)
+    res = fake_results(config)
+    listed = claims.claims(config)
+    rows = claim_rows(report.render(res, []))
+    assert [r[0].removeprefix("| ") for r in rows] == [c.ref for c in listed]
+    assert [r[-1] for r in rows] == [
+        f"**{report.verdict(c, res)[0]}** |"
+        if not report.needs(c, res)
+        else f"**{report.verdict(c, res)[0]} (needs: {', '.join(report.needs(c, res))})** |"
+        for c in listed
+    ]
+    # Adding a claim is one entry: it is rendered with its measure and verdict rule.
+    extra = claims.Claim(
+        "Fig. 99",
+        "a claim added for this test",
+        ex.PF_VARIANT,
+        "paper",
+        "pf_22x5mm",
+        lambda r, interp: f"measured under {interp}",
+        lambda r, interp: interp != ex.LITERAL,
+    )
+    monkeypatch.setattr(report, "claims", lambda c: [*listed, extra])
+    rows = claim_rows(report.render(res, []))
+    assert len(rows) == len(listed) + 1
+    assert rows[-1][1:4] == [
+        "a claim added for this test",
+        "measured under literal",
+        "*pf variant*: measured under pf variant",
+    ]
+    assert rows[-1][-1] == "**reproduced only under pf variant** |"
+
+
+def test_every_claim_reads_a_run_that_exists():
+    config = ex.Config()
+    keys = {s.key: s for s in ex.paper_settings(config)}
+    for c in claims.claims(config):
+        if c.experiment == "paper":
+            assert c.setting in keys and c.variant == keys[c.setting].variant, c.ref
+    with pytest.raises(ValueError, match=r"^setting"):
+        claims.Claim("x", "y", ex.PF_VARIANT, "sweep", "pf_22x5mm", str, bool)

@@ -1,0 +1,345 @@
+"""Each claim of the paper as a record: what it reads, its measure, its verdict rule.
+
+Saito & Kobayashi (WCECS 2013) make eleven claims in sections V-D to VII
+(Figs 5-20). A ``Claim`` names the run it reads (a paper setting of
+experiments.py, the particle-count study or the debris-size sweep), how the
+report shows its measurement under one interpretation (``measure``) and when
+it holds (``rule``). report.py renders whatever ``claims(config)`` returns, in
+order: adding a claim is one entry there.
+
+Both ``measure`` and ``rule`` take the run's Results and an interpretation:
+``experiments.LITERAL`` for Scenario's defaults, or the claim's ``variant``.
+For a claim on a paper setting, any interpretation other than the literal one
+reads the setting's own variant (``Setting.variant``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from . import experiments as ex
+
+if TYPE_CHECKING:
+    from .reproduce import Results
+
+ESTIMATE_TOLERANCE = 0.01
+"""rad: "almost correct" (Fig. 10) when the mean |phi_hat - phi| is below this."""
+
+PROPORTIONAL = 0.9
+"""V-D's "f_hat proportional to f" when corr(f_hat, f1(|phi|)) is at least this."""
+
+EXPERIMENTS = ("paper", "particles", "sweep")
+"""The runs a claim can read: a paper setting (on both plants), Fig. 5's study, the sweep."""
+
+Measure = Callable[["Results", str], str]
+Rule = Callable[["Results", str], bool]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A claim of the paper, measured under the literal law and one named interpretation."""
+
+    ref: str
+    """Where the paper makes it: "Fig. 5", "VI-A", ..."""
+    text: str
+    variant: str
+    """The named interpretation shown beside the literal law."""
+    experiment: str
+    """The run it reads, one of ``EXPERIMENTS``."""
+    setting: str | None
+    """For ``experiment == "paper"``: the setting's key (experiments.paper_settings)."""
+    measure: Measure
+    """The table cell: the claim's measurement under an interpretation."""
+    rule: Rule
+    """The verdict rule: whether the claim holds under an interpretation."""
+    ablate: bool = False
+    """For "the pf variant holds the pole": list the variant's fixes it cannot lose."""
+
+    def __post_init__(self) -> None:
+        if self.experiment not in EXPERIMENTS:
+            raise ValueError(f"experiment must be one of {EXPERIMENTS}, got {self.experiment!r}")
+        if (self.setting is not None) != (self.experiment == "paper"):
+            raise ValueError(f"setting: a paper claim names one, others none; got {self.setting!r}")
+
+
+# --- reading the results ---
+
+
+def paper(res: Results, key: str, interp: str, plant: str = "world") -> ex.Survival:
+    """A paper setting's Survival under the literal law or (otherwise) its own variant."""
+    setting = next(s for s in res.settings if s.key == key)
+    if interp != ex.LITERAL:
+        interp = setting.variant
+    return res.paper[(key, interp, plant)]
+
+
+def _particle_key(interp: str) -> str:
+    return ex.LITERAL if interp == ex.LITERAL else ex.PF_VARIANT
+
+
+def _sweep_pair(interp: str) -> tuple[str, str]:
+    """The sweep's (pf, eom) law names under an interpretation."""
+    if interp == ex.LITERAL:
+        return "pf (literal)", "eom (literal)"
+    return "pf variant", "eom variant"
+
+
+# --- how a measurement reads ---
+
+
+def fmt_time(s: ex.Survival) -> str:
+    """Median end time with its bootstrap CI, or "> duration" when half survive."""
+    if s.median_censored:
+        return f"median end > {s.duration:g} s"
+    lo, hi = s.median_end_ci
+    hi_text = f"> {s.duration:g}" if hi >= s.duration else f"{hi:.2f}"
+    return f"median end {s.median_end:.2f} s [{lo:.2f}, {hi_text}]"
+
+
+def _rad(value: float) -> str:
+    """An error in rad; a mean over no samples (the pole never came near 0)
+    reads as such rather than as NaN."""
+    if value != value:
+        return "not measured (no such samples)"
+    return f"{value:.4f} rad"
+
+
+def fmt_survival(s: ex.Survival, estimates: bool = True) -> str:
+    """One cell: survivors, Wilson CI, time to failure, RMS angle, estimation error."""
+    lo, hi = s.rate_ci
+    reasons = ", ".join(f"{k} {v}" for k, v in s.reasons.items())
+    parts = [f"**{s.survived}/{s.n} up** [{lo:.2f}, {hi:.2f}]", fmt_time(s)]
+    if reasons:
+        parts.append(f"({reasons})")
+    parts.append(f"RMS φ {s.rms_angle:.3f} rad")
+    parts.append(
+        f"cart in the debris field {s.fraction_in_debris_field:.0%} of the time, "
+        f"ends {s.median_final_distance:.3g} m out (median)"
+    )
+    if estimates and math.isfinite(s.mean_estimation_error):
+        parts.append(f"mean |φ̂ − φ| {s.mean_estimation_error:.4f} rad")
+    return "; ".join(parts)
+
+
+# --- measures ---
+
+
+def survival_of(key: str) -> Measure:
+    """The setting's survival cell."""
+    return lambda res, interp: fmt_survival(paper(res, key, interp))
+
+
+def particle_errors(res: Results, interp: str) -> str:
+    """Fig. 5: the mean estimation error at each K."""
+    key = _particle_key(interp)
+    cells = []
+    for k in res.config.particle_counts:
+        s = res.particles[(key, k)]
+        cells.append(f"K={k}: {s.mean_estimation_error:.4f} rad ({s.survived}/{s.n} up)")
+    return "mean |φ̂ − φ|: " + "; ".join(cells)
+
+
+def sweep_survivors(res: Results, interp: str) -> str:
+    """VII: survivors of the pf and the eom law at each debris size."""
+    pf, eom = _sweep_pair(interp)
+    cells = [
+        f"{s * 1e3:g} mm: {res.sweep[(pf, s)].survived} vs {res.sweep[(eom, s)].survived}"
+        for s in res.config.sweep_sizes
+    ]
+    return f"up of {res.config.seeds}, pf vs eom: " + "; ".join(cells)
+
+
+def errors_near_zero(key: str) -> Measure:
+    """Fig. 10's remark: the error where |phi| is almost 0 and elsewhere, both plants."""
+
+    def measure(res: Results, interp: str) -> str:
+        s = paper(res, key, interp)
+        a = paper(res, key, interp, "analytic")
+        return (
+            f"mean |φ̂ − φ| {_rad(s.error_near_zero)} where |φ| < {ex.NEAR_ZERO}, "
+            f"{_rad(s.error_away_from_zero)} elsewhere (analytic plant, no debris: "
+            f"{_rad(a.error_near_zero)} and {_rad(a.error_away_from_zero)})"
+        )
+
+    return measure
+
+
+def force_correlation(key: str) -> Measure:
+    """V-D: corr(f_hat, f1(|phi|)), then the survival cell."""
+
+    def measure(res: Results, interp: str) -> str:
+        s = paper(res, key, interp)
+        return f"corr(f̂, f1(|φ|)) {s.force_estimate_correlation:.3f}; " + fmt_survival(s)
+
+    return measure
+
+
+# --- verdict rules ---
+
+
+def holds(key: str) -> Rule:
+    """The pole is held on the setting (experiments.mostly_survives)."""
+    return lambda res, interp: ex.mostly_survives(paper(res, key, interp))
+
+
+def loses_what_it_held(key: str, held: str) -> Rule:
+    """The pole is lost on ``key`` (experiments.mostly_fails) and held on ``held``."""
+    return lambda res, interp: (
+        ex.mostly_fails(paper(res, key, interp)) and ex.mostly_survives(paper(res, held, interp))
+    )
+
+
+def errors_fall_with_k(res: Results, interp: str) -> bool:
+    """Fig. 5: the mean estimation error falls strictly from each K to the next."""
+    key = _particle_key(interp)
+    errs = [res.particles[(key, k)].mean_estimation_error for k in res.config.particle_counts]
+    return all(a > b for a, b in itertools.pairwise(errs))
+
+
+def more_robust(res: Results, interp: str) -> bool:
+    """VII: pf never survives less often than eom, and somewhere significantly more."""
+    pf, eom = _sweep_pair(interp)
+    cells = [(res.sweep[(pf, s)], res.sweep[(eom, s)]) for s in res.config.sweep_sizes]
+    never_worse = all(a.rate >= b.rate for a, b in cells)
+    somewhere_better = any(a.rate_ci[0] > b.rate_ci[1] for a, b in cells)
+    return never_worse and somewhere_better
+
+
+def estimate_within(key: str, tolerance: float) -> Rule:
+    """The mean |phi_hat - phi| is below ``tolerance`` (rad)."""
+    return lambda res, interp: paper(res, key, interp).mean_estimation_error < tolerance
+
+
+def worse_near_zero(key: str) -> Rule:
+    """The estimate's error is larger where |phi| < NEAR_ZERO than elsewhere."""
+
+    def rule(res: Results, interp: str) -> bool:
+        s = paper(res, key, interp)
+        return s.error_near_zero > s.error_away_from_zero
+
+    return rule
+
+
+def correlated(key: str, at_least: float) -> Rule:
+    """corr(f_hat, f1(|phi|)) is at least ``at_least``."""
+    return lambda res, interp: paper(res, key, interp).force_estimate_correlation >= at_least
+
+
+# --- the claims ---
+
+
+def claims(config: ex.Config) -> list[Claim]:
+    """The paper's claims, in its order."""
+    more, large = config.more_count, config.large_size * 1e3
+    ks = ", ".join(str(k) for k in config.particle_counts)
+    pf, eom = ex.PF_VARIANT, ex.EOM_VARIANT
+    return [
+        Claim(
+            "Fig. 5",
+            f"the angle estimate's error falls as K grows ({ks})",
+            pf,
+            "particles",
+            None,
+            particle_errors,
+            errors_fall_with_k,
+        ),
+        Claim(
+            "Figs 6-7",
+            "the eom law (eqs 5-6) holds the pole without debris",
+            eom,
+            "paper",
+            "eom_no_debris",
+            survival_of("eom_no_debris"),
+            holds("eom_no_debris"),
+        ),
+        Claim(
+            "Figs 8-9",
+            "over 22 x 5 mm the eom law loses the pole it held without debris",
+            eom,
+            "paper",
+            "eom_22x5mm",
+            survival_of("eom_22x5mm"),
+            loses_what_it_held("eom_22x5mm", "eom_no_debris"),
+        ),
+        Claim(
+            "Figs 10-11",
+            "the pf law (eqs 7-9) holds the pole over 22 x 5 mm",
+            pf,
+            "paper",
+            "pf_22x5mm",
+            survival_of("pf_22x5mm"),
+            holds("pf_22x5mm"),
+            ablate=True,
+        ),
+        Claim(
+            "Fig. 10",
+            f"φ̂ tracks φ almost correctly (mean |φ̂ − φ| < {ESTIMATE_TOLERANCE} rad)",
+            pf,
+            "paper",
+            "pf_22x5mm",
+            survival_of("pf_22x5mm"),
+            estimate_within("pf_22x5mm", ESTIMATE_TOLERANCE),
+        ),
+        Claim(
+            "Fig. 10",
+            f"the estimate is worse where φ is almost 0 (|φ| < {ex.NEAR_ZERO} rad)",
+            pf,
+            "paper",
+            "pf_22x5mm",
+            errors_near_zero("pf_22x5mm"),
+            worse_near_zero("pf_22x5mm"),
+        ),
+        Claim(
+            "Fig. 12, V-D",
+            f"the hidden force is estimated, f̂ ∝ f (corr(f̂, f1(|φ|)) ≥ {PROPORTIONAL})",
+            pf,
+            "paper",
+            "pf_22x5mm",
+            force_correlation("pf_22x5mm"),
+            correlated("pf_22x5mm", PROPORTIONAL),
+        ),
+        Claim(
+            "Figs 15-17",
+            f"the pf law holds the pole over more pieces of 5 mm ({more})",
+            pf,
+            "paper",
+            "pf_more5mm",
+            survival_of("pf_more5mm"),
+            holds("pf_more5mm"),
+            ablate=True,
+        ),
+        Claim(
+            "Figs 18-20",
+            f"the pf law holds the pole over more pieces of 10 mm ({more})",
+            pf,
+            "paper",
+            "pf_more10mm",
+            survival_of("pf_more10mm"),
+            holds("pf_more10mm"),
+            ablate=True,
+        ),
+        Claim(
+            "VI-A",
+            f"over pieces larger than 10 mm ({more} x {large:g} mm) the pf law loses the pole "
+            "it held over 10 mm",
+            pf,
+            "paper",
+            "pf_large",
+            survival_of("pf_large"),
+            loses_what_it_held("pf_large", "pf_more10mm"),
+        ),
+        Claim(
+            "VII",
+            "the pf law is more robust to debris than the eom law (sweep 0-20 mm: never "
+            "worse, somewhere significantly better)",
+            f"{pf} against {eom}",
+            "sweep",
+            None,
+            sweep_survivors,
+            more_robust,
+        ),
+    ]
