@@ -5,6 +5,10 @@ particle-count study; Figs 6-12 experiment 1; Figs 15-20 experiment 2. Each
 time-series figure has one panel per interpretation (the literal law first).
 Beyond the paper: Kaplan-Meier survival curves, survival against debris size,
 and a summary of every paper setting.
+
+Figures are made as ``matplotlib.figure.Figure`` objects, not through pyplot:
+drawing a file needs no backend, so importing or calling this module leaves
+the user's backend (a notebook's inline one, say) as it is.
 """
 
 from __future__ import annotations
@@ -13,12 +17,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 DPI = 100
 
@@ -42,18 +42,18 @@ class Interval:
     high: float
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     path = Path(path)
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
-    plt.close(fig)
     return path
 
 
 def _series(
     path: Path, title: str, ylabel: str, panels: Mapping[str, Sequence[Line]], xlabel="time t (s)"
 ) -> Path:
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 3.2), squeeze=False)
+    fig = Figure(figsize=(5.0 * len(panels), 3.2))
+    axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, (name, lines) in zip(axes[0], panels.items(), strict=True):
         for line in lines:
             ax.plot(line.x, line.y, lw=line.width, label=line.label)
@@ -99,13 +99,18 @@ def force_estimate(path: Path, title: str, panels: Mapping[str, Sequence[Line]])
 
 
 def survival_curves(
-    path: Path, panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]], duration: float
+    path: Path,
+    panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    duration: float,
+    debris_count: int,
 ) -> Path:
-    """Kaplan-Meier curves: one panel per law, one step curve per debris size."""
+    """Kaplan-Meier curves: one panel per law, one step curve per debris size
+    (``debris_count`` pieces of each), drawn to the episodes' ``duration`` (s)."""
     n = len(panels)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    fig = Figure(figsize=(4.2 * cols, 3.0 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, (name, curves) in zip(axes.flat, panels.items(), strict=False):
         for label, (t, s) in curves.items():
             ax.step(np.append(t, duration), np.append(s, s[-1]), where="post", label=label)
@@ -117,22 +122,29 @@ def survival_curves(
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7, title="debris", title_fontsize=7)
-    fig.suptitle("Survival (Kaplan-Meier) over 22 pieces of debris, world plant", fontsize=10)
+    fig.suptitle(
+        f"Survival (Kaplan-Meier) over {debris_count} pieces of debris, world plant", fontsize=10
+    )
     return _save(fig, path)
 
 
 def survival_by_size(
-    path: Path, sizes_mm: Sequence[float], rates: Mapping[str, Sequence[Interval]]
+    path: Path,
+    sizes_mm: Sequence[float],
+    rates: Mapping[str, Sequence[Interval]],
+    debris_count: int,
 ) -> Path:
-    """Survival rate (Wilson 95 % CI) against the debris side, one line per law."""
-    fig, ax = plt.subplots(figsize=(7.0, 4.0))
+    """Survival rate (Wilson 95 % CI) against the debris side, one line per law
+    (``debris_count`` pieces of each size)."""
+    fig = Figure(figsize=(7.0, 4.0))
+    ax = fig.subplots()
     offsets = np.linspace(-0.4, 0.4, max(len(rates), 1))
     for off, (law, cells) in zip(offsets, rates.items(), strict=True):
         x = np.asarray(sizes_mm, dtype=float) + off
         v = np.array([c.value for c in cells])
         err = np.array([[c.value - c.low for c in cells], [c.high - c.value for c in cells]])
         ax.errorbar(x, v, yerr=err, marker="o", ms=4, capsize=2, label=law)
-    ax.set_xlabel("debris side (mm), 22 pieces")
+    ax.set_xlabel(f"debris side (mm), {debris_count} pieces")
     ax.set_ylabel("survival rate (Wilson 95 % CI)")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
@@ -143,7 +155,8 @@ def survival_by_size(
 
 def summary(path: Path, settings: Sequence[str], columns: Mapping[str, Sequence[Interval]]) -> Path:
     """Every paper setting: survival rate (Wilson 95 % CI) for each interpretation and plant."""
-    fig, ax = plt.subplots(figsize=(8.0, 0.55 * len(settings) + 1.6))
+    fig = Figure(figsize=(8.0, 0.55 * len(settings) + 1.6))
+    ax = fig.subplots()
     y = np.arange(len(settings))
     height = 0.8 / max(len(columns), 1)
     for i, (name, cells) in enumerate(columns.items()):

@@ -105,12 +105,15 @@ def figures(res: Results, out: Path) -> list[Path]:
     """Draws every figure into ``out`` and returns the paths."""
     paths = []
     panels = {}
+    # Fig. 5's study runs over Scenario's default debris (experiments.particle_scenarios).
+    default = Scenario()
+    debris = f"{default.debris_count} x {default.debris_size * 1e3:g} mm"
     for interp in FIG5_INTERPRETATIONS:
         lines = []
         for k in res.config.particle_counts:
             curve = res.particle_curves[(interp, k)]
             lines.append(plots.Line(np.arange(curve.size), curve, f"K = {k}"))
-        panels[f"{interp}, 22 x 5 mm, {res.config.particle_trials} trials"] = lines
+        panels[f"{interp}, {debris}, {res.config.particle_trials} trials"] = lines
     paths.append(plots.particle_count(out / "fig05_particle_count.png", panels))
 
     for setting in res.settings:
@@ -170,13 +173,19 @@ def figures(res: Results, out: Path) -> list[Path]:
         }
         for law in ex.SWEEP_LAWS
     }
-    paths.append(plots.survival_curves(out / "survival_curves.png", curves, res.config.duration))
+    paths.append(
+        plots.survival_curves(
+            out / "survival_curves.png", curves, res.config.duration, res.config.sweep_count
+        )
+    )
     rates = {
         law.name: [_interval(res.sweep[(law.name, size)]) for size in sizes]
         for law in ex.SWEEP_LAWS
     }
     paths.append(
-        plots.survival_by_size(out / "survival_by_size.png", [s * 1e3 for s in sizes], rates)
+        plots.survival_by_size(
+            out / "survival_by_size.png", [s * 1e3 for s in sizes], rates, res.config.sweep_count
+        )
     )
 
     columns = {}
