@@ -3,12 +3,12 @@
 import re
 import subprocess
 import sys
-import time
 
 import matplotlib
 import pytest
 
-from pfpendulum import cli
+from pfpendulum import cli, reproduce
+from pfpendulum import experiments as ex
 
 FIGURES = [
     "fig05_particle_count.png",
@@ -34,10 +34,10 @@ VERDICT = re.compile(r"\*\*(reproduced|not reproduced|reproduced only under [a-z
 
 def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
     out = tmp_path / "run"
-    start = time.perf_counter()
+    backend = matplotlib.get_backend()
     assert cli.main(["reproduce", "--quick", "--seeds", "2", "--out", str(out)]) == 0
-    assert time.perf_counter() - start < 30
-    assert matplotlib.get_backend().lower() == "agg"
+    # The figures are drawn without pyplot: the caller's backend is left alone.
+    assert matplotlib.get_backend() == backend
     for name in FIGURES:
         path = out / name
         assert path.is_file(), name
@@ -51,6 +51,25 @@ def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
     for name in FIGURES:
         assert f"({name})" in report
     assert str(out / "report.md") in capsys.readouterr().out
+
+
+def simulated_steps(config: ex.Config) -> int:
+    """Control steps over every episode of a run: its cost, whatever the machine."""
+    return sum(round(s.duration / s.dt) for b in reproduce.batches(config).values() for s in b)
+
+
+def test_quick_runs_every_setting_at_a_sixth_of_the_default_cost():
+    """Regression (issue 9): this used to time the quick run against a wall-clock
+    limit, which fails on a busy machine. The size of the run is what --quick
+    promises; Config documents the default at 3 minutes and quick at 30 s."""
+    quick, default = ex.Config.quick(), ex.Config.default()
+    assert simulated_steps(quick) * 180 <= simulated_steps(default) * 30
+    # The test above runs fewer seeds still.
+    assert simulated_steps(ex.Config.quick(seeds=2)) < simulated_steps(quick)
+    # Every setting, law, K and fix of the default run, at fewer debris sizes.
+    kinds = {k[:-1] if k[0] == "sweep" else k for k in reproduce.batches(quick)}
+    assert kinds == {k[:-1] if k[0] == "sweep" else k for k in reproduce.batches(default)}
+    assert set(quick.sweep_sizes) < set(default.sweep_sizes)
 
 
 @pytest.mark.parametrize(

@@ -29,7 +29,24 @@ def test_defaults_are_the_papers_setting():
     assert (s.pf_angle_range, s.pf_force_range, s.pf_gain) == ((0.0, 0.5), (0.0, 10.0), 5.0)
     assert (s.pole_half_length, s.pole_mass, s.cart_mass, s.gravity) == (0.5, 0.3, 3.0, 9.8)
     assert s.force_limit is None
-    assert set(s.to_dict()) == set(pf.Scenario.fields())
+    # to_dict holds the values read above, not only the names fields() lists;
+    # each field reads back as an attribute, and the dict rebuilds the Scenario.
+    d = s.to_dict()
+    assert {
+        "plant": "world",
+        "controller": "pf",
+        "n_particles": 500,
+        "debris_count": 22,
+        "debris_size": 0.005,
+        "pf_gain": 5.0,
+        "pole_half_length": 0.5,
+        "gravity": 9.8,
+        "force_limit": None,
+        "seed": 0,
+    }.items() <= d.items()
+    assert all(getattr(s, name) == value for name, value in d.items())
+    assert pf.Scenario(**d) == s
+    assert list(d) == list(pf.Scenario.fields())
     assert s.replace(seed=3).seed == 3 and s.seed == 0
     assert s.replace(seed=3) == pf.Scenario(seed=3)
     t = pf.Scenario(debris_count=7, force_limit=20.0, lqr_q=(1, 2, 3, 4), pf_resampling="residual")
@@ -129,12 +146,27 @@ def test_unknown_field_and_wrong_types_are_type_errors():
         pf.Scenario(plant=3)
 
 
-def test_physics_blow_up_ends_the_episode_with_a_reason():
+def test_physics_blow_up_ends_the_episode_with_the_reason_its_last_state_shows():
     for plant in pf.PLANTS:
-        e = pf.run_episode(pf.Scenario(plant=plant, controller="eom", force_scale=1e300))
-        assert e.end_reason in ("non_finite", "fallen", "off_track", "engine_panic")
-        assert e.end_reason in pf.END_REASONS
+        s = pf.Scenario(plant=plant, controller="eom", force_scale=1e300)
+        e = pf.run_episode(s)
         assert len(e) < 50
+        states = np.column_stack([e.cart_position, e.cart_velocity, e.angle, e.angular_velocity])
+        # Every state before the last passed the loop's checks, and so did its force...
+        assert np.all(np.isfinite(states[:-1])) and np.all(np.isfinite(e.force[:-1]))
+        assert np.all(np.abs(e.angle[:-1]) <= math.pi / 2)
+        assert np.all(np.abs(e.cart_position[:-1]) <= s.track_half_length)
+        # ...and the last one shows why the episode ended (not a panic, not the duration).
+        p, _, phi, _ = states[-1]
+        if not np.all(np.isfinite(states[-1])):
+            shown = "non_finite"
+        elif abs(phi) > math.pi / 2:
+            shown = "fallen"
+        elif abs(p) > s.track_half_length:
+            shown = "off_track"
+        else:
+            shown = "non_finite"  # a valid state whose force was not finite
+        assert e.end_reason == shown, plant
 
 
 def test_frames_for_drawing():
