@@ -18,6 +18,8 @@ import time
 import numpy as np
 
 import pfpendulum as pf
+from pfpendulum import experiments as ex
+from pfpendulum.report import spread_text
 
 SEEDS = range(10)
 PLANTS = {
@@ -48,13 +50,9 @@ def table(title, controller, options, extra=None):
         print("| " + " | ".join(str(v) for v in values) + " | " + " | ".join(row) + " |")
 
 
-WORKING_PF = {
-    "controller": "pf",
-    "position_signal": "pole_offset",
-    "angle_input": "abs",
-    "force_sign": "flipped",
-    "hinge_damping": 0.2,
-}
+# The pf variant of the report (experiments.py), and the same on the default 5 m track.
+PF_VARIANT = {"controller": "pf", **ex.INTERPRETATIONS[ex.PF_VARIANT]}
+WORKING_PF = {**PF_VARIANT, **ex.PF_VARIANT_FIXES["unbounded track"]}
 DEBRIS = {
     "none": {"debris_count": 0},
     "22 x 5 mm": {"debris_count": 22, "debris_size": 0.005},
@@ -69,8 +67,12 @@ def debris_table():
     laws = {
         "lqr": {"controller": "lqr"},
         "pf variant, 5 m track": WORKING_PF,
-        "pf variant, unbounded track": {**WORKING_PF, "track_half_length": 1e6},
-        "pf literal (as_written)": {**WORKING_PF, "force_sign": "as_written", "hinge_damping": 0.0},
+        "pf variant, unbounded track": PF_VARIANT,
+        "pf literal (as_written)": {
+            **WORKING_PF,
+            **ex.PF_VARIANT_FIXES["sign flip"],
+            **ex.PF_VARIANT_FIXES["hinge damping"],
+        },
     }
     print("| law | " + " | ".join(DEBRIS) + " |")
     print("|" + "---|" * (len(DEBRIS) + 1))
@@ -115,13 +117,18 @@ def variants():
 
 
 def occupancy():
-    print("\n### Time within the debris field (|p| < 1 m), world, 22 x 5 mm\n")
+    default = pf.Scenario()
+    lo, hi = default.debris_spread
+    print(
+        f"\n### Time within the debris field ({spread_text((lo, hi))}), world, "
+        f"{default.debris_count} x {default.debris_size * 1e3:g} mm\n"
+    )
     for name, law in [
-        ("pf variant, unbounded", {**WORKING_PF, "track_half_length": 1e6}),
+        ("pf variant, unbounded", PF_VARIANT),
         ("lqr", {"controller": "lqr"}),
     ]:
         eps = pf.run_episodes([pf.Scenario(seed=s, **law) for s in SEEDS], threads=1)
-        inside = [float(np.mean(np.abs(e.cart_position) < 1.0)) for e in eps]
+        inside = [float(np.mean((e.cart_position > lo) & (e.cart_position < hi))) for e in eps]
         far = [float(abs(e.cart_position[-1])) for e in eps]
         print(
             f"- {name}: {min(inside):.0%}-{max(inside):.0%} of the time inside; "
@@ -132,7 +139,7 @@ def occupancy():
 def estimation():
     print("\n### What the filter estimates (pf variant, analytic plant, seeds 0..9)\n")
     eps = pf.run_episodes(
-        [pf.Scenario(plant="analytic", seed=s, track_half_length=1e6, **WORKING_PF) for s in SEEDS],
+        [pf.Scenario(plant="analytic", seed=s, **PF_VARIANT) for s in SEEDS],
         threads=1,
     )
     err, err_small, ratio_early, ratio_late = [], [], [], []

@@ -66,6 +66,10 @@ def test_survival_of_hand_made_episodes():
     # Kaplan-Meier: 1 - 1/5 = 0.8 after 1 s, 0.8 * (1 - 2/4) = 0.4 after 2 s.
     np.testing.assert_allclose(s.km_time, [0.0, 1.0, 2.0])
     np.testing.assert_allclose(s.km_survival, [1.0, 0.8, 0.4])
+    # The curve a figure draws holds the last value to the duration.
+    t, surv = s.km_curve()
+    np.testing.assert_allclose(t, [0.0, 1.0, 2.0, 20.0])
+    np.testing.assert_allclose(surv, [1.0, 0.8, 0.4, 0.4])
     assert s.rms_angle == pytest.approx(0.1)
     assert math.isnan(s.mean_estimation_error)
 
@@ -171,6 +175,61 @@ def test_config_refuses_bad_sizes():
     with pytest.raises(ValueError, match="duration"):
         ex.Config(duration=0.0)
     assert ex.Config.quick().seeds < ex.Config.default().seeds
+
+
+def test_f1_is_eq_5_from_the_core():
+    # Eq (5) in the form DESIGN.md gives, 0.806314 phi (2 pi - phi): the
+    # paper's 6-digit coefficients agree with it to 6 digits.
+    phi = np.linspace(-1.0, 7.0, 81)
+    np.testing.assert_allclose(pf.f1(phi), 0.806314 * phi * (2 * np.pi - phi), rtol=1e-6, atol=1e-5)
+    assert pf.f1(0.0) == 0.0
+    # Zero at 2 pi up to the rounding of the slope 5.06622 (at most 5e-6).
+    assert abs(pf.f1(2 * np.pi)) <= 2 * np.pi * 5e-6
+    # Floats give floats; an array keeps its shape, element by element.
+    assert isinstance(pf.f1(0.3), float)
+    grid = phi.reshape(9, 9)
+    out = pf.f1(grid)
+    assert out.shape == (9, 9) and out[2, 3] == pf.f1(float(grid[2, 3]))
+    assert pf.f1([0.1, 0.2]).tolist() == [pf.f1(0.1), pf.f1(0.2)]
+
+
+def test_pole_offset_is_l_sin_phi_from_the_core():
+    phi = np.linspace(-np.pi, np.pi, 41)
+    np.testing.assert_allclose(pf.pole_offset(phi, 0.5), 0.5 * np.sin(phi), rtol=1e-15, atol=1e-16)
+    assert pf.pole_offset(math.pi / 2, 2.0) == pytest.approx(2.0, rel=1e-15)
+    series = ex.series(fake_episode(1.0, "fallen", angle=0.2))
+    assert series["pole_offset"] == pytest.approx(0.5 * math.sin(0.2), rel=1e-15)
+
+
+@pytest.mark.parametrize(
+    "call, error, message",
+    [
+        (lambda: pf.f1(float("nan")), ValueError, r"^phi: must be finite"),
+        (lambda: pf.f1([0.1, float("inf")]), ValueError, r"^phi\[1\]: must be finite"),
+        (lambda: pf.f1(np.array([[0.0, 0.1], [np.nan, 0.2]])), ValueError, r"^phi\[1, 0\]"),
+        (lambda: pf.f1(1e200), ValueError, r"^phi: f1 overflows"),
+        (lambda: pf.f1(True), TypeError, r"^phi"),
+        (lambda: pf.f1([True, False]), TypeError, r"^phi"),
+        (lambda: pf.f1("0.1"), TypeError, r"^phi"),
+        (lambda: pf.f1([[0.1], [0.1, 0.2]]), TypeError, r"^phi"),
+        (lambda: pf.pole_offset(0.1, 0.0), ValueError, r"^pole_half_length"),
+        (lambda: pf.pole_offset(0.1, float("nan")), ValueError, r"^pole_half_length"),
+        (lambda: pf.pole_offset([0.1, float("nan")], 0.5), ValueError, r"^phi\[1\]"),
+    ],
+)
+def test_f1_and_pole_offset_refuse_bad_input_by_name(call, error, message):
+    with pytest.raises(error, match=message):
+        call()
+
+
+def test_force_correlation_uses_the_control_steps_only():
+    """The last row of an episode that blew up holds a non-finite state and no
+    estimate: the measure leaves it out instead of passing it to f1."""
+    e = fake_episode(1.0, "non_finite")
+    e.angle = np.linspace(-0.3, 0.3, e.time.size)
+    e.force_estimate = 3.0 * pf.f1(np.abs(e.angle)) + 1.0
+    e.angle[-1], e.force_estimate[-1] = np.nan, np.nan
+    assert ex.outcome(e).force_estimate_correlation == pytest.approx(1.0, abs=1e-12)
 
 
 def fake_results(config):

@@ -12,7 +12,9 @@ particles and time steps; this package re-exports it.
 - ``CartPole``: the analytic cart-pole of eqs (3)-(4);
 - ``Scenario``, ``run_episode``, ``run_episodes`` and ``Episode``: closed-loop
   episodes of the paper's controllers (and an LQR baseline) on the analytic
-  plant or the rapier2d world with debris (section V; docs/interpretation.md).
+  plant or the rapier2d world with debris (section V; docs/interpretation.md);
+- ``f1`` (eq 5) and ``pole_offset`` (l sin phi): the core's definitions, for
+  measures and figures.
 """
 
 from ._core import (
@@ -34,7 +36,9 @@ from ._core import (
     SharedLikelihoodFilter,
     __version__,
     effective_sample_size,
+    f1,
     kalman_filter,
+    pole_offset,
     resample,
     run_episode,
     run_episodes,
@@ -59,7 +63,9 @@ __all__ = [
     "SharedLikelihoodFilter",
     "__version__",
     "effective_sample_size",
+    "f1",
     "kalman_filter",
+    "pole_offset",
     "resample",
     "run_episode",
     "run_episodes",

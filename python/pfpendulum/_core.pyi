@@ -1,6 +1,6 @@
 # Stubs of the compiled core, pfpendulum._core. Keep in step with rust/python/.
 from collections.abc import Sequence
-from typing import Literal, TypeAlias
+from typing import Any, Literal, TypeAlias, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -240,3 +240,16 @@ class Episode:
 
 def run_episode(scenario: Scenario) -> Episode: ...
 def run_episodes(scenarios: Sequence[Scenario], threads: int | None = None) -> list[Episode]: ...
+
+# --- the laws' quantities (rust/python/control.rs) ---
+
+@overload
+def f1(phi: float) -> float: ...
+@overload
+def f1(phi: NDArray[Any] | Sequence[Any]) -> NDArray[np.float64]: ...
+@overload
+def pole_offset(phi: float, pole_half_length: float) -> float: ...
+@overload
+def pole_offset(
+    phi: NDArray[Any] | Sequence[Any], pole_half_length: float
+) -> NDArray[np.float64]: ...

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import Scenario, run_episodes
+from . import Scenario, f1, pole_offset, run_episodes
 
 Z95 = 1.959963984540054
 """The standard normal's 97.5 % quantile: two-sided 95 % intervals."""
@@ -51,32 +51,38 @@ PF_VARIANT = "pf variant"
 EOM_VARIANT = "eom variant"
 FIXED_PLANT = "fixed plant"
 
+FIXES: dict[str, dict[str, object]] = {
+    # interpretation.md, "pf variant, unbounded track": the three named fixes
+    # under which the pf law holds the pole (the last two change the plant).
+    "sign flip": {"force_sign": "flipped"},
+    "hinge damping": {"hinge_damping": 0.2},
+    "unbounded track": {"track_half_length": 1e6},
+}
+"""Each named fix of docs/interpretation.md: the Scenario fields it sets."""
+
 INTERPRETATIONS: dict[str, dict[str, object]] = {
     # Scenario's defaults: p = l sin(phi), |phi| into f1 and the filter, the
     # paper's sign, f1 in newtons, no hinge damping, a 5 m half-track.
     LITERAL: {},
-    # interpretation.md, "pf variant, unbounded track": the three named fixes
-    # under which the pf law holds the pole.
-    PF_VARIANT: {"force_sign": "flipped", "hinge_damping": 0.2, "track_half_length": 1e6},
+    PF_VARIANT: {k: v for fix in FIXES.values() for k, v in fix.items()},
     # interpretation.md, eom with force_scale 10 (50.7 N/rad > 32.3 N/rad),
     # flipped, with the same two plant fixes as the pf variant.
     EOM_VARIANT: {
-        "force_sign": "flipped",
+        **FIXES["sign flip"],
         "force_scale": 10.0,
-        "hinge_damping": 0.2,
-        "track_half_length": 1e6,
+        **FIXES["hinge damping"],
+        **FIXES["unbounded track"],
     },
     # The pf variant's two plant changes without a law change: for the LQR.
-    FIXED_PLANT: {"hinge_damping": 0.2, "track_half_length": 1e6},
+    FIXED_PLANT: {**FIXES["hinge damping"], **FIXES["unbounded track"]},
 }
 
-# Fixes the pf variant is made of: removing one shows whether a verdict
-# depends on it (the ablation in the report).
 PF_VARIANT_FIXES: dict[str, dict[str, object]] = {
-    "sign flip": {"force_sign": "as_written"},
-    "hinge damping": {"hinge_damping": 0.0},
-    "unbounded track": {"track_half_length": 5.0},
+    name: {k: getattr(Scenario(), k) for k in fields} for name, fields in FIXES.items()
 }
+"""Each fix of the pf variant, undone (its fields back at Scenario's defaults): the
+pf variant without one of them shows whether a verdict depends on it (the
+report's ablation)."""
 
 
 @dataclass(frozen=True)
@@ -276,14 +282,19 @@ NEAR_ZERO = 0.01
 """rad: "the amplitude ... is extremely small, that is, almost 0" (Fig. 10's discussion)."""
 
 
-def f1(phi: np.ndarray) -> np.ndarray:
-    """Eq (5): f1(phi) = -0.806314 phi^2 + 5.06622 phi."""
-    return -0.806314 * phi**2 + 5.06622 * phi
-
-
 def _mean_finite(x: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     return float(x.mean()) if x.size else math.nan
+
+
+def force_target(episode) -> tuple[np.ndarray, np.ndarray]:
+    """V-D's pairs (f_hat, f1(|phi|)) of eq (5), over the steps with a finite estimate.
+
+    f_hat is finite only on control steps, whose state passed the loop's checks
+    (finite, |phi| <= pi/2): the core's f1 sees no other angle.
+    """
+    ok = np.isfinite(episode.force_estimate) & np.isfinite(episode.angle)
+    return episode.force_estimate[ok], f1(np.abs(episode.angle[ok]))
 
 
 def _correlation(a: np.ndarray, b: np.ndarray) -> float:
@@ -321,7 +332,7 @@ def outcome(episode) -> Outcome:
         final_distance=float(abs(p[-1])),
         error_near_zero=_mean_finite(err[near]),
         error_away_from_zero=_mean_finite(err[~near]),
-        force_estimate_correlation=_correlation(episode.force_estimate, f1(np.abs(episode.angle))),
+        force_estimate_correlation=_correlation(*force_target(episode)),
     )
 
 
@@ -331,7 +342,7 @@ def series(episode) -> dict[str, np.ndarray]:
         "t": episode.time,
         "abs_angle": np.abs(episode.angle),
         "angle_estimate": episode.angle_estimate,
-        "pole_offset": episode.scenario.pole_half_length * np.sin(episode.angle),
+        "pole_offset": pole_offset(episode.angle, episode.scenario.pole_half_length),
         "abs_force_estimate": np.abs(episode.force_estimate),
     }
 
@@ -389,6 +400,12 @@ class Survival:
     error_near_zero: float = math.nan
     error_away_from_zero: float = math.nan
     force_estimate_correlation: float = math.nan
+
+    def km_curve(self) -> tuple[np.ndarray, np.ndarray]:
+        """The Kaplan-Meier steps held to the duration: (times, S(t) from each time on)."""
+        return np.append(self.km_time, self.duration), np.append(
+            self.km_survival, self.km_survival[-1]
+        )
 
     @property
     def median_censored(self) -> bool:

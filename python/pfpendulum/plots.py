@@ -101,11 +101,10 @@ def force_estimate(path: Path, title: str, panels: Mapping[str, Sequence[Line]])
 def survival_curves(
     path: Path,
     panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
-    duration: float,
     debris_count: int,
 ) -> Path:
-    """Kaplan-Meier curves: one panel per law, one step curve per debris size
-    (``debris_count`` pieces of each), drawn to the episodes' ``duration`` (s)."""
+    """Kaplan-Meier curves: one panel per law, one step curve (times, S from each
+    time on) per debris size, ``debris_count`` pieces of each."""
     n = len(panels)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
@@ -113,7 +112,7 @@ def survival_curves(
     axes = fig.subplots(rows, cols, squeeze=False)
     for ax, (name, curves) in zip(axes.flat, panels.items(), strict=False):
         for label, (t, s) in curves.items():
-            ax.step(np.append(t, duration), np.append(s, s[-1]), where="post", label=label)
+            ax.step(t, s, where="post", label=label)
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("time t (s)")
         ax.set_ylabel("fraction still up")

@@ -164,20 +164,10 @@ def figures(res: Results, out: Path) -> list[Path]:
 
     sizes = res.config.sweep_sizes
     curves = {
-        law.name: {
-            f"{size * 1e3:g} mm": (
-                res.sweep[(law.name, size)].km_time,
-                res.sweep[(law.name, size)].km_survival,
-            )
-            for size in sizes
-        }
+        law.name: {f"{size * 1e3:g} mm": res.sweep[(law.name, size)].km_curve() for size in sizes}
         for law in ex.SWEEP_LAWS
     }
-    paths.append(
-        plots.survival_curves(
-            out / "survival_curves.png", curves, res.config.duration, res.config.sweep_count
-        )
-    )
+    paths.append(plots.survival_curves(out / "survival_curves.png", curves, res.config.sweep_count))
     rates = {
         law.name: [_interval(res.sweep[(law.name, size)]) for size in sizes]
         for law in ex.SWEEP_LAWS

@@ -6,6 +6,7 @@
 
 use pyo3::prelude::*;
 
+mod control;
 mod convert;
 mod episode;
 mod error;
@@ -21,5 +22,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     model::register(m)?;
     plant::register(m)?;
     episode::register(m)?;
+    control::register(m)?;
     Ok(())
 }
