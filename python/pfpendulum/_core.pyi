@@ -1,6 +1,6 @@
 # Stubs of the compiled core, pfpendulum._core. Keep in step with rust/python/.
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any, Literal, TypeAlias
+from typing import Any, Literal, TypeAlias, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -340,3 +340,16 @@ def run_episodes(
     *,
     progress: Callable[[int], object] | None = None,
 ) -> list[Episode]: ...
+
+# --- the laws' quantities (rust/python/control.rs) ---
+
+@overload
+def f1(phi: float) -> float: ...
+@overload
+def f1(phi: NDArray[Any] | Sequence[Any]) -> NDArray[np.float64]: ...
+@overload
+def pole_offset(phi: float, pole_half_length: float) -> float: ...
+@overload
+def pole_offset(
+    phi: NDArray[Any] | Sequence[Any], pole_half_length: float
+) -> NDArray[np.float64]: ...

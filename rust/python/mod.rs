@@ -6,6 +6,7 @@
 
 use pyo3::prelude::*;
 
+mod control;
 mod convert;
 mod episode;
 mod error;
@@ -22,5 +23,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     model::register(m)?;
     plant::register(m)?;
     episode::register(m)?;
+    control::register(m)?;
     Ok(())
 }
