@@ -484,29 +484,32 @@ def mean_error_curve(episodes: Sequence, steps: int) -> np.ndarray:
 def run_batches(
     batches: dict[object, list[Scenario]],
     threads: int | None = None,
-    chunk: int = 16,
     progress: Callable[[int], None] | None = None,
     keep: Callable[[object, Scenario], bool] | None = None,
 ) -> tuple[dict[object, list[Outcome]], dict[object, list]]:
-    """Runs every batch in Rust (GIL released, rayon over episodes), in chunks.
+    """Runs every batch in one Rust call (GIL released, one rayon pool over
+    every episode).
 
     Returns the outcomes per batch key, and the full Episodes for which
     ``keep(key, scenario)`` is true (the ones a figure draws). ``progress`` is
-    called with the number of episodes finished in each chunk.
+    called with the number of episodes finished since its last call.
     """
     flat = [(key, s) for key, scenarios in batches.items() for s in scenarios]
     outcomes: dict[object, list[Outcome]] = {key: [] for key in batches}
     kept: dict[object, list] = {}
-    for start in range(0, len(flat), chunk):
-        part = flat[start : start + chunk]
-        for (key, s), e in zip(
-            part, run_episodes([s for _, s in part], threads=threads), strict=True
-        ):
-            outcomes[key].append(outcome(e))
-            if keep is not None and keep(key, s):
-                kept.setdefault(key, []).append(e)
+    reported = 0
+
+    def report(done: int) -> None:
+        nonlocal reported
         if progress is not None:
-            progress(len(part))
+            progress(done - reported)
+        reported = done
+
+    episodes = run_episodes([s for _, s in flat], threads=threads, progress=report)
+    for (key, s), e in zip(flat, episodes, strict=True):
+        outcomes[key].append(outcome(e))
+        if keep is not None and keep(key, s):
+            kept.setdefault(key, []).append(e)
     return outcomes, kept
 
 

@@ -1,7 +1,7 @@
 """``pfpendulum reproduce``: every experiment of the paper, its figures and report.md.
 
-One pass builds every batch of Scenarios (experiments.py), runs them in Rust in
-chunks (``run_episodes``, GIL released) behind a progress bar, reduces the
+One pass builds every batch of Scenarios (experiments.py), runs them all in one
+Rust call (``run_episodes``, GIL released) behind a progress bar, reduces the
 episodes to Survival statistics, draws the figures (plots.py) and writes
 report.md (report.py).
 """

@@ -61,6 +61,16 @@ pub fn estimated_seconds(s: &Scenario) -> f64 {
     steps * (plant + controller)
 }
 
+/// `x` as a message shows it: in full, or in scientific notation when it is
+/// very large or small (1e308 in full is 309 digits).
+fn short(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// Refuses a scenario whose run would not finish in bounded time or memory.
 pub fn check(s: &Scenario) -> Result<()> {
     let steps = s.steps();
@@ -69,7 +79,8 @@ pub fn check(s: &Scenario) -> Result<()> {
             "duration",
             format!(
                 "must be between dt and {MAX_STEPS} dt, got {} s at dt = {} s",
-                s.duration, s.dt
+                short(s.duration),
+                short(s.dt)
             ),
         ));
     }

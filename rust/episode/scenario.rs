@@ -520,6 +520,20 @@ mod tests {
                 },
                 "debris_spread[1]",
             ),
+            (
+                Scenario {
+                    debris_spread: (-1e308, 1e308),
+                    ..Default::default()
+                },
+                "debris_spread",
+            ),
+            (
+                Scenario {
+                    dt: 1e308,
+                    ..Default::default()
+                },
+                "duration",
+            ),
         ];
         for (s, name) in cases {
             let e = s.validate().unwrap_err();

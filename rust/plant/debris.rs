@@ -68,6 +68,17 @@ impl DebrisConfig {
         check_positive("debris_size", self.side)?;
         check_finite("debris_spread[0]", self.spread.0)?;
         check_finite("debris_spread[1]", self.spread.1)?;
+        // Regression: (-1e308, 1e308) passed, and its infinite width failed
+        // deep inside the layout's uniform draw instead of here, by name.
+        check_finite("debris_spread", self.spread.1 - self.spread.0).map_err(|_| {
+            Error::invalid(
+                "debris_spread",
+                format!(
+                    "its width must be a finite number of metres, got {:?}",
+                    self.spread
+                ),
+            )
+        })?;
         if self.spread.1 - self.spread.0 < self.side {
             return Err(Error::invalid(
                 "debris_spread",
