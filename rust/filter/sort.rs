@@ -312,7 +312,11 @@ pub fn bounds(values: &[f64]) -> (f64, f64) {
         for i in 0..8 {
             lo[i] = if chunk[i] < lo[i] { chunk[i] } else { lo[i] };
             hi[i] = if chunk[i] > hi[i] { chunk[i] } else { hi[i] };
-            poison[i] += chunk[i] - chunk[i];
+            // `v - v` on purpose: it is the non-finite test (see above).
+            #[allow(clippy::eq_op)]
+            {
+                poison[i] += chunk[i] - chunk[i];
+            }
         }
     }
     let mut min = f64::INFINITY;
