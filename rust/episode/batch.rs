@@ -71,7 +71,7 @@ pub fn run_episodes(
 /// [`run_episodes`], calling `poll(done)` on the calling thread after each
 /// finished episode and at least every [`POLL_INTERVAL`]; `done` counts the
 /// finished episodes. When `poll` returns false the batch is cancelled: the
-/// running episodes stop within a few hundred control steps, and the call
+/// running episodes stop at their next control step, and the call
 /// returns [`Error::Interrupted`].
 pub fn run_episodes_polling(
     scenarios: &[Scenario],

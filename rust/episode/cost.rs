@@ -5,7 +5,7 @@
 //! bound of this machine's measured rates (benches/README.md, "cost model"):
 //!
 //! ```text
-//! time ≈ N · ( plant + controller )
+//! time ≈ N · ( T_step + plant + controller )
 //! plant      = substeps · T_substep                                   (analytic)
 //!            = substeps · (T_world + solver_iterations · bodies · T_contact)   (world)
 //! controller = n_particles · T_particle                               (pf law)
@@ -34,14 +34,16 @@ pub const MAX_SECONDS: f64 = 3600.0;
 /// The most memory the recorded frames of one episode may take, bytes (1 GiB).
 pub const MAX_POSE_BYTES: f64 = (1u64 << 30) as f64;
 
+/// A control step's own work (sensor, law, recording), s.
+const T_STEP: f64 = 10e-6;
 /// An analytic integration substep (RK4, the dearest integrator), s.
-const T_SUBSTEP: f64 = 100e-9;
+const T_SUBSTEP: f64 = 0.3e-6;
 /// A rapier step's fixed cost, s.
-const T_WORLD: f64 = 5e-6;
+const T_WORLD: f64 = 50e-6;
 /// One solver iteration over one body in contact, s.
-const T_CONTACT: f64 = 100e-9;
+const T_CONTACT: f64 = 0.5e-6;
 /// One particle of the pf law's filter, per control step, s.
-const T_PARTICLE: f64 = 50e-9;
+const T_PARTICLE: f64 = 150e-9;
 
 /// The estimated run time of `s`, s (an upper bound of measured rates).
 pub fn estimated_seconds(s: &Scenario) -> f64 {
@@ -58,7 +60,7 @@ pub fn estimated_seconds(s: &Scenario) -> f64 {
         ControllerKind::Pf => s.n_particles as f64 * T_PARTICLE,
         _ => 0.0,
     };
-    steps * (plant + controller)
+    steps * (T_STEP + plant + controller)
 }
 
 /// `x` as a message shows it: in full, or in scientific notation when it is

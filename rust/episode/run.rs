@@ -27,9 +27,6 @@ use crate::control::{Controller, Observation};
 use crate::plant::{Plant, Sensor, P, PHI};
 use crate::{rng, Error, Result};
 
-/// How many control steps run between two looks at the cancel flag.
-const CANCEL_POLL_STEPS: usize = 256;
-
 /// Runs `scenario` to its end.
 ///
 /// # Errors
@@ -40,7 +37,7 @@ pub fn run_episode(scenario: &Scenario) -> Result<Episode> {
 }
 
 /// [`run_episode`], returning [`Error::Interrupted`] soon after `cancel` is
-/// set (it is read every few hundred control steps).
+/// set (it is read at every control step).
 pub fn run_episode_cancellable(scenario: &Scenario, cancel: &AtomicBool) -> Result<Episode> {
     scenario.validate()?;
     // Construction runs rapier too; a panic there must not unwind into the caller.
@@ -88,7 +85,8 @@ fn closed_loop(
     let dt = scenario.dt;
     let mut contacts = 0;
     for k in 0..=steps {
-        if k % CANCEL_POLL_STEPS == 0 && cancel.load(Ordering::Relaxed) {
+        // One relaxed load a control step: nothing beside a step's work.
+        if cancel.load(Ordering::Relaxed) {
             return None;
         }
         let state = plant.state();

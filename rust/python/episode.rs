@@ -191,6 +191,13 @@ macro_rules! py_scenario {
                 inspect.getattr("Signature")?.call1((params,))?.into_py_any(py)
             }
 
+            /// The cost model's estimate of this episode's run time, s (an upper
+            /// bound of this machine's measured rates; a scenario above an hour
+            /// is refused). See docs/scenario.md.
+            fn estimated_seconds(&self) -> f64 {
+                episode::cost::estimated_seconds(&self.inner)
+            }
+
             /// Every field and its value.
             fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
                 let d = PyDict::new(py);
