@@ -1,7 +1,7 @@
 //! The likelihood-sharing filter of section IV.
 
 use nalgebra::{DMatrix, DVector};
-use pfpendulum::filter::{Scheme, SharedConfig, SharedLikelihoodFilter};
+use pfpendulum::filter::{Scheme, SharedConfig, SharedLikelihoodFilter, SharedOptions};
 use pfpendulum::model::{kalman_filter, LinearGaussianModel};
 
 fn filter(k: usize, seed: u64) -> SharedLikelihoodFilter {
@@ -298,4 +298,119 @@ fn bad_settings_name_the_field() {
             "expected {name}, got {err}"
         );
     }
+}
+
+/// A filter rebuilt from its state between steps continues bit for bit, for
+/// every scheme, on both sort paths (K above and below the fused path's
+/// threshold), with ancestors pending and (after a missing observation) not.
+#[test]
+fn a_filter_rebuilt_from_its_state_continues_bit_for_bit() {
+    let ys: Vec<f64> = (0..30)
+        .map(|t| 0.25 + 0.1 * (t as f64 * 0.4).sin())
+        .collect();
+    for scheme in [
+        Scheme::Systematic,
+        Scheme::Stratified,
+        Scheme::Multinomial,
+        Scheme::Residual,
+    ] {
+        for &k in &[1usize, 300, 20_000] {
+            for missing_at_cut in [false, true] {
+                let config = SharedConfig {
+                    n_particles: k,
+                    scheme,
+                    ..SharedConfig::default()
+                };
+                let mut ys = ys.clone();
+                if missing_at_cut {
+                    ys[11] = f64::NAN;
+                }
+                let mut whole = SharedLikelihoodFilter::new(config.clone(), 8).unwrap();
+                let expected = whole.run(&ys).unwrap();
+                let mut first = SharedLikelihoodFilter::new(config.clone(), 8).unwrap();
+                let mut got = first.run(&ys[..12]).unwrap();
+                let state = first.state().unwrap();
+                assert_eq!(state.ancestors.is_none(), missing_at_cut);
+                let mut rebuilt = SharedLikelihoodFilter::from_state(config, state).unwrap();
+                assert_eq!(rebuilt.weights(), first.weights());
+                assert_eq!(rebuilt.particles(), first.particles());
+                got.extend(rebuilt.run(&ys[12..]).unwrap());
+                assert_eq!(got, expected, "{scheme} K={k} missing={missing_at_cut}");
+                assert_eq!(rebuilt.loglik(), whole.loglik());
+                assert_eq!(rebuilt.steps(), whole.steps());
+            }
+        }
+    }
+}
+
+/// The state is checked: one that does not fit the settings, or breaks an
+/// invariant the steps rely on, is refused by name.
+#[test]
+fn a_state_that_does_not_fit_is_refused_by_name() {
+    let config = SharedConfig {
+        n_particles: 50,
+        ..SharedConfig::default()
+    };
+    let mut f = SharedLikelihoodFilter::new(config.clone(), 1).unwrap();
+    f.step(0.2).unwrap();
+    let good = f.state().unwrap();
+    let refused = |change: &dyn Fn(&mut pfpendulum::filter::SharedState), name: &str| {
+        let mut s = good.clone();
+        change(&mut s);
+        let e = SharedLikelihoodFilter::from_state(config.clone(), s).unwrap_err();
+        assert!(e.to_string().starts_with(name), "{name}: {e}");
+    };
+    refused(&|s| s.sets.pop().map(|_| ()).unwrap(), "state.sets");
+    refused(&|s| s.sets[1].push(0.0), "state.sets");
+    refused(&|s| s.sets[1][3] = f64::INFINITY, "state.sets[1]");
+    refused(&|s| s.weights[0] = -1.0, "state.weights");
+    refused(&|s| s.weights.fill(0.0), "state.weights");
+    refused(
+        &|s| s.ancestors.as_mut().unwrap()[49] = 50,
+        "state.ancestors",
+    );
+    refused(
+        &|s| s.ancestors.as_mut().unwrap()[0] = 49,
+        "state.ancestors",
+    );
+    refused(
+        &|s| s.ancestors.as_mut().unwrap().pop().map(|_| ()).unwrap(),
+        "state.ancestors",
+    );
+    refused(&|s| s.estimate[0] = f64::NAN, "state.estimate");
+    refused(&|s| s.loglik = f64::INFINITY, "state.loglik");
+    refused(&|s| s.rng = [0; 4], "state.rng");
+    assert!(SharedLikelihoodFilter::from_state(config, good).is_ok());
+}
+
+/// The one default rule for the process noise: the default's for as many sets
+/// as the default has, none otherwise; fewer than two ranges are the ranges'
+/// fault.
+#[test]
+fn process_std_defaults_only_for_the_default_number_of_sets() {
+    let with_ranges = |ranges: Vec<(f64, f64)>| SharedOptions {
+        ranges: Some(ranges),
+        ..SharedOptions::default()
+    };
+    let two = with_ranges(vec![(0.0, 1.0), (-1.0, 1.0)])
+        .into_config()
+        .unwrap();
+    assert_eq!(two.process_std, SharedConfig::default().process_std);
+    assert_eq!(
+        SharedOptions::default().into_config().unwrap(),
+        SharedConfig::default()
+    );
+    let e = with_ranges(vec![(0.0, 1.0); 3]).into_config().unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("process_std: must be given for 3 ranges"),
+        "{e}"
+    );
+    let e = with_ranges(vec![(0.0, 1.0)]).into_config().unwrap_err();
+    assert!(e.to_string().starts_with("ranges"), "{e}");
+    let three = SharedOptions {
+        process_std: Some(vec![0.1; 3]),
+        ..with_ranges(vec![(0.0, 1.0); 3])
+    };
+    assert_eq!(three.into_config().unwrap().n_sets(), 3);
 }

@@ -183,6 +183,86 @@ impl SharedConfig {
     }
 }
 
+/// Settings as a user gives them, each `None` to take its default:
+/// [`SharedOptions::into_config`] fills them in by one rule.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SharedOptions {
+    /// K; default [`SharedConfig::default`]'s.
+    pub n_particles: Option<usize>,
+    /// The initial ranges; default [`SharedConfig::default`]'s.
+    pub ranges: Option<Vec<(f64, f64)>>,
+    /// The process noise of each set; see [`SharedOptions::into_config`].
+    pub process_std: Option<Vec<f64>>,
+    /// σ_y; default [`SharedConfig::default`]'s.
+    pub observation_std: Option<f64>,
+    /// The resampling scheme; default [`SharedConfig::default`]'s.
+    pub scheme: Option<Scheme>,
+}
+
+impl SharedOptions {
+    /// The validated settings: each `None` takes [`SharedConfig::default`]'s
+    /// value, except that the default process noise exists only for as many
+    /// sets as the default has. Other sets need noise levels of their own, so
+    /// for them `process_std` must be given.
+    ///
+    /// # Errors
+    /// As [`SharedConfig::validate`], and if `process_std` is missing for a
+    /// number of sets the default does not have.
+    pub fn into_config(self) -> Result<SharedConfig> {
+        let defaults = SharedConfig::default();
+        let ranges = self.ranges.unwrap_or(defaults.ranges);
+        let process_std = match self.process_std {
+            Some(p) => p,
+            // Fewer than two ranges are the ranges' fault: `validate` says so.
+            None if ranges.len() == defaults.process_std.len() || ranges.len() < 2 => {
+                defaults.process_std
+            }
+            None => {
+                return Err(Error::invalid(
+                    "process_std",
+                    format!(
+                        "must be given for {} ranges (the default has {})",
+                        ranges.len(),
+                        defaults.process_std.len()
+                    ),
+                ))
+            }
+        };
+        let config = SharedConfig {
+            n_particles: self.n_particles.unwrap_or(defaults.n_particles),
+            ranges,
+            process_std,
+            observation_std: self.observation_std.unwrap_or(defaults.observation_std),
+            scheme: self.scheme.unwrap_or(defaults.scheme),
+        };
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+/// What a [`SharedLikelihoodFilter`] carries from one step to the next beyond
+/// its settings. A filter saved with [`SharedLikelihoodFilter::state`] and
+/// rebuilt by [`SharedLikelihoodFilter::from_state`] continues bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedState {
+    /// `sets[s][k]`: particle k of set s, as [`SharedLikelihoodFilter::particles`].
+    pub sets: Vec<Vec<f64>>,
+    /// The particles' unnormalised weights (their sum, in index order, is the
+    /// normaliser of [`SharedLikelihoodFilter::weights`]).
+    pub weights: Vec<f64>,
+    /// Step 7's ancestors when they are drawn but not yet applied (the gather
+    /// is fused into the next prediction), else `None`.
+    pub ancestors: Option<Vec<u32>>,
+    /// The estimate of each set at the last step.
+    pub estimate: Vec<f64>,
+    /// The log-likelihood estimate so far.
+    pub loglik: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// The generator's state.
+    pub rng: rng::State,
+}
+
 /// The filter of section IV. See the module documentation for the steps.
 #[derive(Debug, Clone)]
 pub struct SharedLikelihoodFilter {
@@ -272,8 +352,154 @@ impl SharedLikelihoodFilter {
     /// The normalised weights of [`Self::particles`] (uniform before the first
     /// step and after a missing observation).
     pub fn weights(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.n_particles()];
+        self.weights_into(&mut out);
+        out
+    }
+
+    /// Writes [`Self::weights`] into `out`, of length K: for callers that
+    /// allocate the output themselves (fallibly, or as a numpy array).
+    ///
+    /// # Panics
+    /// If `out` does not have K values (a programming error).
+    pub fn weights_into(&self, out: &mut [f64]) {
+        assert_eq!(out.len(), self.weights.len());
         let inv = 1.0 / self.weight_total;
-        self.weights.iter().map(|w| w * inv).collect()
+        for (o, w) in out.iter_mut().zip(&self.weights) {
+            *o = w * inv;
+        }
+    }
+
+    /// The filter's state between steps (see [`SharedState`]).
+    ///
+    /// # Errors
+    /// If the copy cannot be allocated.
+    pub fn state(&self) -> Result<SharedState> {
+        let ancestors = if self.pending {
+            Some(try_copy(&self.ancestors)?)
+        } else {
+            None
+        };
+        Ok(SharedState {
+            sets: self
+                .sets
+                .iter()
+                .map(|s| try_copy(s))
+                .collect::<Result<_>>()?,
+            weights: try_copy(&self.weights)?,
+            ancestors,
+            estimate: self.estimate.clone(),
+            loglik: self.loglik,
+            steps: self.steps,
+            rng: rng::state(&self.rng),
+        })
+    }
+
+    /// The filter with settings `config` in state `state`: the inverse of
+    /// [`Self::state`]. Whatever `state` holds is checked (it may come from a
+    /// file), so that a restored filter has every invariant a running one has.
+    ///
+    /// # Errors
+    /// If `config` is invalid, or `state` does not fit it: a set or the weights
+    /// of another length than K, a non-finite particle or estimate, weights
+    /// that are negative or sum to zero, an ancestor outside `0..K` or out of
+    /// order, a NaN or `+inf` log-likelihood, or the all-zero generator state.
+    pub fn from_state(config: SharedConfig, state: SharedState) -> Result<Self> {
+        config.validate()?;
+        let k = config.n_particles;
+        let n_sets = config.n_sets();
+        if state.sets.len() != n_sets || state.sets.iter().any(|s| s.len() != k) {
+            return Err(Error::shape(
+                "state.sets",
+                format!(
+                    "expected {n_sets} sets of {k} particles, got {} sets of lengths {:?}",
+                    state.sets.len(),
+                    state.sets.iter().map(Vec::len).collect::<Vec<_>>()
+                ),
+            ));
+        }
+        for (i, set) in state.sets.iter().enumerate() {
+            if let Some(j) = set.iter().position(|v| !v.is_finite()) {
+                return Err(Error::invalid(
+                    format!("state.sets[{i}]"),
+                    format!("particles must be finite, got {} at index {j}", set[j]),
+                ));
+            }
+        }
+        if state.weights.len() != k {
+            return Err(Error::shape(
+                "state.weights",
+                format!("expected {k} weights, got {}", state.weights.len()),
+            ));
+        }
+        super::weights::check_weights("state.weights", &state.weights)?;
+        // The normaliser as `weigh` sums it, in index order, so that the
+        // restored weights are the saved ones bit for bit.
+        let weight_total = state.weights.iter().fold(0.0, |t, &w| t + w);
+        let last_positive = state.weights.iter().rposition(|&w| w > 0.0).unwrap_or(0);
+        let pending = state.ancestors.is_some();
+        let ancestors = match state.ancestors {
+            Some(a) => {
+                if a.len() != k {
+                    return Err(Error::shape(
+                        "state.ancestors",
+                        format!("expected {k} ancestors, got {}", a.len()),
+                    ));
+                }
+                // Every scheme draws non-decreasing indices; the gather relies
+                // on them lying in 0..K.
+                if let Some(i) = (0..k).find(|&i| a[i] as usize >= k || (i > 0 && a[i] < a[i - 1]))
+                {
+                    return Err(Error::invalid(
+                        "state.ancestors",
+                        format!(
+                            "must be non-decreasing indices in [0, {k}), got {} at index {i}",
+                            a[i]
+                        ),
+                    ));
+                }
+                a
+            }
+            None => error::try_vec("n_particles", k, 0)?,
+        };
+        if state.estimate.len() != n_sets {
+            return Err(Error::shape(
+                "state.estimate",
+                format!("expected {n_sets} values, got {}", state.estimate.len()),
+            ));
+        }
+        if let Some(v) = state.estimate.iter().find(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                "state.estimate",
+                format!("must be finite, got {v}"),
+            ));
+        }
+        // -inf records an observation impossible under every particle.
+        if state.loglik.is_nan() || state.loglik == f64::INFINITY {
+            return Err(Error::invalid(
+                "state.loglik",
+                format!("must be finite or -inf, got {}", state.loglik),
+            ));
+        }
+        let rng = rng::from_state(state.rng).map_err(|e| e.renamed("state.rng"))?;
+        let mut sort_scratch = SortScratch::default();
+        sort_scratch
+            .reserve(k)
+            .map_err(|e| e.renamed("n_particles"))?;
+        Ok(Self {
+            sets: state.sets,
+            weights: state.weights,
+            weight_total,
+            last_positive,
+            ancestors,
+            pending,
+            sort_scratch,
+            estimate: state.estimate,
+            loglik: state.loglik,
+            steps: state.steps,
+            rng,
+            config,
+        })
     }
 
     /// The estimate of each set at the last step: its weighted mean before resampling.
@@ -316,7 +542,14 @@ impl SharedLikelihoodFilter {
     /// If any observation is infinite; nothing runs then.
     pub fn run(&mut self, ys: &[f64]) -> Result<Vec<f64>> {
         check_observations(ys)?;
-        let mut out = Vec::with_capacity(ys.len() * self.n_sets());
+        let len = error::checked_size("ys", ys.len(), self.n_sets())?;
+        let mut out = error::try_vec("ys", 0, 0.0)?;
+        out.try_reserve_exact(len).map_err(|_| {
+            Error::invalid(
+                "ys",
+                format!("the estimates need {len} values, more memory than can be allocated"),
+            )
+        })?;
         for &y in ys {
             self.step_unchecked(y);
             out.extend_from_slice(&self.estimate);
@@ -506,6 +739,20 @@ fn nearest_sorted(sorted: &[f64], y: f64) -> f64 {
         (None, Some(&hi)) => hi,
         (None, None) => y,
     }
+}
+
+/// A copy of `v`, or an error when its memory cannot be had (an infallible
+/// allocation would abort the process).
+fn try_copy<T: Copy>(v: &[T]) -> Result<Vec<T>> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(v.len()).map_err(|_| {
+        Error::invalid(
+            "n_particles",
+            format!("a copy of {} values cannot be allocated", v.len()),
+        )
+    })?;
+    out.extend_from_slice(v);
+    Ok(out)
 }
 
 fn mean(v: &[f64]) -> f64 {

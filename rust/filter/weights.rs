@@ -173,6 +173,35 @@ pub fn check_weights(argument: &str, weights: &[f64]) -> crate::Result<f64> {
     Ok(sum)
 }
 
+/// The sums of weights that resampling takes as they are. Below this range,
+/// positions scaled by the sum, `s · sum(w)` with `s >= 1/K`, could fall below
+/// the smallest normal float (about 2.2e-308) for K up to 10^18 and be rounded
+/// to a few bits; above it, the resampling walk's running sum (taken in another
+/// order than [`check_weights`]'s) could overflow.
+pub const UNSCALED_SUMS: std::ops::RangeInclusive<f64> = 1e-290..=1e290;
+
+/// Checks user-supplied weights ([`check_weights`]) and returns what to
+/// resample from: the weights themselves when their sum lies in
+/// [`UNSCALED_SUMS`] (resampling scales its positions by the sum, so the
+/// weights need no normalising), otherwise a normalised copy.
+///
+/// # Errors
+/// If the weights are invalid, or the copy cannot be allocated.
+pub fn checked_for_resampling<'a>(
+    argument: &str,
+    weights: &'a [f64],
+) -> crate::Result<std::borrow::Cow<'a, [f64]>> {
+    let total = check_weights(argument, weights)?;
+    if UNSCALED_SUMS.contains(&total) {
+        return Ok(std::borrow::Cow::Borrowed(weights));
+    }
+    let mut normalised = crate::error::try_vec(argument, weights.len(), 0.0)?;
+    for (n, &w) in normalised.iter_mut().zip(weights) {
+        *n = w / total;
+    }
+    Ok(std::borrow::Cow::Owned(normalised))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -286,5 +315,27 @@ mod tests {
             "must have a positive, finite sum, got inf"
         );
         assert_eq!(check_weights("w", &[1.0; 9]), Ok(9.0));
+    }
+
+    /// Weights with an ordinary sum are used in place; a sum outside
+    /// UNSCALED_SUMS gives a copy that sums to 1 (and keeps the ratios).
+    #[test]
+    fn extreme_sums_are_normalised_for_resampling() {
+        use std::borrow::Cow;
+        let w = [1.0, 3.0];
+        assert!(matches!(
+            checked_for_resampling("w", &w),
+            Ok(Cow::Borrowed(_))
+        ));
+        for scale in [1e-300, 5e-324, 1e300, 4e307] {
+            let w = [scale, 3.0 * scale];
+            let Ok(Cow::Owned(n)) = checked_for_resampling("w", &w) else {
+                panic!("{scale}: expected a normalised copy");
+            };
+            let sum: f64 = n.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-15, "{scale}: {n:?}");
+            assert!((n[1] / n[0] - 3.0).abs() < 1e-12, "{scale}: {n:?}");
+        }
+        assert!(checked_for_resampling("w", &[1.0, f64::NAN]).is_err());
     }
 }
