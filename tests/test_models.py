@@ -172,3 +172,101 @@ def test_model_arguments_must_be_models():
         pf.kalman_filter(None, [[0.0]])
     with pytest.raises(TypeError, match=r"^model"):
         pf.BootstrapFilter("not a model")
+
+
+# --- pickling, seeds, repr, FilterResult ---------------------------------------------
+
+
+def test_model_pickles_copies_and_reprs_as_python():
+    import copy
+    import pickle
+
+    m = model()
+    for other in (pickle.loads(pickle.dumps(m)), copy.copy(m), copy.deepcopy(m)):
+        for name in ["F", "G", "H", "Q", "R", "m0", "P0"]:
+            assert np.array_equal(getattr(other, name), getattr(m, name))
+    text = repr(m)
+    assert text.startswith("LinearGaussianModel(F=[[1.0, 0.1], [0.0, 1.0]], G=[[1.0, 0.0]")
+    again = eval(text, {"LinearGaussianModel": pf.LinearGaussianModel})
+    assert repr(again) == text
+    assert np.array_equal(again.simulate(5, seed=1)[1], m.simulate(5, seed=1)[1])
+
+
+def test_simulate_seed_none_is_fresh_entropy():
+    """Regression (issue 9): seed=None was taken as 0."""
+    m = model()
+    _, a = m.simulate(20)
+    _, b = m.simulate(20, seed=None)
+    assert not np.array_equal(a, b)
+    assert not np.array_equal(a, m.simulate(20, seed=0)[1])
+
+
+def test_bootstrap_seed_none_is_drawn_once_and_recorded():
+    """Regression (issue 9): seed=None was taken as 0. Now it draws a seed from
+    the OS at construction: two filters differ, one filter's runs repeat (run
+    is a pure function of its seed), and the seed is shown and pickled."""
+    import pickle
+
+    _, ys = model().simulate(15, seed=2)
+    f, g = (
+        pf.BootstrapFilter(model(), n_particles=200),
+        pf.BootstrapFilter(model(), n_particles=200),
+    )
+    assert f.seed != g.seed
+    assert f.run(ys).loglik != g.run(ys).loglik
+    assert f.run(ys).loglik == f.run(ys).loglik
+    assert f"seed={f.seed})" in repr(f)
+    h = pickle.loads(pickle.dumps(f))
+    assert h.seed == f.seed and np.array_equal(h.run(ys).mean, f.run(ys).mean)
+    assert pf.BootstrapFilter(model(), seed=0).seed == 0
+
+
+def test_bootstrap_filter_repr_is_its_construction():
+    f = pf.BootstrapFilter(
+        model(), n_particles=300, resampling="stratified", ess_threshold=0.5, seed=8
+    )
+    text = repr(f)
+    assert text.endswith("n_particles=300, resampling='stratified', ess_threshold=0.5, seed=8)")
+    g = eval(text, vars(pf))
+    _, ys = model().simulate(10, seed=1)
+    assert np.array_equal(g.run(ys).mean, f.run(ys).mean)
+    assert repr(f.model) == repr(model())
+
+
+def test_filter_result_pickles_and_round_trips():
+    import copy
+    import pickle
+
+    _, ys = model().simulate(12, seed=4)
+    for res in (pf.kalman_filter(model(), ys), pf.BootstrapFilter(model(), seed=1).run(ys)):
+        for other in (pickle.loads(pickle.dumps(res)), copy.deepcopy(res), copy.copy(res)):
+            assert np.array_equal(other.mean, res.mean) and np.array_equal(other.cov, res.cov)
+            assert other.loglik == res.loglik
+            assert (other.ess is None) == (res.ess is None)
+            if res.ess is not None:
+                assert np.array_equal(other.ess, res.ess)
+            assert not other.mean.flags.writeable
+        assert repr(res).startswith("<FilterResult: 12 steps, state_dim 2, loglik ")
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"mean": np.zeros(3)}, "mean"),
+        ({"cov": np.zeros((3, 2, 3))}, "cov"),
+        ({"cov": np.zeros((3, 4))}, "cov"),
+        ({"mean": np.full((3, 2), np.nan)}, "mean"),
+        ({"loglik": np.nan}, "loglik"),
+        ({"loglik": np.inf}, "loglik"),
+        ({"ess": np.ones(4)}, "ess"),
+        ({"ess": [np.inf] * 3}, "ess"),
+    ],
+)
+def test_filter_result_checks_what_it_is_given(kwargs, name):
+    args = {"mean": np.zeros((3, 2)), "cov": np.zeros((3, 2, 2)), "loglik": -1.0, "ess": None}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match="^" + name):
+        pf.FilterResult(**args)
+    with pytest.raises(TypeError, match=r"^loglik"):
+        pf.FilterResult(np.zeros((3, 2)), np.zeros((3, 2, 2)), True)
+    assert pf.FilterResult(np.zeros((3, 2)), np.zeros((3, 2, 2)), -np.inf).loglik == -np.inf

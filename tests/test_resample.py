@@ -169,10 +169,38 @@ def test_uniforms_and_seed_together_is_an_error():
         pf.resample([0.5, 0.5], uniforms=[0.5], seed=1)
 
 
-@pytest.mark.parametrize("seed, exc", [(-1, ValueError), (2**64, ValueError), (1.5, TypeError)])
-def test_bad_seed(seed, exc):
-    with pytest.raises(exc, match=r"^seed"):
+@pytest.mark.parametrize(
+    "seed, exc, message",
+    [
+        (-1, ValueError, "must be at least 0, got -1"),
+        (
+            2**64,
+            ValueError,
+            r"too large: must be an integer in \[0, 2\*\*64\), got 18446744073709551616",
+        ),
+        (10**5000, ValueError, "too large: .* got an int of 16610 bits"),
+        (1.5, TypeError, "must be an int, got float"),
+        (True, TypeError, "must be an int, got bool"),
+        (np.True_, TypeError, "must be an int, got bool"),
+    ],
+    ids=["negative", "2**64", "10**5000", "float", "True", "np.True_"],
+)
+def test_bad_seed(seed, exc, message):
+    """Regression (issue 9): 2**64 and more were reported as "must be at least
+    ..."; np.bool_ was taken as 0 or 1 where True was refused."""
+    with pytest.raises(exc, match=r"^seed: " + message):
         pf.resample([0.5, 0.5], seed=seed)
+
+
+def test_numpy_integers_are_seeds():
+    w = np.ones(50)
+    assert np.array_equal(
+        pf.resample(w, "multinomial", seed=np.uint64(2**64 - 1)),
+        pf.resample(w, "multinomial", seed=2**64 - 1),
+    )
+    assert np.array_equal(
+        pf.resample(w, "multinomial", seed=np.int8(3)), pf.resample(w, "multinomial", seed=3)
+    )
 
 
 def test_non_numeric_weights_are_type_errors():

@@ -208,3 +208,160 @@ def test_ctrl_c_interrupts_a_long_run(tmp_path):
     out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 0 and out.startswith("interrupted")
     assert 0 < int(out.split()[1]) < 10**6
+
+
+# --- pickling, copying, seeds, repr -------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "k, how", [(300, "pickle"), (300, "copy"), (300, "deepcopy"), (20_000, "pickle")]
+)
+def test_a_saved_filter_resumes_bit_for_bit(k, how):
+    """Pickled (or copied) mid-run, a filter continues exactly as the one that
+    was never interrupted: the particles, the pending ancestors of step 7 and
+    the generator's state all come along. K = 20 000 takes the large-set path
+    (the sort fused into the noise loop); a NaN observation before the save
+    leaves no ancestors pending."""
+    import copy
+    import pickle
+
+    save = {
+        "pickle": lambda f: pickle.loads(pickle.dumps(f)),
+        "copy": copy.copy,
+        "deepcopy": copy.deepcopy,
+    }[how]
+    ys = 0.2 + 0.05 * np.sin(np.arange(24) * 0.3)
+    for cut, missing_before_cut in [(0, False), (11, False), (11, True)]:
+        ys_run = ys.copy()
+        if missing_before_cut:
+            ys_run[cut - 1] = np.nan
+        whole = pf.SharedLikelihoodFilter(n_particles=k, seed=5)
+        expected = whole.run(ys_run)
+        first = pf.SharedLikelihoodFilter(n_particles=k, seed=5)
+        head = first.run(ys_run[:cut])
+        resumed = save(first)
+        assert resumed.steps == cut and resumed.loglik == first.loglik
+        assert np.array_equal(resumed.particles, first.particles)
+        assert np.array_equal(resumed.weights, first.weights)
+        assert np.array_equal(resumed.estimate, first.estimate)
+        tail = resumed.run(ys_run[cut:])
+        assert np.array_equal(np.vstack([head, tail]), expected)
+        assert resumed.loglik == whole.loglik
+        assert np.array_equal(resumed.particles, whole.particles)
+        # The copy is independent: the original has not moved.
+        assert first.steps == cut
+
+
+def test_seed_none_draws_fresh_entropy_and_is_recorded():
+    """seed=None means fresh OS entropy, as numpy's default_rng(None): two such
+    filters differ. The drawn seed is recorded, so the run can be repeated
+    and the filter pickles exactly."""
+    import pickle
+
+    ys = np.full(10, 0.25)
+    a, b = pf.SharedLikelihoodFilter(), pf.SharedLikelihoodFilter(seed=None)
+    assert a.seed != b.seed
+    assert not np.array_equal(a.particles, b.particles)
+    again = pf.SharedLikelihoodFilter(seed=a.seed)
+    assert np.array_equal(again.run(ys), a.run(ys))
+    a.step(0.3)
+    c = pickle.loads(pickle.dumps(a))
+    assert np.array_equal(c.run(ys), a.run(ys))
+
+
+def test_int_seeds_repeat():
+    ys = np.full(10, 0.25)
+    assert np.array_equal(
+        pf.SharedLikelihoodFilter(seed=2**64 - 1).run(ys),
+        pf.SharedLikelihoodFilter(seed=2**64 - 1).run(ys),
+    )
+    assert pf.SharedLikelihoodFilter(seed=np.uint64(7)).seed == 7
+
+
+def test_repr_is_the_construction_in_python():
+    f = pf.SharedLikelihoodFilter(
+        n_particles=200,
+        ranges=[(-1.0, 1.0), (0.0, 1e-5), (2.0, 3.0)],
+        process_std=[0.01, 1e-7, 0.5],
+        observation_std=0.25,
+        resampling="residual",
+        seed=9,
+    )
+    text = repr(f)
+    assert text.startswith(
+        "SharedLikelihoodFilter(n_particles=200, ranges=[(-1.0, 1.0), (0.0, 1e-05)"
+    )
+    g = eval(text, {"SharedLikelihoodFilter": pf.SharedLikelihoodFilter})
+    assert repr(g) == text
+    assert np.array_equal(g.particles, f.particles)
+
+
+@pytest.mark.parametrize(
+    "change, name, exc",
+    [
+        (lambda s: s.update(ancestors=np.full(300, 300, np.uint32)), "state.ancestors", ValueError),
+        (
+            lambda s: s.update(ancestors=np.arange(300)[::-1].astype(np.uint32)),
+            "state.ancestors",
+            ValueError,
+        ),
+        (
+            lambda s: s.update(ancestors=np.arange(300, dtype=np.int64)),
+            "state.ancestors",
+            TypeError,
+        ),
+        (lambda s: s.update(rng=(0, 0, 0, 0)), "state.rng", ValueError),
+        (lambda s: s.update(rng=(1, 2, 3)), "state.rng", ValueError),
+        (lambda s: s.update(sets=np.zeros((2, 299))), "state.sets", ValueError),
+        (lambda s: s.update(sets=np.full((2, 300), np.nan)), r"state.sets\[0\]", ValueError),
+        (lambda s: s.update(weights=-np.ones(300)), "state.weights", ValueError),
+        (lambda s: s.update(loglik=np.nan), "state.loglik", ValueError),
+        (lambda s: s.update(format=2), "state.format", ValueError),
+        (lambda s: s.pop("steps"), "state", ValueError),
+    ],
+)
+def test_a_tampered_state_is_refused_by_name(change, name, exc):
+    f = pf.SharedLikelihoodFilter(n_particles=300, seed=1)
+    f.step(0.2)
+    cls, args, state = f.__reduce__()
+    assert state["ancestors"] is not None
+    change(state)
+    g = cls(*args)
+    with pytest.raises(exc, match="^" + name):
+        g.__setstate__(state)
+    with pytest.raises(TypeError, match=r"^state"):
+        g.__setstate__([1, 2])
+
+
+def test_getters_under_a_memory_limit_raise_memory_error(tmp_path):
+    """Regression (issue 9): .particles and .weights allocated their copies
+    outside the fallible path, so under a memory limit the interpreter aborted
+    (SIGABRT). With the address space capped just above what the filter holds,
+    each getter must raise MemoryError and the filter keep working."""
+    script = tmp_path / "limit.py"
+    script.write_text(
+        "import resource, numpy as np, pfpendulum as pf\n"
+        "f = pf.SharedLikelihoodFilter(n_particles=4 * 10**6, seed=1)\n"
+        "f.step(0.2)\n"
+        "pages = int(open('/proc/self/statm').read().split()[0])\n"
+        "vm = pages * resource.getpagesize()\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (vm + 16 * 2**20, resource.RLIM_INFINITY))\n"
+        "for name in ['particles', 'weights']:\n"
+        "    try:\n"
+        "        getattr(f, name)\n"
+        "        print(name, 'allocated')\n"
+        "    except MemoryError as e:\n"
+        "        assert str(e).startswith(name), e\n"
+        "        print(name, 'MemoryError')\n"
+        "print('estimate', f.estimate.shape)\n"
+    )
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[:3] == [
+        "particles MemoryError",
+        "weights MemoryError",
+        "estimate (2,)",
+    ]

@@ -1,6 +1,6 @@
 # Stubs of the compiled core, pfpendulum._core. Keep in step with rust/python/.
 from collections.abc import Sequence
-from typing import Literal, TypeAlias
+from typing import Literal, TypeAlias, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -19,16 +19,17 @@ def resample(
 ) -> NDArray[np.int64]: ...
 def effective_sample_size(weights: ArrayLike) -> float: ...
 
+@final
 class SharedLikelihoodFilter:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         n_particles: int | None = None,
         ranges: Sequence[tuple[float, float]] | ArrayLike | None = None,
         process_std: ArrayLike | None = None,
         observation_std: float | None = None,
         resampling: Scheme | None = None,
         seed: int | None = None,
-    ) -> None: ...
+    ) -> SharedLikelihoodFilter: ...
     def step(self, y: float) -> NDArray[np.float64]: ...
     def run(self, ys: ArrayLike) -> NDArray[np.float64]: ...
     @property
@@ -45,10 +46,15 @@ class SharedLikelihoodFilter:
     def n_sets(self) -> int: ...
     @property
     def steps(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    def __reduce__(self) -> tuple[object, ...]: ...
+    def __setstate__(self, state: dict[str, object]) -> None: ...
 
+@final
 class LinearGaussianModel:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         F: ArrayLike,
         G: ArrayLike,
         H: ArrayLike,
@@ -56,7 +62,7 @@ class LinearGaussianModel:
         R: ArrayLike,
         m0: ArrayLike,
         P0: ArrayLike,
-    ) -> None: ...
+    ) -> LinearGaussianModel: ...
     @property
     def state_dim(self) -> int: ...
     @property
@@ -78,8 +84,18 @@ class LinearGaussianModel:
     def simulate(
         self, steps: int, seed: int | None = None
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+    def __reduce__(self) -> tuple[object, ...]: ...
 
+@final
 class FilterResult:
+    def __new__(
+        cls,
+        mean: ArrayLike,
+        cov: ArrayLike,
+        loglik: float,
+        ess: ArrayLike | None = None,
+    ) -> FilterResult: ...
+    def __reduce__(self) -> tuple[object, ...]: ...
     @property
     def mean(self) -> NDArray[np.float64]: ...
     @property
@@ -89,18 +105,24 @@ class FilterResult:
     @property
     def ess(self) -> NDArray[np.float64] | None: ...
 
+@final
 class BootstrapFilter:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         model: LinearGaussianModel,
         n_particles: int | None = None,
         resampling: Scheme | None = None,
         ess_threshold: float | None = None,
         seed: int | None = None,
-    ) -> None: ...
+    ) -> BootstrapFilter: ...
     def run(self, ys: ArrayLike) -> FilterResult: ...
     @property
     def n_particles(self) -> int: ...
+    @property
+    def model(self) -> LinearGaussianModel: ...
+    @property
+    def seed(self) -> int: ...
+    def __reduce__(self) -> tuple[object, ...]: ...
 
 def kalman_filter(model: LinearGaussianModel, ys: ArrayLike) -> FilterResult: ...
 
@@ -118,22 +140,24 @@ END_REASONS: list[str]
 Integrator: TypeAlias = Literal["euler", "semi-implicit", "rk4"]
 EndReason: TypeAlias = Literal["duration", "fallen", "off_track", "non_finite", "engine_panic"]
 
+@final
 class CartPole:
-    def __init__(
-        self,
-        pole_half_length: float = 0.5,
-        pole_mass: float = 0.3,
-        cart_mass: float = 3.0,
-        gravity: float = 9.8,
-        hinge_damping: float = 0.0,
-        cart_damping: float = 0.0,
-    ) -> None: ...
+    # None takes the core's default: 0.5 m, 0.3 kg, 3.0 kg, 9.8 m/s², no damping.
+    def __new__(
+        cls,
+        pole_half_length: float | None = None,
+        pole_mass: float | None = None,
+        cart_mass: float | None = None,
+        gravity: float | None = None,
+        hinge_damping: float | None = None,
+        cart_damping: float | None = None,
+    ) -> CartPole: ...
     def simulate(
         self,
         state0: ArrayLike,
         forces: ArrayLike,
         dt: float,
-        integrator: Integrator = "euler",
+        integrator: Integrator | None = None,
     ) -> NDArray[np.float64]: ...
     def derivatives(self, state: ArrayLike, force: float) -> NDArray[np.float64]: ...
     def energy(self, state: ArrayLike) -> float: ...
@@ -149,6 +173,7 @@ class CartPole:
     def hinge_damping(self) -> float: ...
     @property
     def cart_damping(self) -> float: ...
+    def __reduce__(self) -> tuple[object, ...]: ...
 
 # Immutable; every field is a keyword argument with a default.
 class Scenario:

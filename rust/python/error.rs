@@ -1,6 +1,7 @@
 //! How the core's errors reach Python: every [`Error`] is a `ValueError` whose
 //! message starts with the argument's name. (Wrong types never reach the core:
-//! pyo3's argument conversion raises `TypeError`, naming the argument.)
+//! `convert.rs` converts every argument and raises a `TypeError` that starts
+//! with the argument's name.)
 
 use pyo3::exceptions::PyValueError;
 use pyo3::PyErr;

@@ -1,13 +1,14 @@
 //! Bindings of `crate::filter`: resampling, the ESS, and the two filters.
 
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
 use super::error::IntoPy;
-use super::model::{FilterResult, LinearGaussianModel};
-use crate::filter::{self, weights, BootstrapConfig, Scheme, SharedConfig};
+use super::model::{model_repr, FilterResult, LinearGaussianModel};
+use crate::filter::{self, weights, BootstrapConfig, Scheme, SharedOptions, SharedState};
 use crate::rng;
 
 /// A resampling scheme named by a str argument.
@@ -23,13 +24,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RESAMPLING_SCHEMES", Scheme::NAMES.to_vec())?;
     Ok(())
 }
-
-/// Outside this range of sums of weights, `resample` normalises a copy of the
-/// weights. Below it, positions scaled by the sum, `s · sum(w)` with
-/// `s >= 1/K`, could fall below the smallest normal float (about 2.2e-308) for
-/// K up to 10^18 and be rounded to a few bits; above it, the walk's running sum
-/// (in another order than the check's) could overflow.
-const UNSCALED_SUMS: std::ops::RangeInclusive<f64> = 1e-290..=1e290;
 
 /// Ancestor indices drawn with probabilities proportional to ``weights``.
 ///
@@ -58,14 +52,11 @@ fn resample<'py>(
         None => Scheme::Systematic,
     };
     // The weights are only read: no copy of a float64 array, and no
-    // normalised copy (the walk scales its positions by the sum instead),
-    // unless the sum is extreme (see UNSCALED_SUMS).
+    // normalised copy unless their sum is extreme (the core decides).
     convert::with_slice1("weights", weights, |w| {
-        let total = weights::check_weights("weights", w).py()?;
-        let normalised: Option<Vec<f64>> =
-            (!UNSCALED_SUMS.contains(&total)).then(|| w.iter().map(|v| v / total).collect());
-        let w = normalised.as_deref().unwrap_or(w);
-        let mut ancestors = vec![0i64; w.len()];
+        let w = weights::checked_for_resampling("weights", w).py()?;
+        let mut ancestors = convert::try_with_capacity("weights", w.len())?;
+        ancestors.resize(w.len(), 0i64);
         match (uniforms, seed) {
             (Some(_), Some(_)) => {
                 return Err(PyValueError::new_err(
@@ -74,14 +65,14 @@ fn resample<'py>(
             }
             (Some(u), None) => {
                 let u = convert::vec1("uniforms", u)?;
-                filter::resample_from_uniforms(scheme, w, &u, &mut ancestors).py()?;
+                filter::resample_from_uniforms(scheme, &w, &u, &mut ancestors).py()?;
             }
             (None, seed) => {
                 let mut r = match seed {
                     Some(s) => rng::from_seed(convert::seed("seed", s)?),
-                    None => rng::from_entropy(),
+                    None => rng::from_entropy().py()?,
                 };
-                filter::resample(scheme, w, &mut r, &mut ancestors);
+                filter::resample(scheme, &w, &mut r, &mut ancestors);
             }
         }
         Ok(ancestors.into_pyarray(py))
@@ -105,12 +96,18 @@ fn effective_sample_size(weights: &Bound<'_, PyAny>) -> PyResult<f64> {
 /// ``process_std`` the per-step random-walk standard deviation of each set,
 /// ``observation_std`` that of the Gaussian likelihood. Defaults: the paper's
 /// K = 500 and ranges [(0, 0.5), (0, 10)]; process_std (0.01, 0.2) and
-/// observation_std 0.02, which the paper leaves open.
+/// observation_std 0.02, which the paper leaves open (process_std must be
+/// given for other than two ranges). ``seed`` None draws a fresh seed from the
+/// OS; ``seed`` names it. A filter pickles (and copies) with its whole state,
+/// generator included, and continues exactly where it stopped.
 #[pyclass(module = "pfpendulum._core")]
 pub struct SharedLikelihoodFilter {
     inner: filter::SharedLikelihoodFilter,
     seed: u64,
 }
+
+/// The version of the pickled state of a SharedLikelihoodFilter.
+const SHARED_STATE_FORMAT: u64 = 1;
 
 #[pymethods]
 impl SharedLikelihoodFilter {
@@ -131,40 +128,24 @@ impl SharedLikelihoodFilter {
         resampling: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let defaults = SharedConfig::default();
-        let ranges = ranges.map(|r| convert::pairs("ranges", r)).transpose()?;
-        let config = SharedConfig {
-            n_particles: match n_particles {
-                Some(n) => convert::count("n_particles", n, 1)?,
-                None => defaults.n_particles,
-            },
-            process_std: match (&process_std, &ranges) {
-                (Some(p), _) => convert::vec1("process_std", p)?,
-                // Other ranges than the default need their own noise levels.
-                // Fewer than two ranges is the ranges' fault: the core says so.
-                (None, Some(r)) if r.len() >= 2 && r.len() != defaults.ranges.len() => {
-                    return Err(PyValueError::new_err(format!(
-                        "process_std: must be given for {} ranges (the default has {})",
-                        r.len(),
-                        defaults.ranges.len()
-                    )))
-                }
-                (None, _) => defaults.process_std.clone(),
-            },
-            ranges: ranges.unwrap_or(defaults.ranges),
-            observation_std: match observation_std {
-                Some(v) => convert::real("observation_std", v)?,
-                None => defaults.observation_std,
-            },
-            scheme: match resampling {
-                Some(r) => scheme_arg("resampling", r)?,
-                None => defaults.scheme,
-            },
-        };
-        let seed = match seed {
-            Some(s) => convert::seed("seed", s)?,
-            None => 0,
-        };
+        let config = SharedOptions {
+            n_particles: n_particles
+                .map(|n| convert::count("n_particles", n, 1))
+                .transpose()?,
+            ranges: ranges.map(|r| convert::pairs("ranges", r)).transpose()?,
+            process_std: process_std
+                .map(|p| convert::vec1("process_std", p))
+                .transpose()?,
+            observation_std: observation_std
+                .map(|v| convert::real("observation_std", v))
+                .transpose()?,
+            scheme: resampling
+                .map(|r| scheme_arg("resampling", r))
+                .transpose()?,
+        }
+        .into_config()
+        .py()?;
+        let seed = convert::seed_or_entropy("seed", seed)?;
         let inner = filter::SharedLikelihoodFilter::new(config, seed).py()?;
         Ok(Self { inner, seed })
     }
@@ -196,14 +177,15 @@ impl SharedLikelihoodFilter {
         // Ctrl-C between chunks: an interrupt leaves the filter after its last
         // whole step.
         filter::shared::check_observations(&ys).py()?;
+        let n = self.inner.n_sets();
+        let len = crate::error::checked_size("ys", ys.len(), n).py()?;
+        let mut out = convert::try_with_capacity("ys", len)?;
         let chunk = ((1usize << 20) / self.inner.n_particles()).max(1);
-        let mut out = Vec::with_capacity(ys.len() * self.inner.n_sets());
         for part in ys.chunks(chunk) {
             let inner = &mut self.inner;
             out.extend(py.detach(|| inner.run(part)).py()?);
             py.check_signals()?;
         }
-        let n = self.inner.n_sets();
         out.into_pyarray(py).reshape([ys.len(), n])
     }
 
@@ -213,7 +195,8 @@ impl SharedLikelihoodFilter {
     fn particles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let sets = self.inner.particles();
         let k = self.inner.n_particles();
-        let mut rows = Vec::with_capacity(k * sets.len());
+        let len = crate::error::checked_size("particles", k, sets.len()).py()?;
+        let mut rows = convert::try_with_capacity("particles", len)?;
         for i in 0..k {
             rows.extend(sets.iter().map(|s| s[i]));
         }
@@ -222,8 +205,12 @@ impl SharedLikelihoodFilter {
 
     /// The normalised weights of ``particles``, shape (K,).
     #[getter]
-    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.inner.weights().into_pyarray(py)
+    fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let k = self.inner.n_particles();
+        let mut w = convert::try_with_capacity("weights", k)?;
+        w.resize(k, 0.0);
+        self.inner.weights_into(&mut w);
+        Ok(w.into_pyarray(py))
     }
 
     /// The estimate of every set at the last step, shape (n_sets,).
@@ -256,12 +243,129 @@ impl SharedLikelihoodFilter {
         self.inner.steps()
     }
 
+    /// The seed of the filter's generator (drawn from the OS when None was given).
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The construction, as Python: evaluated, it gives this filter before its
+    /// first step (``steps`` says how far this one has gone).
     fn __repr__(&self) -> String {
         let c = self.inner.config();
         format!(
-            "SharedLikelihoodFilter(n_particles={}, ranges={:?}, process_std={:?}, observation_std={:?}, resampling={:?}, seed={})",
-            c.n_particles, c.ranges, c.process_std, c.observation_std, c.scheme.name(), self.seed
+            "SharedLikelihoodFilter(n_particles={}, ranges={}, process_std={}, observation_std={}, resampling='{}', seed={})",
+            c.n_particles,
+            convert::py_pairs(&c.ranges),
+            convert::py_floats(&c.process_std),
+            convert::py_float(c.observation_std),
+            c.scheme.name(),
+            self.seed
         )
+    }
+
+    /// Pickling: the construction, then the state between steps (particles,
+    /// weights, pending ancestors, estimate, log-likelihood, step count and the
+    /// generator's state), so that the copy continues bit for bit.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        let py = slf.py();
+        let this = slf.borrow();
+        let c = this.inner.config();
+        let args = PyTuple::new(
+            py,
+            [
+                c.n_particles.into_pyobject(py)?.into_any(),
+                c.ranges.clone().into_pyobject(py)?.into_any(),
+                c.process_std.clone().into_pyobject(py)?.into_any(),
+                c.observation_std.into_pyobject(py)?.into_any(),
+                c.scheme.name().into_pyobject(py)?.into_any(),
+                this.seed.into_pyobject(py)?.into_any(),
+            ],
+        )?;
+        let state = this.inner.state().py()?;
+        let n_sets = state.sets.len();
+        let k = this.inner.n_particles();
+        let mut sets = convert::try_with_capacity("particles", k.saturating_mul(n_sets))?;
+        for set in &state.sets {
+            sets.extend_from_slice(set);
+        }
+        let d = PyDict::new(py);
+        d.set_item("format", SHARED_STATE_FORMAT)?;
+        d.set_item("sets", sets.into_pyarray(py).reshape([n_sets, k])?)?;
+        d.set_item("weights", state.weights.into_pyarray(py))?;
+        d.set_item("ancestors", state.ancestors.map(|a| a.into_pyarray(py)))?;
+        d.set_item("estimate", state.estimate.into_pyarray(py))?;
+        d.set_item("loglik", state.loglik)?;
+        d.set_item("steps", state.steps)?;
+        d.set_item("rng", PyTuple::new(py, state.rng)?)?;
+        Ok((slf.get_type().into_any(), args, d))
+    }
+
+    /// Restores the state ``__reduce__`` saved; everything in it is checked
+    /// against the filter's settings.
+    fn __setstate__(&mut self, state: &Bound<'_, PyAny>) -> PyResult<()> {
+        let d = state.cast::<PyDict>().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "state: must be a dict, got {}",
+                convert::type_name(state)
+            ))
+        })?;
+        let item = |key: &str| -> PyResult<Bound<'_, PyAny>> {
+            d.get_item(key)?.ok_or_else(|| {
+                PyValueError::new_err(format!("state: missing {key:?} (not a saved filter)"))
+            })
+        };
+        let format = convert::seed("state.format", &item("format")?)?;
+        if format != SHARED_STATE_FORMAT {
+            return Err(PyValueError::new_err(format!(
+                "state.format: this version reads format {SHARED_STATE_FORMAT}, got {format}"
+            )));
+        }
+        let (sets, n_sets, k) = convert::rows2("state.sets", &item("sets")?)?;
+        let sets = if k == 0 {
+            vec![Vec::new(); n_sets]
+        } else {
+            sets.chunks_exact(k).map(<[f64]>::to_vec).collect()
+        };
+        let ancestors = item("ancestors")?;
+        let ancestors = if ancestors.is_none() {
+            None
+        } else {
+            let a = ancestors
+                .extract::<PyReadonlyArray1<'_, u32>>()
+                .map_err(|_| {
+                    PyTypeError::new_err(format!(
+                        "state.ancestors: must be None or a 1-D uint32 array, got {}",
+                        convert::type_name(&ancestors)
+                    ))
+                })?;
+            Some(a.as_array().to_vec())
+        };
+        let rng_words = item("rng")?;
+        let words: Vec<Bound<'_, PyAny>> = rng_words
+            .extract()
+            .map_err(|_| PyTypeError::new_err("state.rng: must be a sequence of 4 ints"))?;
+        let words: [Bound<'_, PyAny>; 4] = words
+            .try_into()
+            .map_err(|_| PyValueError::new_err("state.rng: must hold 4 ints"))?;
+        let mut rng_state = [0u64; 4];
+        for (w, v) in rng_state.iter_mut().zip(&words) {
+            *w = convert::seed("state.rng", v)?;
+        }
+        let state = SharedState {
+            sets,
+            weights: convert::vec1("state.weights", &item("weights")?)?,
+            ancestors,
+            estimate: convert::vec1("state.estimate", &item("estimate")?)?,
+            loglik: convert::real("state.loglik", &item("loglik")?)?,
+            steps: convert::seed("state.steps", &item("steps")?)?,
+            rng: rng_state,
+        };
+        self.inner =
+            filter::SharedLikelihoodFilter::from_state(self.inner.config().clone(), state).py()?;
+        Ok(())
     }
 }
 
@@ -269,7 +373,8 @@ impl SharedLikelihoodFilter {
 ///
 /// Resamples when ESS < ``ess_threshold`` · K; 1.0 (the default) means every
 /// step and 0.0 never. ``run`` is a pure function of (model, settings, seed, ys):
-/// each call starts afresh from ``seed``.
+/// each call starts afresh from ``seed`` (drawn from the OS once, at
+/// construction, when None is given).
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct BootstrapFilter {
     inner: filter::BootstrapFilter<crate::model::LinearGaussianModel>,
@@ -288,7 +393,10 @@ impl BootstrapFilter {
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let model = model.cast::<LinearGaussianModel>().map_err(|_| {
-            pyo3::exceptions::PyTypeError::new_err("model: must be a LinearGaussianModel")
+            PyTypeError::new_err(format!(
+                "model: must be a LinearGaussianModel, got {}",
+                convert::type_name(model)
+            ))
         })?;
         let defaults = BootstrapConfig::default();
         let config = BootstrapConfig {
@@ -300,15 +408,13 @@ impl BootstrapFilter {
                 Some(r) => scheme_arg("resampling", r)?,
                 None => defaults.scheme,
             },
-            ess_threshold: match ess_threshold {
-                Some(v) => convert::real("ess_threshold", v)?,
-                None => defaults.ess_threshold,
-            },
+            ess_threshold: convert::real_or(
+                "ess_threshold",
+                ess_threshold,
+                defaults.ess_threshold,
+            )?,
         };
-        let seed = match seed {
-            Some(s) => convert::seed("seed", s)?,
-            None => 0,
-        };
+        let seed = convert::seed_or_entropy("seed", seed)?;
         let inner = filter::BootstrapFilter::new(model.get().inner.clone(), config).py()?;
         Ok(Self { inner, seed })
     }
@@ -331,14 +437,48 @@ impl BootstrapFilter {
         self.inner.config().n_particles
     }
 
+    /// The model filtered.
+    #[getter]
+    fn model(&self) -> LinearGaussianModel {
+        LinearGaussianModel::from(self.inner.model().clone())
+    }
+
+    /// The seed every ``run`` starts from.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The construction, as Python (evaluated, it gives an equal filter).
     fn __repr__(&self) -> String {
         let c = self.inner.config();
         format!(
-            "BootstrapFilter(n_particles={}, resampling={:?}, ess_threshold={}, seed={})",
+            "BootstrapFilter({}, n_particles={}, resampling='{}', ess_threshold={}, seed={})",
+            model_repr(self.inner.model()),
             c.n_particles,
             c.scheme.name(),
-            c.ess_threshold,
+            convert::py_float(c.ess_threshold),
             self.seed
         )
+    }
+
+    /// Pickling: the construction (the filter keeps no state between runs).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let this = slf.get();
+        let c = this.inner.config();
+        let args = PyTuple::new(
+            py,
+            [
+                Bound::new(py, this.model())?.into_any(),
+                c.n_particles.into_pyobject(py)?.into_any(),
+                c.scheme.name().into_pyobject(py)?.into_any(),
+                c.ess_threshold.into_pyobject(py)?.into_any(),
+                this.seed.into_pyobject(py)?.into_any(),
+            ],
+        )?;
+        Ok((slf.get_type().into_any(), args))
     }
 }

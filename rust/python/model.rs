@@ -3,7 +3,9 @@
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods, ToPyArray,
 };
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use super::convert;
 use super::error::IntoPy;
@@ -19,10 +21,39 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// The linear-Gaussian model of eqs (1)-(2):
 /// x_t = F x_{t-1} + G v_t, v_t ~ N(0, Q); y_t = H x_t + w_t, w_t ~ N(0, R);
-/// x_0 ~ N(m0, P0), and y_0 observes x_0.
+/// x_0 ~ N(m0, P0), and y_0 observes x_0. Immutable; pickles and copies.
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct LinearGaussianModel {
     pub(super) inner: model::LinearGaussianModel,
+}
+
+impl From<model::LinearGaussianModel> for LinearGaussianModel {
+    fn from(inner: model::LinearGaussianModel) -> Self {
+        Self { inner }
+    }
+}
+
+/// A matrix as nested Python lists of floats.
+fn matrix_repr(m: &nalgebra::DMatrix<f64>) -> String {
+    let rows: Vec<String> = m
+        .row_iter()
+        .map(|r| convert::py_floats(&r.iter().copied().collect::<Vec<_>>()))
+        .collect();
+    format!("[{}]", rows.join(", "))
+}
+
+/// The model's construction as Python: `LinearGaussianModel(F=[[...]], ...)`.
+pub(super) fn model_repr(m: &model::LinearGaussianModel) -> String {
+    format!(
+        "LinearGaussianModel(F={}, G={}, H={}, Q={}, R={}, m0={}, P0={})",
+        matrix_repr(&m.f),
+        matrix_repr(&m.g),
+        matrix_repr(&m.h),
+        matrix_repr(&m.q),
+        matrix_repr(&m.r),
+        convert::py_floats(m.m0.as_slice()),
+        matrix_repr(&m.p0)
+    )
 }
 
 fn matrix_to_py<'py>(
@@ -101,8 +132,8 @@ impl LinearGaussianModel {
         matrix_to_py(py, &self.inner.p0)
     }
 
-    /// Simulates ``steps`` states and observations from ``seed``. Returns
-    /// ``(xs, ys)`` of shapes (steps, n) and (steps, d).
+    /// Simulates ``steps`` states and observations from ``seed`` (fresh OS
+    /// entropy when None). Returns ``(xs, ys)`` of shapes (steps, n) and (steps, d).
     #[pyo3(signature = (steps, seed = None))]
     fn simulate<'py>(
         &self,
@@ -111,11 +142,10 @@ impl LinearGaussianModel {
         seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Trajectory<'py>> {
         let steps = convert::count("steps", steps, 0)?;
-        let seed = match seed {
-            Some(s) => convert::seed("seed", s)?,
-            None => 0,
+        let mut r = match seed {
+            Some(s) => rng::from_seed(convert::seed("seed", s)?),
+            None => rng::from_entropy().py()?,
         };
-        let mut r = rng::from_seed(seed);
         let (xs, ys) = self.inner.simulate(steps, &mut r).py()?;
         Ok((
             xs.into_pyarray(py)
@@ -125,13 +155,30 @@ impl LinearGaussianModel {
         ))
     }
 
+    /// The construction, as Python (evaluated, it gives an equal model).
     fn __repr__(&self) -> String {
-        format!(
-            "LinearGaussianModel(state_dim={}, observation_dim={}, noise_dim={})",
-            self.inner.state_dim(),
-            self.inner.observation_dim(),
-            self.inner.noise_dim()
-        )
+        model_repr(&self.inner)
+    }
+
+    /// Pickling: the seven matrices, checked again on the way back.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let m = &slf.get().inner;
+        let args = PyTuple::new(
+            py,
+            [
+                matrix_to_py(py, &m.f)?.into_any(),
+                matrix_to_py(py, &m.g)?.into_any(),
+                matrix_to_py(py, &m.h)?.into_any(),
+                matrix_to_py(py, &m.q)?.into_any(),
+                matrix_to_py(py, &m.r)?.into_any(),
+                m.m0.as_slice().to_pyarray(py).into_any(),
+                matrix_to_py(py, &m.p0)?.into_any(),
+            ],
+        )?;
+        Ok((slf.get_type().into_any(), args))
     }
 }
 
@@ -139,7 +186,10 @@ impl LinearGaussianModel {
 type Trajectory<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
 /// Filtered moments: ``mean`` (T, n), ``cov`` (T, n, n), ``loglik``, and ``ess``
-/// (T,) for particle filters (None for the Kalman filter).
+/// (T,) for particle filters (None for the Kalman filter). The arrays are
+/// read-only. The constructor checks the shapes and that every value is
+/// finite (``loglik`` may be -inf: an observation impossible under the model);
+/// the filters build results themselves, and pickling uses it.
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct FilterResult {
     #[pyo3(get)]
@@ -166,15 +216,97 @@ impl FilterResult {
     }
 }
 
+/// A ValueError unless every value is finite.
+fn check_all_finite(argument: &str, values: &[f64]) -> PyResult<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(PyValueError::new_err(format!(
+            "{argument}: must be finite, got {} at flat index {i}",
+            values[i]
+        ))),
+    }
+}
+
 #[pymethods]
 impl FilterResult {
+    #[new]
+    #[pyo3(signature = (mean, cov, loglik, ess = None))]
+    fn py_new(
+        py: Python<'_>,
+        mean: &Bound<'_, PyAny>,
+        cov: &Bound<'_, PyAny>,
+        loglik: &Bound<'_, PyAny>,
+        ess: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let (mean, t, n) = convert::rows2("mean", mean)?;
+        check_all_finite("mean", &mean)?;
+        let (cov, shape) = convert::values_nd("cov", cov, 3)?;
+        if shape != [t, n, n] {
+            return Err(PyValueError::new_err(format!(
+                "cov: shape mismatch: expected ({t}, {n}, {n}) to match mean's ({t}, {n}), got {shape:?}"
+            )));
+        }
+        check_all_finite("cov", &cov)?;
+        let loglik = convert::real("loglik", loglik)?;
+        if loglik.is_nan() || loglik == f64::INFINITY {
+            return Err(PyValueError::new_err(format!(
+                "loglik: must be finite or -inf, got {loglik}"
+            )));
+        }
+        let ess = match ess {
+            None => None,
+            Some(e) => {
+                let e = convert::vec1("ess", e)?;
+                if e.len() != t {
+                    return Err(PyValueError::new_err(format!(
+                        "ess: shape mismatch: expected ({t},) to match mean's, got ({},)",
+                        e.len()
+                    )));
+                }
+                check_all_finite("ess", &e)?;
+                Some(e)
+            }
+        };
+        let out = FilterOutput {
+            steps: t,
+            state_dim: n,
+            mean,
+            cov,
+            loglik,
+        };
+        Self::new(py, out, ess)
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
+        let shape = self.mean.bind(py).shape();
         format!(
-            "FilterResult(steps={}, state_dim={}, loglik={})",
-            self.mean.bind(py).shape()[0],
-            self.mean.bind(py).shape()[1],
-            self.loglik
+            "<FilterResult: {} steps, state_dim {}, loglik {}{}>",
+            shape[0],
+            shape[1],
+            convert::py_float(self.loglik),
+            if self.ess.is_some() { ", with ess" } else { "" }
         )
+    }
+
+    /// Pickling: the arrays and the log-likelihood.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let r = slf.get();
+        let args = PyTuple::new(
+            py,
+            [
+                r.mean.bind(py).clone().into_any(),
+                r.cov.bind(py).clone().into_any(),
+                r.loglik.into_pyobject(py)?.into_any(),
+                match &r.ess {
+                    Some(e) => e.bind(py).clone().into_any(),
+                    None => py.None().into_bound(py),
+                },
+            ],
+        )?;
+        Ok((slf.get_type().into_any(), args))
     }
 }
 
@@ -187,7 +319,10 @@ fn kalman_filter(
     ys: &Bound<'_, PyAny>,
 ) -> PyResult<FilterResult> {
     let model = model.cast::<LinearGaussianModel>().map_err(|_| {
-        pyo3::exceptions::PyTypeError::new_err("model: must be a LinearGaussianModel")
+        PyTypeError::new_err(format!(
+            "model: must be a LinearGaussianModel, got {}",
+            convert::type_name(model)
+        ))
     })?;
     let model = model.get();
     let ys = convert::observations(ys, model.inner.observation_dim())?;

@@ -15,29 +15,31 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// A state array-like of shape (4,): ``[p, ṗ, φ, φ̇]``.
+/// A state array-like of shape (4,): ``[p, ṗ, φ, φ̇]``, every entry finite.
 pub fn state4(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<State> {
     let v = convert::vec1(argument, value)?;
-    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "{argument}[{i}]: must be finite, got {x}"
-        )));
-    }
-    <State>::try_from(v.as_slice()).map_err(|_| {
+    let state = <State>::try_from(v.as_slice()).map_err(|_| {
         PyValueError::new_err(format!(
             "{argument}: shape mismatch: expected (4,) = [p, p_dot, phi, phi_dot], got ({},)",
             v.len()
         ))
-    })
+    })?;
+    analytic::check_state(argument, &state).py()?;
+    Ok(state)
 }
+
+/// The six parameters in the constructor's order, for pickling.
+type ParamsTuple = (f64, f64, f64, f64, f64, f64);
 
 /// The analytic cart-pole of eqs (3)-(4), section V-C.
 ///
 /// ``pole_half_length`` is l, the pivot-to-centre-of-mass distance (m; the rod
 /// is 2l long); masses in kg, gravity in m/s²; ``hinge_damping`` (N·m·s/rad) and
-/// ``cart_damping`` (N·s/m) are viscous and default to 0, the paper's equations.
-/// State order ``[p, ṗ, φ, φ̇]``; φ = 0 is upright, φ > 0 leans toward +x, and a
-/// positive force pushes the cart toward +x.
+/// ``cart_damping`` (N·s/m) are viscous. An argument left out (or None) takes
+/// the core's default: l = 0.5, m = 0.3, m_c = 3.0, g = 9.8, and no damping,
+/// the paper's equations. State order ``[p, ṗ, φ, φ̇]``; φ = 0 is upright, φ > 0
+/// leans toward +x, and a positive force pushes the cart toward +x.
+/// Immutable; pickles and copies.
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct CartPole {
     params: CartPoleParams,
@@ -46,42 +48,53 @@ pub struct CartPole {
 #[pymethods]
 impl CartPole {
     #[new]
-    #[pyo3(signature = (pole_half_length = 0.5, pole_mass = 0.3, cart_mass = 3.0, gravity = 9.8, hinge_damping = 0.0, cart_damping = 0.0))]
+    #[pyo3(signature = (pole_half_length = None, pole_mass = None, cart_mass = None, gravity = None, hinge_damping = None, cart_damping = None))]
     fn new(
-        pole_half_length: f64,
-        pole_mass: f64,
-        cart_mass: f64,
-        gravity: f64,
-        hinge_damping: f64,
-        cart_damping: f64,
+        pole_half_length: Option<&Bound<'_, PyAny>>,
+        pole_mass: Option<&Bound<'_, PyAny>>,
+        cart_mass: Option<&Bound<'_, PyAny>>,
+        gravity: Option<&Bound<'_, PyAny>>,
+        hinge_damping: Option<&Bound<'_, PyAny>>,
+        cart_damping: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let d = CartPoleParams::default();
         let params = CartPoleParams {
-            pole_half_length,
-            pole_mass,
-            cart_mass,
-            gravity,
-            hinge_damping,
-            cart_damping,
+            pole_half_length: convert::real_or(
+                "pole_half_length",
+                pole_half_length,
+                d.pole_half_length,
+            )?,
+            pole_mass: convert::real_or("pole_mass", pole_mass, d.pole_mass)?,
+            cart_mass: convert::real_or("cart_mass", cart_mass, d.cart_mass)?,
+            gravity: convert::real_or("gravity", gravity, d.gravity)?,
+            hinge_damping: convert::real_or("hinge_damping", hinge_damping, d.hinge_damping)?,
+            cart_damping: convert::real_or("cart_damping", cart_damping, d.cart_damping)?,
         };
         params.validate().py()?;
         Ok(Self { params })
     }
 
     /// Simulates from ``state0`` (shape (4,)) under ``forces`` (shape (T,), N,
-    /// each held for ``dt`` s) with ``integrator`` (one of ``INTEGRATORS``).
-    /// Returns the states, shape (T+1, 4), starting with ``state0``.
-    #[pyo3(signature = (state0, forces, dt, integrator = "euler"))]
+    /// each held for ``dt`` s) with ``integrator`` (one of ``INTEGRATORS``;
+    /// None: "euler"). Returns the states, shape (T+1, 4), starting with ``state0``.
+    #[pyo3(signature = (state0, forces, dt, integrator = None))]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
         state0: &Bound<'py, PyAny>,
         forces: &Bound<'py, PyAny>,
-        dt: f64,
-        integrator: &str,
+        dt: &Bound<'py, PyAny>,
+        integrator: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let integrator = Integrator::parse_named("integrator", integrator).py()?;
+        let integrator = match integrator {
+            Some(i) => {
+                Integrator::parse_named("integrator", &convert::text("integrator", i)?).py()?
+            }
+            None => Integrator::Euler,
+        };
         let state0 = state4("state0", state0)?;
         let forces = convert::vec1("forces", forces)?;
+        let dt = convert::real("dt", dt)?;
         let params = self.params;
         let out = py
             .detach(|| analytic::CartPole::simulate(params, integrator, state0, &forces, dt))
@@ -94,9 +107,10 @@ impl CartPole {
         &self,
         py: Python<'py>,
         state: &Bound<'py, PyAny>,
-        force: f64,
+        force: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let state = state4("state", state)?;
+        let force = convert::real("force", force)?;
         crate::error::check_finite("force", force).py()?;
         let d = analytic::derivatives(&self.params, &state, force);
         if d.iter().any(|v| !v.is_finite()) {
@@ -149,11 +163,33 @@ impl CartPole {
         self.params.cart_damping
     }
 
+    /// The construction, as Python (evaluated, it gives an equal plant).
     fn __repr__(&self) -> String {
         let p = &self.params;
         format!(
-            "CartPole(pole_half_length={:?}, pole_mass={:?}, cart_mass={:?}, gravity={:?}, hinge_damping={:?}, cart_damping={:?})",
-            p.pole_half_length, p.pole_mass, p.cart_mass, p.gravity, p.hinge_damping, p.cart_damping
+            "CartPole(pole_half_length={}, pole_mass={}, cart_mass={}, gravity={}, hinge_damping={}, cart_damping={})",
+            convert::py_float(p.pole_half_length),
+            convert::py_float(p.pole_mass),
+            convert::py_float(p.cart_mass),
+            convert::py_float(p.gravity),
+            convert::py_float(p.hinge_damping),
+            convert::py_float(p.cart_damping)
         )
+    }
+
+    /// Pickling: the six parameters.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, ParamsTuple)> {
+        let p = slf.get().params;
+        Ok((
+            slf.get_type().into_any(),
+            (
+                p.pole_half_length,
+                p.pole_mass,
+                p.cart_mass,
+                p.gravity,
+                p.hinge_damping,
+                p.cart_damping,
+            ),
+        ))
     }
 }
