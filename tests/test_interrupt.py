@@ -8,9 +8,10 @@ import textwrap
 
 import pytest
 
-# About four minutes of filter work (10^5 control steps of 10^5 particles),
-# well within the cost model's cap, so the only way to end soon is Ctrl-C.
-LONG = "pf.Scenario(plant='analytic', n_particles=100_000, duration=2000.0)"
+# The LQR holds the pole, so this runs its 10^6 control steps of 1000 RK4
+# substeps each: minutes of work, within the cost model's cap, so the only way
+# to end within the test's time is Ctrl-C.
+LONG = "pf.Scenario(plant='analytic', controller='lqr', substeps=1000, duration=20_000.0)"
 
 
 @pytest.mark.parametrize(

@@ -112,7 +112,7 @@ def test_seed_none_draws_from_the_os_and_keeps_the_draw():
         (lambda: pf.Scenario(plant="moon"), ValueError, "plant: unknown plant .moon."),
         (lambda: pf.Scenario(lqr_q=(1, 2)), ValueError, "lqr_q: shape mismatch"),
         (lambda: pf.Scenario(substeps=0), ValueError, "substeps: must lie in"),
-        (lambda: pf.Scenario(seed=-1), ValueError, "seed: must be an integer in"),
+        (lambda: pf.Scenario(seed=-1), ValueError, "seed: must be at least 0"),
         (lambda: pf.run_episodes(None), TypeError, "scenarios: must be an iterable"),
         (lambda: pf.run_episodes([1]), TypeError, r"scenarios\[0\]: must be a Scenario"),
         (lambda: pf.run_episode(None), TypeError, "scenario: must be a Scenario"),
