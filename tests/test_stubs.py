@@ -2,6 +2,8 @@
 
 import ast
 import inspect
+import subprocess
+import sys
 from pathlib import Path
 
 import pfpendulum
@@ -51,3 +53,23 @@ def test_every_public_name_is_stubbed_and_exists():
         if missing:
             instance = obj()
             assert all(hasattr(instance, n) for n in missing), f"{cls}: {missing}"
+
+
+def test_mypy_stubtest_passes():
+    """The stubs agree with the compiled module, signatures included."""
+    allowlist = Path(__file__).with_name("stubtest_allowlist.txt")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mypy.stubtest",
+            "pfpendulum._core",
+            "--allowlist",
+            str(allowlist),
+            "--mypy-config-file",
+            str(Path(__file__).with_name("stubtest_mypy.ini")),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
