@@ -159,12 +159,13 @@ fn riccati_residual(
 }
 
 /// The DARE solution is checked by what it must satisfy, not by pinned digits:
-/// its residual, symmetry and positive definiteness, over plants, periods and
-/// weights. The iteration stops when a step changes P by at most 1e-12 of
-/// its size; the residual is that step (the Joseph form equals the Riccati map
-/// at the optimal gain), plus rounding of order 1e-16 times the condition of
-/// the sums (about 1e3 here), so 1e-9 leaves a thousandfold margin while a
-/// wrong term (a missing Q, a transposed A) gives a residual of order 1.
+/// its residual, symmetry and positive definiteness, over plants, periods from
+/// 1e-5 s to 1 s and weights. The doubling stops when a step changes P by at
+/// most 1e-12 of its size, and its convergence is quadratic, so what is left is
+/// rounding: of order 1e-16 times `‖A_d‖²` and the condition of the sums (below
+/// 1e-11 up to dt = 1 here), so 1e-9 leaves a hundredfold margin. A wrong term
+/// gives at least `‖Q‖/‖P‖`, which is smallest at dt = 1e-5 (P grows like
+/// 1/dt) and still about 1e-6 there.
 #[test]
 fn dare_solution_satisfies_the_riccati_equation() {
     let damped = CartPoleParams {
@@ -173,7 +174,7 @@ fn dare_solution_satisfies_the_riccati_equation() {
         ..CartPoleParams::default()
     };
     for params in [CartPoleParams::default(), damped] {
-        for dt in [0.01, 0.02, 0.05] {
+        for dt in [1e-5, 1e-4, 1e-3, 0.01, 0.02, 0.05, 0.3, 1.0] {
             for config in [
                 LqrConfig::default(),
                 LqrConfig {
@@ -186,12 +187,160 @@ fn dare_solution_satisfies_the_riccati_equation() {
                 let p = dare(&ad, &bd, &config).unwrap();
                 let rel = riccati_residual(&ad, &bd, &config, &p);
                 assert!(rel < 1e-9, "dt {dt} {config:?}: residual {rel:e}");
+                let q_share = config.q.iter().fold(0.0f64, |m, &q| m.max(q)) / p.abs().max();
+                assert!(
+                    rel < 1e-3 * q_share,
+                    "dt {dt}: {rel:e} vs ‖Q‖/‖P‖ {q_share:e}"
+                );
                 assert!((p - p.transpose()).abs().max() <= 1e-12 * p.abs().max());
                 let eig = p.symmetric_eigen().eigenvalues;
                 assert!(eig.min() > 0.0, "P not positive definite: {eig:?}");
             }
         }
     }
+}
+
+/// The gain is that of the textbook fixed-point iteration `P ← Ricc(P)` from
+/// `P = Q` (the solver this module used before the doubling algorithm, kept
+/// here as an independent reference), at dt = 0.02 where that iteration
+/// converges. It stops at a relative change of 1e-14; its error is then that
+/// change over `1 − ρ²` with ρ ≈ 0.984 the closed loop's spectral radius,
+/// about 5e-13, and the doubling's is rounding, so 1e-9 relative is a wide
+/// margin that a wrong solution (a different P, off by orders more) cannot meet.
+#[test]
+fn dare_gain_matches_the_fixed_point_iteration() {
+    let params = CartPoleParams::default();
+    let (a, b) = linearise(&params);
+    let (ad, bd) = discretise(&a, &b, 0.02).unwrap();
+    for config in [
+        LqrConfig::default(),
+        LqrConfig {
+            q: [10.0, 0.0, 100.0, 0.0],
+            r: 1.0,
+        },
+    ] {
+        let gain = |p: &nalgebra::Matrix4<f64>| {
+            let pb = p * bd;
+            (pb.transpose() * ad) / (config.r + (bd.transpose() * pb)[0])
+        };
+        let q = nalgebra::Matrix4::from_diagonal(&nalgebra::Vector4::from(config.q));
+        let mut p = q;
+        let mut converged = false;
+        for _ in 0..100_000 {
+            let k = gain(&p);
+            // Joseph form: a sum of positive semi-definite terms.
+            let closed = ad - bd * k;
+            let next = q + k.transpose() * k * config.r + closed.transpose() * p * closed;
+            let next = (next + next.transpose()) * 0.5;
+            let change = (next - p).abs().max();
+            p = next;
+            if change <= 1e-14 * p.abs().max() {
+                converged = true;
+                break;
+            }
+        }
+        assert!(converged);
+        let reference = gain(&p);
+        let k = gain(&dare(&ad, &bd, &config).unwrap());
+        let rel = (k - reference).abs().max() / reference.abs().max();
+        assert!(rel < 1e-9, "{config:?}: {k} vs {reference}: {rel:e}");
+    }
+}
+
+/// Regression (issue 9): at dt = 1e-4 the default weights were refused. The
+/// fixed-point Riccati iteration's error falls like ρ^(2k), with ρ ≈ 1 − 8e-5
+/// there, so it needs millions of steps and hit its cap of 100 000 (after about
+/// 40 ms) and `new` returned "did not converge" for a valid input. The doubling
+/// algorithm's cost does not grow as dt shrinks.
+///
+/// The gain is checked against two independent facts. The cart's position does
+/// not enter the dynamics (the first column of A_d is e₁), so the DARE's (0, 0)
+/// entry reduces to `K₀² = q₀ / (R + B_dᵀ P B_d)`: exact at every dt, checked
+/// to rounding (1e-9). And as dt → 0 the discrete LQR tends to the continuous
+/// one, whose K₀ is `−√(q₀/R)` by the same argument, with an error of first
+/// order in dt: `(√(q₀/R) − |K₀|)/dt` must settle to a constant (within 5 %
+/// from dt = 1e-3 to 1e-5, where the second-order term is about 0.1 %).
+#[test]
+fn lqr_accepts_small_periods() {
+    let params = CartPoleParams::default();
+    let config = LqrConfig::default();
+    let (a, b) = linearise(&params);
+    let limit = (config.q[0] / config.r).sqrt();
+    let mut slopes = Vec::new();
+    for dt in [1e-3, 1e-4, 1e-5] {
+        let c = LqrController::new(&params, dt, &config, f64::INFINITY)
+            .unwrap_or_else(|e| panic!("dt = {dt}: {e}"));
+        let k = c.gain();
+        let (ad, bd) = discretise(&a, &b, dt).unwrap();
+        let p = dare(&ad, &bd, &config).unwrap();
+        let s = config.r + (bd.transpose() * p * bd)[0];
+        let k0 = -(config.q[0] / s).sqrt();
+        assert!(
+            (k[0] - k0).abs() < 1e-9 * k0.abs(),
+            "dt {dt}: {k:?} vs {k0}"
+        );
+        let closed = ad - bd * nalgebra::RowVector4::from(k);
+        let radius = closed
+            .complex_eigenvalues()
+            .iter()
+            .fold(0.0f64, |r, e| r.max(e.norm()));
+        assert!(radius < 1.0, "dt {dt}: {radius}");
+        slopes.push((limit - k[0].abs()) / dt);
+    }
+    for w in slopes.windows(2) {
+        assert!(
+            w[0] > 0.0 && (w[1] / w[0] - 1.0).abs() < 0.05,
+            "K₀ does not approach −√(q₀/R) at first order in dt: {slopes:?}"
+        );
+    }
+}
+
+/// Regression (issue 9): lqr_q all zero returned Ok with K = 0, a "regulator"
+/// that lets the pole fall. Weights that leave an unstable or marginal mode
+/// unpenalised (the fall, or the cart's drift with p and ṗ unweighted) cannot
+/// give a stabilising gain, so `new` refuses them, naming lqr_q; weights that
+/// do detect every such mode, even with zeros (position only), are accepted.
+#[test]
+fn lqr_refuses_weights_that_do_not_stabilise() {
+    let params = CartPoleParams::default();
+    for q in [[0.0; 4], [0.0, 0.0, 10.0, 1.0], [0.0, 1.0, 10.0, 1.0]] {
+        for dt in [1e-4, 0.02, 0.5] {
+            let config = LqrConfig { q, r: 0.1 };
+            let e = LqrController::new(&params, dt, &config, f64::INFINITY)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("lqr_q:") && e.contains("not detectable"),
+                "{q:?} dt {dt}: {e}"
+            );
+        }
+    }
+    let position_only = LqrConfig {
+        q: [1.0, 0.0, 0.0, 0.0],
+        r: 0.1,
+    };
+    assert!(LqrController::new(&params, 0.02, &position_only, f64::INFINITY).is_ok());
+}
+
+/// A design that fails is reported against the input whose default value
+/// would make it succeed: an `lqr_r` so small that `B_d R⁻¹ B_dᵀ` overflows,
+/// and a period (10 s) over which the fall grows by e^50, too much for the
+/// Riccati solution to be computed.
+#[test]
+fn lqr_design_failures_name_their_cause() {
+    let params = CartPoleParams::default();
+    let tiny_r = LqrConfig {
+        r: 1e-310,
+        ..LqrConfig::default()
+    };
+    let e = LqrController::new(&params, 0.02, &tiny_r, f64::INFINITY)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("lqr_r:"), "{e}");
+    let e = LqrController::new(&params, 10.0, &LqrConfig::default(), f64::INFINITY)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("dt:"), "{e}");
 }
 
 /// An independent value: for `A_d = diag(a, ½, ½, ½)`, `B_d = e₁` and
@@ -289,7 +438,8 @@ fn lqr_refuses_inputs_whose_discretisation_cannot_be_computed() {
     );
     assert!(e.starts_with("cart_damping:"), "{e}");
     // A long but computable period is fine for exp; whether the Riccati
-    // iteration then converges is a separate, named error.
+    // equation can then be solved is a separate, named error (see
+    // lqr_design_failures_name_their_cause).
     let (a, b) = linearise(&ok);
     assert!(discretise(&a, &b, 10.0).is_ok());
 }
