@@ -22,5 +22,7 @@ pub use field::{Check, Field, FieldInfo};
 pub use kinds::{ControllerKind, EndReason, PlantKind};
 pub use recorder::Episode;
 pub use run::{run_episode, run_episode_cancellable};
+// The bindings expand the declaration too; without them only scenario.rs does.
+#[cfg(feature = "python")]
 pub(crate) use scenario::scenario_fields;
 pub use scenario::{Scenario, MAX_SENSOR_NOISE, MAX_SOLVER_ITERATIONS, MAX_SUBSTEPS};

@@ -148,6 +148,7 @@ macro_rules! scenario_fields {
         }
     };
 }
+#[cfg(feature = "python")]
 pub(crate) use scenario_fields;
 
 /// The doc comment's first line.
