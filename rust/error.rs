@@ -157,7 +157,7 @@ pub fn try_vec<T: Clone>(argument: &str, n: usize, value: T) -> Result<Vec<T>> {
             argument,
             format!(
                 "needs {n} values ({} bytes), more memory than can be allocated",
-                n.saturating_mul(std::mem::size_of::<T>())
+                (n as u128) * std::mem::size_of::<T>() as u128
             ),
         )
     })?;

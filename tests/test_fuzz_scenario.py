@@ -45,7 +45,7 @@ def refused_by_name(exc: Exception) -> bool:
     # A field's own rule names it; a rule between fields names the field it
     # points at (debris_count for debris too large for its spread, duration
     # for the cost model); a wrong or unknown field name names "Scenario".
-    return any(msg.startswith(f"{f}") for f in [*FIELDS, "Scenario"])
+    return any(msg.startswith((f"{f}:", f"{f}[")) for f in [*FIELDS, "Scenario"])
 
 
 def check_episode(e: pf.Episode):

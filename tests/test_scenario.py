@@ -6,6 +6,7 @@ import pickle
 import pydoc
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -198,3 +199,29 @@ def test_bools_are_refused_wherever_a_number_is_expected(field, flag):
     accepted as a count, a seed and a float)."""
     with pytest.raises(TypeError, match=f"^{field}: .*bool"):
         pf.Scenario(**{field: flag})
+
+
+def test_a_recording_that_outgrows_memory_is_an_error_not_an_abort():
+    """Regression: the recording was reserved in full, infallibly, at the
+    start (80 bytes a row for duration / dt rows), so under a memory limit an
+    accepted scenario aborted the interpreter even if the pole fell at once.
+    It now grows as the episode runs, fallibly."""
+    code = textwrap.dedent(
+        """
+        import resource
+        import pfpendulum as pf
+        falls = pf.Scenario(plant="analytic", controller="none", duration=1e5, dt=0.01)
+        holds = pf.Scenario(
+            plant="analytic", controller="lqr", duration=1e5, dt=0.01, substeps=1, integrator="euler"
+        )
+        resource.setrlimit(resource.RLIMIT_AS, (700 * 2**20, 700 * 2**20))
+        print(pf.run_episode(falls).end_reason)
+        try:
+            pf.run_episode(holds)
+        except (MemoryError, ValueError) as err:
+            print(str(err).split(":")[0])
+        """
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.split() == ["fallen", "duration"]

@@ -30,7 +30,9 @@ def stub_names():
             } | {
                 n.target.id
                 for n in node.body
-                if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)
+                if isinstance(n, ast.AnnAssign)
+                and isinstance(n.target, ast.Name)
+                and not n.target.id.startswith("_")
             }
     return top, members
 

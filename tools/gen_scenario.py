@@ -6,7 +6,7 @@ table docs/scenario.md.
     python tools/gen_scenario.py --check  # exit 1 if either is out of date
 
 Both are made from ``pfpendulum.Scenario.field_info()``, so the installed
-extension must be built from the current sources. tests/test_generated.py runs
+extension must be built from the current sources. tests/test_scenario.py runs
 the check.
 """
 

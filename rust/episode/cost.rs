@@ -5,7 +5,8 @@
 //! bound of this machine's measured rates (benches/README.md, "cost model"):
 //!
 //! ```text
-//! time ≈ N · ( T_step + plant + controller )
+//! time ≈ build + N · ( T_step + plant + controller )
+//! build      = debris_count · T_build                                 (world)
 //! plant      = substeps · T_substep                                   (analytic)
 //!            = substeps · (T_world + solver_iterations · bodies · T_contact)   (world)
 //! controller = n_particles · T_particle                               (pf law)
@@ -41,7 +42,9 @@ const T_SUBSTEP: f64 = 0.3e-6;
 /// A rapier step's fixed cost, s.
 const T_WORLD: f64 = 50e-6;
 /// One solver iteration over one body in contact, s.
-const T_CONTACT: f64 = 0.5e-6;
+const T_CONTACT: f64 = 1.5e-6;
+/// Building the world, per debris piece (its layout and its bodies), s.
+const T_BUILD: f64 = 1e-3;
 /// One particle of the pf law's filter, per control step, s.
 const T_PARTICLE: f64 = 150e-9;
 
@@ -49,18 +52,21 @@ const T_PARTICLE: f64 = 150e-9;
 pub fn estimated_seconds(s: &Scenario) -> f64 {
     let steps = s.steps();
     let substeps = s.substeps as f64;
-    let plant = match s.plant {
-        PlantKind::Analytic => substeps * T_SUBSTEP,
+    let (build, plant) = match s.plant {
+        PlantKind::Analytic => (0.0, substeps * T_SUBSTEP),
         PlantKind::World => {
             let bodies = 2.0 + s.debris_count as f64;
-            substeps * (T_WORLD + s.solver_iterations as f64 * bodies * T_CONTACT)
+            (
+                s.debris_count as f64 * T_BUILD,
+                substeps * (T_WORLD + s.solver_iterations as f64 * bodies * T_CONTACT),
+            )
         }
     };
     let controller = match s.controller {
         ControllerKind::Pf => s.n_particles as f64 * T_PARTICLE,
         _ => 0.0,
     };
-    steps * (T_STEP + plant + controller)
+    build + steps * (T_STEP + plant + controller)
 }
 
 /// `x` as a message shows it: in full, or in scientific notation when it is
@@ -76,13 +82,24 @@ fn short(x: f64) -> String {
 /// Refuses a scenario whose run would not finish in bounded time or memory.
 pub fn check(s: &Scenario) -> Result<()> {
     let steps = s.steps();
-    if !(1.0..=MAX_STEPS as f64).contains(&steps) {
+    if steps < 1.0 {
+        return Err(Error::invalid(
+            "dt",
+            format!(
+                "must not exceed duration ({} s), got {} s",
+                short(s.duration),
+                short(s.dt)
+            ),
+        ));
+    }
+    if steps > MAX_STEPS as f64 {
         return Err(Error::invalid(
             "duration",
             format!(
-                "must be between dt and {MAX_STEPS} dt, got {} s at dt = {} s",
+                "duration / dt = {} s / {} s is {} control steps, more than {MAX_STEPS}; raise dt or shorten duration",
                 short(s.duration),
-                short(s.dt)
+                short(s.dt),
+                short(steps)
             ),
         ));
     }
@@ -153,7 +170,7 @@ mod tests {
     #[test]
     fn the_default_is_far_below_the_cap() {
         let s = Scenario::default();
-        assert!(estimated_seconds(&s) < 1.0);
+        assert!(estimated_seconds(&s) < 5.0);
         check(&s).unwrap();
     }
 
@@ -170,13 +187,18 @@ mod tests {
 
     #[test]
     fn frames_beyond_a_gibibyte_are_refused_naming_pose_every() {
+        // Cheap steps (one substep of one iteration) so that only the frames
+        // are too much: 10^6 frames of 202 bodies, about 9 GiB.
         let s = Scenario {
             pose_every: 1,
             duration: 20_000.0,
             debris_count: 200,
             debris_spread: (-10.0, 10.0),
+            substeps: 1,
+            solver_iterations: 1,
             ..Scenario::default()
         };
+        assert!(estimated_seconds(&s) < MAX_SECONDS);
         assert!(check(&s)
             .unwrap_err()
             .to_string()

@@ -32,6 +32,8 @@ pub enum Check {
     Count(usize, usize),
     /// A `(low, high)` pair of finite floats with `low <= high`.
     Ordered,
+    /// A `(low, high)` pair with `low <= high`, both within `±bound`.
+    OrderedWithin(f64),
 }
 
 impl fmt::Display for Check {
@@ -42,10 +44,14 @@ impl fmt::Display for Check {
             Check::Positive => f.write_str("> 0"),
             Check::NonNegative => f.write_str(">= 0"),
             Check::AbsBelow(b) => write!(f, "|x| < {b}"),
+            Check::Within(a, b) if b.abs() >= 1e6 || (a != 0.0 && a.abs() < 1e-4) => {
+                write!(f, "[{a:e}, {b:e}]")
+            }
             Check::Within(a, b) => write!(f, "[{a}, {b}]"),
             Check::Count(a, b) if b == usize::MAX => write!(f, ">= {a}"),
             Check::Count(a, b) => write!(f, "[{a}, {b}]"),
             Check::Ordered => f.write_str("finite, low <= high"),
+            Check::OrderedWithin(b) => write!(f, "low <= high, both in [-{b:e}, {b:e}]"),
         }
     }
 }
@@ -189,9 +195,13 @@ impl Field for (f64, f64) {
     fn check(&self, argument: &str, check: Check) -> Result<()> {
         let (low, high) = *self;
         match check {
-            Check::Ordered => {
-                check_float(&format!("{argument}[0]"), low, Check::Finite)?;
-                check_float(&format!("{argument}[1]"), high, Check::Finite)?;
+            Check::Ordered | Check::OrderedWithin(_) => {
+                let each = match check {
+                    Check::OrderedWithin(b) => Check::Within(-b, b),
+                    _ => Check::Finite,
+                };
+                check_float(&format!("{argument}[0]"), low, each)?;
+                check_float(&format!("{argument}[1]"), high, each)?;
                 if low <= high {
                     Ok(())
                 } else {

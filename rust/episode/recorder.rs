@@ -71,22 +71,47 @@ impl Episode {
             .unwrap_or(0)
     }
 
-    pub(super) fn with_capacity(n: usize) -> Self {
-        let v = || Vec::with_capacity(n);
-        Self {
-            time: v(),
-            cart_position: v(),
-            cart_velocity: v(),
-            angle: v(),
-            angular_velocity: v(),
-            observed_angle: v(),
-            force: v(),
-            angle_estimate: v(),
-            force_estimate: v(),
-            debris_contacts: Vec::with_capacity(n),
-            end_reason: None,
-            pose_time: Vec::new(),
-            poses: Vec::new(),
+    /// An empty recording. Its vectors grow as the episode runs (most end
+    /// long before their duration), and every growth is fallible: see
+    /// [`Self::reserve_row`].
+    pub(super) fn new() -> Self {
+        Self::default()
+    }
+
+    /// Makes room for one more row (and `frame` more poses) without aborting
+    /// the process when memory runs out: the episode then ends with an error
+    /// naming `duration`.
+    pub(super) fn reserve_row(&mut self, frame: usize) -> crate::Result<()> {
+        fn room<T>(v: &mut Vec<T>, n: usize) -> std::result::Result<(), ()> {
+            if v.capacity() - v.len() < n {
+                // Doubling, as push would, but fallible.
+                v.try_reserve(n.max(v.len()).max(64)).map_err(|_| ())
+            } else {
+                Ok(())
+            }
+        }
+        let ok = room(&mut self.time, 1).is_ok()
+            && room(&mut self.cart_position, 1).is_ok()
+            && room(&mut self.cart_velocity, 1).is_ok()
+            && room(&mut self.angle, 1).is_ok()
+            && room(&mut self.angular_velocity, 1).is_ok()
+            && room(&mut self.observed_angle, 1).is_ok()
+            && room(&mut self.force, 1).is_ok()
+            && room(&mut self.angle_estimate, 1).is_ok()
+            && room(&mut self.force_estimate, 1).is_ok()
+            && room(&mut self.debris_contacts, 1).is_ok()
+            && room(&mut self.pose_time, usize::from(frame > 0)).is_ok()
+            && room(&mut self.poses, frame).is_ok();
+        if ok {
+            Ok(())
+        } else {
+            Err(crate::Error::invalid(
+                "duration",
+                format!(
+                    "the recording of {} rows needs more memory than can be allocated",
+                    self.time.len() + 1
+                ),
+            ))
         }
     }
 

@@ -51,7 +51,7 @@ pub fn run_episode_cancellable(scenario: &Scenario, cancel: &AtomicBool) -> Resu
             })?;
     let mut sensor = Sensor::new(scenario.sensor_noise, rng::stream(scenario.seed, 1))?;
     let steps = scenario.steps() as usize;
-    let mut episode = Episode::with_capacity(steps + 1);
+    let mut episode = Episode::new();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         closed_loop(
             scenario,
@@ -64,15 +64,16 @@ pub fn run_episode_cancellable(scenario: &Scenario, cancel: &AtomicBool) -> Resu
         )
     }));
     let reason = match outcome {
-        Ok(Some(reason)) => reason,
-        Ok(None) => return Err(Error::Interrupted),
+        Ok(Ok(Some(reason))) => reason,
+        Ok(Ok(None)) => return Err(Error::Interrupted),
+        Ok(Err(e)) => return Err(e),
         Err(_) => EndReason::EnginePanic,
     };
     episode.finish(reason);
     Ok(episode)
 }
 
-/// The loop; None when cancelled.
+/// The loop; None when cancelled, an error when the recording cannot grow.
 fn closed_loop(
     scenario: &Scenario,
     steps: usize,
@@ -81,14 +82,17 @@ fn closed_loop(
     sensor: &mut Sensor,
     rec: &mut Episode,
     cancel: &AtomicBool,
-) -> Option<EndReason> {
+) -> Result<Option<EndReason>> {
     let dt = scenario.dt;
     let mut contacts = 0;
     for k in 0..=steps {
         // One relaxed load a control step: nothing beside a step's work.
         if cancel.load(Ordering::Relaxed) {
-            return None;
+            return Ok(None);
         }
+        let every = scenario.pose_every;
+        let frame = if every > 0 { plant.bodies() } else { 0 };
+        rec.reserve_row(frame)?;
         let state = plant.state();
         rec.push_state(k as f64 * dt, &state, contacts);
         let end = if !state.iter().all(|v| v.is_finite()) {
@@ -102,7 +106,6 @@ fn closed_loop(
         } else {
             None
         };
-        let every = scenario.pose_every;
         if every > 0 && (k % every == 0 || end.is_some()) {
             let frame = plant.poses();
             rec.poses.extend(frame);
@@ -110,7 +113,7 @@ fn closed_loop(
         }
         if let Some(reason) = end {
             rec.push_control(f64::NAN, f64::NAN, f64::NAN, f64::NAN);
-            return Some(reason);
+            return Ok(Some(reason));
         }
         let observed = sensor.read(state[PHI]);
         let force = controller.force(&Observation {
@@ -124,7 +127,7 @@ fn closed_loop(
             controller.force_estimate(),
         );
         if !force.is_finite() {
-            return Some(EndReason::NonFinite);
+            return Ok(Some(EndReason::NonFinite));
         }
         plant.step(force, dt);
         contacts = plant.debris_contacts();

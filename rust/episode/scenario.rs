@@ -25,6 +25,7 @@ use crate::control::{
     AngleInput, Controller, EomController, ForceSign, LawOptions, LqrController, PfController,
     PositionSignal, Zero,
 };
+use crate::filter::shared::MAX_MAGNITUDE;
 use crate::filter::{Scheme, SharedConfig};
 use crate::plant::{
     CartPole, CartPoleParams, DebrisConfig, Integrator, Plant, State, WorldBuilder, MAX_DEBRIS,
@@ -94,15 +95,15 @@ macro_rules! scenario_fields {
             /// r of eq (9), newtons per unit of f̂.
             pf_gain: f64 = 5.0, unit "N", check Check::Positive;
             /// The initial range of φ̂, eq (7).
-            pf_angle_range: (f64, f64) = (0.0, 0.5), unit "rad", check Check::Ordered;
+            pf_angle_range: (f64, f64) = (0.0, 0.5), unit "rad", check Check::OrderedWithin(MAX_MAGNITUDE);
             /// The initial range of f̂, eq (8), in the paper's force units.
-            pf_force_range: (f64, f64) = (0.0, 10.0), unit "", check Check::Ordered;
+            pf_force_range: (f64, f64) = (0.0, 10.0), unit "", check Check::OrderedWithin(MAX_MAGNITUDE);
             /// The random-walk standard deviations of φ̂ and f̂ per step (step 2); the
             /// paper gives none.
-            pf_process_std: (f64, f64) = (0.01, 0.2), unit "rad, f̂ units", check Check::NonNegative;
+            pf_process_std: (f64, f64) = (0.01, 0.2), unit "rad, f̂ units", check Check::Within(0.0, MAX_MAGNITUDE);
             /// The standard deviation of the Gaussian likelihood of step 5; the paper
             /// gives none.
-            pf_observation_std: f64 = 0.02, unit "rad", check Check::Positive;
+            pf_observation_std: f64 = 0.02, unit "rad", check Check::Within(1.0 / MAX_MAGNITUDE, MAX_MAGNITUDE);
             /// The resampling scheme of step 7.
             pf_resampling: Scheme = "systematic", unit "", check Check::Any;
             /// The diagonal of the LQR's state weight Q for [p, ṗ, φ, φ̇].
@@ -533,7 +534,7 @@ mod tests {
                     dt: 1e308,
                     ..Default::default()
                 },
-                "duration",
+                "dt",
             ),
         ];
         for (s, name) in cases {

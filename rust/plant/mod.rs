@@ -54,6 +54,12 @@ pub trait Plant {
     /// The physical parameters.
     fn params(&self) -> &CartPoleParams;
 
+    /// How many bodies [`Self::poses`] returns: the cart and the pole, then
+    /// any debris.
+    fn bodies(&self) -> usize {
+        2
+    }
+
     /// Every body's pose, for drawing a frame: the cart, the pole, then any
     /// debris. The default draws the world's cart and pole geometry at the
     /// current state, level on the ground, so both plants draw alike.

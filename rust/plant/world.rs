@@ -567,4 +567,8 @@ impl Plant for World {
     fn poses(&self) -> Vec<BodyPose> {
         self.body_poses()
     }
+
+    fn bodies(&self) -> usize {
+        2 + self.debris.len()
+    }
 }

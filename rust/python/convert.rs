@@ -143,7 +143,7 @@ pub fn try_with_capacity<T>(argument: &str, n: usize) -> PyResult<Vec<T>> {
     v.try_reserve_exact(n).map_err(|_| {
         PyMemoryError::new_err(format!(
             "{argument}: {n} values ({} bytes) cannot be allocated",
-            n.saturating_mul(std::mem::size_of::<T>())
+            (n as u128) * std::mem::size_of::<T>() as u128
         ))
     })?;
     Ok(v)

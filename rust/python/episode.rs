@@ -101,8 +101,7 @@ macro_rules! py_scenario {
         #[pymethods]
         impl Scenario {
             $(
-                $(#[doc = $doc])+
-                #[doc = unit_doc!($unit)]
+                #[doc = concat!($($doc, "\n",)+ unit_doc!($unit), " Default: ", stringify!($default), ".")]
                 #[getter]
                 fn $name(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
                     PyField::to_py(&self.inner.$name, py)
@@ -347,11 +346,12 @@ impl Episode {
         let (pose_time, poses) = if frames == 0 {
             (None, None)
         } else {
-            let flat: Vec<f64> = e
-                .poses
-                .iter()
-                .flat_map(|b| [b.x, b.y, b.angle, b.half_width, b.half_height])
-                .collect();
+            let mut flat = convert::try_with_capacity("poses", 5 * e.poses.len())?;
+            flat.extend(
+                e.poses
+                    .iter()
+                    .flat_map(|b| [b.x, b.y, b.angle, b.half_width, b.half_height]),
+            );
             (
                 Some(convert::read_only(e.pose_time.into_pyarray(py))?),
                 Some(convert::read_only(
@@ -370,13 +370,11 @@ impl Episode {
             force: arr(e.force)?,
             angle_estimate: arr(e.angle_estimate)?,
             force_estimate: arr(e.force_estimate)?,
-            debris_contacts: convert::read_only(
-                e.debris_contacts
-                    .into_iter()
-                    .map(i64::from)
-                    .collect::<Vec<_>>()
-                    .into_pyarray(py),
-            )?,
+            debris_contacts: {
+                let mut c = convert::try_with_capacity("debris_contacts", len)?;
+                c.extend(e.debris_contacts.into_iter().map(i64::from));
+                convert::read_only(c.into_pyarray(py))?
+            },
             fallen,
             fall_time,
             end_reason,
@@ -669,7 +667,7 @@ fn run_episode(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Episode>
         })?
         .get()
         .clone();
-    let e = run_batch(py, std::slice::from_ref(&s.inner), Some(1), None)?
+    let e = run_batch(py, std::slice::from_ref(&s.inner), None, None)?
         .pop()
         .unwrap_or(Err(Error::Interrupted))
         .py()?;

@@ -219,7 +219,11 @@ impl SharedLikelihoodFilter {
         self.inner.estimate().to_vec().into_pyarray(py)
     }
 
-    /// The log-likelihood estimate of the observations so far.
+    /// The log-likelihood estimate of the observations so far. It is -inf,
+    /// and stays so, once an observation lies so far from every particle
+    /// (beyond about 1e154 observation_std) that its likelihood underflows to
+    /// 0: that observation is impossible under the filter, and the step falls
+    /// back to uniform weights rather than produce NaN.
     #[getter]
     fn loglik(&self) -> f64 {
         self.inner.loglik()

@@ -160,6 +160,23 @@ impl LinearGaussianModel {
         model_repr(&self.inner)
     }
 
+    /// Models are equal when their seven matrices are, element by element
+    /// (the derived factors follow from them). They are immutable but hold
+    /// float matrices, so they do not hash.
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        let Ok(other) = other.cast::<LinearGaussianModel>() else {
+            return false;
+        };
+        let (a, b) = (&self.inner, &other.get().inner);
+        a.f == b.f
+            && a.g == b.g
+            && a.h == b.h
+            && a.q == b.q
+            && a.r == b.r
+            && a.m0 == b.m0
+            && a.p0 == b.p0
+    }
+
     /// Pickling: the seven matrices, checked again on the way back.
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
