@@ -211,9 +211,8 @@ def test_a_recording_that_outgrows_memory_is_an_error_not_an_abort():
         import resource
         import pfpendulum as pf
         falls = pf.Scenario(plant="analytic", controller="none", duration=1e5, dt=0.01)
-        holds = pf.Scenario(
-            plant="analytic", controller="lqr", duration=1e5, dt=0.01, substeps=1, integrator="euler"
-        )
+        cheap = {"substeps": 1, "integrator": "euler"}
+        holds = pf.Scenario(plant="analytic", controller="lqr", duration=1e5, dt=0.01, **cheap)
         resource.setrlimit(resource.RLIMIT_AS, (700 * 2**20, 700 * 2**20))
         print(pf.run_episode(falls).end_reason)
         try:
