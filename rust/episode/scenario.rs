@@ -408,6 +408,100 @@ mod tests {
         }
     }
 
+    /// The field table declares each field's rule, and the parts (the
+    /// cart-pole's parameters, the debris, the law, the filter) enforce their
+    /// own for callers of their constructors. Where both speak of one value
+    /// they must agree: the table is what docs/scenario.md tells users.
+    #[test]
+    fn the_field_rules_agree_with_the_parts_own_validation() {
+        let values = [
+            0.0,
+            -0.0,
+            5e-324,
+            1e-101,
+            1e-100,
+            0.3,
+            -0.3,
+            1.0,
+            1e100,
+            1e101,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        type Set = fn(&mut Scenario, f64);
+        type Part = fn(&Scenario) -> Result<()>;
+        let params: Part = |s| s.params().validate();
+        let debris: Part = |s| s.debris().validate();
+        let law: Part = |s| s.law().validate();
+        let filter: Part = |s| s.pf_config().filter.validate();
+        let cases: [(&str, Set, Part); 17] = [
+            ("pole_half_length", |s, v| s.pole_half_length = v, params),
+            ("pole_mass", |s, v| s.pole_mass = v, params),
+            ("cart_mass", |s, v| s.cart_mass = v, params),
+            ("gravity", |s, v| s.gravity = v, params),
+            ("hinge_damping", |s, v| s.hinge_damping = v, params),
+            ("cart_damping", |s, v| s.cart_damping = v, params),
+            ("debris_size", |s, v| s.debris_size = v, debris),
+            ("debris_density", |s, v| s.debris_density = v, debris),
+            ("debris_friction", |s, v| s.debris_friction = v, debris),
+            ("force_scale", |s, v| s.force_scale = v, law),
+            ("force_limit", |s, v| s.force_limit = Some(v), law),
+            (
+                "pf_observation_std",
+                |s, v| s.pf_observation_std = v,
+                filter,
+            ),
+            ("pf_process_std[0]", |s, v| s.pf_process_std.0 = v, filter),
+            (
+                "pf_angle_range[0]",
+                |s, v| s.pf_angle_range.0 = v.min(0.5),
+                filter,
+            ),
+            (
+                "pf_angle_range[1]",
+                |s, v| s.pf_angle_range.1 = v.max(0.0),
+                filter,
+            ),
+            (
+                "pf_force_range[0]",
+                |s, v| s.pf_force_range.0 = v.min(10.0),
+                filter,
+            ),
+            (
+                "pf_force_range[1]",
+                |s, v| s.pf_force_range.1 = v.max(0.0),
+                filter,
+            ),
+        ];
+        for (name, set, part) in cases {
+            for v in values {
+                if name == "force_limit" && v == f64::INFINITY {
+                    // The law takes an infinite limit for none; the scenario
+                    // says none with None, and refuses inf as a value.
+                    continue;
+                }
+                let mut s = Scenario {
+                    // One piece and the widest finite spread, so that the
+                    // rules between fields (size and count against the
+                    // spread) stay out of the way of each field's own.
+                    debris_count: 1,
+                    debris_spread: (-f64::MAX / 2.0, f64::MAX / 2.0),
+                    ..Scenario::default()
+                };
+                set(&mut s, v);
+                assert_eq!(
+                    s.check_fields().is_ok(),
+                    part(&s).is_ok(),
+                    "{name} = {v:e}: table {:?}, part {:?}",
+                    s.check_fields(),
+                    part(&s)
+                );
+            }
+        }
+    }
+
     fn hash(s: &Scenario) -> u64 {
         let mut h = std::collections::hash_map::DefaultHasher::new();
         s.hash(&mut h);
