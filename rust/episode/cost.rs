@@ -20,6 +20,7 @@
 //! A run that is long but accepted can still be interrupted: the loop polls a
 //! cancel flag ([`super::run_episode_cancellable`]).
 
+use super::field::Short;
 use super::kinds::{ControllerKind, PlantKind};
 use super::Scenario;
 use crate::plant::BodyPose;
@@ -69,16 +70,6 @@ pub fn estimated_seconds(s: &Scenario) -> f64 {
     build + steps * (T_STEP + plant + controller)
 }
 
-/// `x` as a message shows it: in full, or in scientific notation when it is
-/// very large or small (1e308 in full is 309 digits).
-fn short(x: f64) -> String {
-    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
-
 /// Refuses a scenario whose run would not finish in bounded time or memory.
 pub fn check(s: &Scenario) -> Result<()> {
     let steps = s.steps();
@@ -87,8 +78,8 @@ pub fn check(s: &Scenario) -> Result<()> {
             "dt",
             format!(
                 "must not exceed duration ({} s), got {} s",
-                short(s.duration),
-                short(s.dt)
+                Short(s.duration),
+                Short(s.dt)
             ),
         ));
     }
@@ -97,9 +88,9 @@ pub fn check(s: &Scenario) -> Result<()> {
             "duration",
             format!(
                 "duration / dt = {} s / {} s is {} control steps, more than {MAX_STEPS}; raise dt or shorten duration",
-                short(s.duration),
-                short(s.dt),
-                short(steps)
+                Short(s.duration),
+                Short(s.dt),
+                Short(steps)
             ),
         ));
     }

@@ -44,14 +44,28 @@ impl fmt::Display for Check {
             Check::Positive => f.write_str("> 0"),
             Check::NonNegative => f.write_str(">= 0"),
             Check::AbsBelow(b) => write!(f, "|x| < {b}"),
-            Check::Within(a, b) if b.abs() >= 1e6 || (a != 0.0 && a.abs() < 1e-4) => {
-                write!(f, "[{a:e}, {b:e}]")
-            }
-            Check::Within(a, b) => write!(f, "[{a}, {b}]"),
+            Check::Within(a, b) => write!(f, "[{}, {}]", Short(a), Short(b)),
             Check::Count(a, b) if b == usize::MAX => write!(f, ">= {a}"),
             Check::Count(a, b) => write!(f, "[{a}, {b}]"),
             Check::Ordered => f.write_str("finite, low <= high"),
-            Check::OrderedWithin(b) => write!(f, "low <= high, both in [-{b:e}, {b:e}]"),
+            Check::OrderedWithin(b) => {
+                write!(f, "low <= high, both in [{}, {}]", Short(-b), Short(b))
+            }
+        }
+    }
+}
+
+/// A number as the docs and messages print it: in full, or in scientific
+/// notation when very large or small (1e308 in full is 309 digits).
+pub(crate) struct Short(pub(crate) f64);
+
+impl fmt::Display for Short {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
+            write!(f, "{x:e}")
+        } else {
+            write!(f, "{x}")
         }
     }
 }
