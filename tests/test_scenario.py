@@ -224,3 +224,11 @@ def test_a_recording_that_outgrows_memory_is_an_error_not_an_abort():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.split() == ["fallen", "duration"]
+
+
+def test_an_episode_that_ends_non_finite_with_frames_equals_its_pickle():
+    """Frames recorded at a non-finite end hold NaN; equality is bit for bit."""
+    s = pf.Scenario(plant="analytic", controller="eom", force_scale=1e300, pose_every=1)
+    e = pf.run_episode(s)
+    assert e.end_reason == "non_finite" and np.isnan(e.poses[-1]).any()
+    assert pickle.loads(pickle.dumps(e)) == e

@@ -605,8 +605,16 @@ impl Episode {
         match (&self.pose_time, &other.pose_time, &self.poses, &other.poses) {
             (None, None, None, None) => Ok(true),
             (Some(ta), Some(tb), Some(pa), Some(pb)) => {
+                // Bit for bit, as the arrays above: a frame recorded at a
+                // non-finite end holds NaN, which `==` would call unequal.
                 let (pa, pb) = (pa.bind(py).readonly(), pb.bind(py).readonly());
-                Ok(same(ta, tb)? && pa.as_array() == pb.as_array())
+                let (pa, pb) = (pa.as_array(), pb.as_array());
+                Ok(same(ta, tb)?
+                    && pa.shape() == pb.shape()
+                    && pa
+                        .iter()
+                        .zip(pb.iter())
+                        .all(|(x, y)| x.to_bits() == y.to_bits()))
             }
             _ => Ok(false),
         }
