@@ -79,6 +79,14 @@ fn mismatch(argument: &str, check: Check) -> Error {
     )
 }
 
+/// The rule of a type whose every value is valid (seeds, names).
+fn any_only(argument: &str, check: Check) -> Result<()> {
+    match check {
+        Check::Any => Ok(()),
+        c => Err(mismatch(argument, c)),
+    }
+}
+
 fn check_float(argument: &str, value: f64, check: Check) -> Result<()> {
     let ok = value.is_finite()
         && match check {
@@ -172,10 +180,7 @@ impl Field for u64 {
         literal
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        match check {
-            Check::Any => Ok(()),
-            c => Err(mismatch(argument, c)),
-        }
+        any_only(argument, check)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         self.hash(state);
@@ -267,10 +272,7 @@ impl<T: NamedEnum + std::hash::Hash> Field for T {
         }
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        match check {
-            Check::Any => Ok(()),
-            c => Err(mismatch(argument, c)),
-        }
+        any_only(argument, check)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         self.hash(state);
