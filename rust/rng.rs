@@ -51,6 +51,22 @@ pub fn stream(seed: u64, index: u32) -> Rng {
     rng
 }
 
+/// The generator keyed by `key` within stream `index` of `seed`: for draws
+/// that must not depend on the order they are made in, such as the endless
+/// debris field's chunks (key: the chunk's index), generated in whatever
+/// order the cart reaches them. The three words are mixed by SplitMix64's
+/// finaliser, one at a time, into the seed of a fresh generator; two distinct
+/// (seed, index, key) triples share a generator with probability 2^-64.
+pub fn keyed(seed: u64, index: u32, key: u64) -> Rng {
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    Rng::seed_from_u64(mix(mix(mix(seed) ^ u64::from(index)) ^ key))
+}
+
 /// A seed read from the operating system's entropy source: what a seed of
 /// `None` means (as numpy's `default_rng(None)`). Read from the OS on every
 /// call, not from a process-wide generator, so that processes forked from one

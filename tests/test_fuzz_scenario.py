@@ -70,7 +70,10 @@ def test_any_value_for_any_field_is_accepted_or_refused_by_name(field, value):
         return
     # Accepted: the value reads back (the seed may have been drawn for None).
     got = getattr(s, field)
-    assert (got is None) == (value is None and field == "force_limit")
+    # None stays None for the optional fields (no force limit; the world
+    # preset's solver iterations and frictions); the seed's None draws one.
+    optional = {"force_limit", "solver_iterations", "ground_friction", "debris_friction"}
+    assert (got is None) == (value is None and field in optional)
     assert s == pf.Scenario.from_dict(s.to_dict())
 
 
@@ -94,7 +97,8 @@ def test_accepted_scenarios_run_to_a_clean_end(changes, plant, controller):
     # Keep every run short: a long accepted run is bounded by the cost model,
     # which other tests check; here each case must end cleanly.
     assume(s.dt >= 0.01 and s.n_particles <= 5000 and s.substeps <= 50)
-    assume(s.solver_iterations <= 50 and s.debris_count <= 200)
+    assume((s.solver_iterations or 8) <= 50 and s.debris_count <= 200)
+    assume(s.debris_layout == "patch" or s.debris_per_metre <= 50)
     check_episode(pf.run_episode(s))
 
 

@@ -6,15 +6,17 @@
 //!
 //! ```text
 //! time ≈ build + N · ( T_step + plant + controller )
-//! build      = debris_count · T_build                                 (world)
+//! build      = pieces built at the start · T_build                    (world)
 //! plant      = substeps · T_substep                                   (analytic)
 //!            = substeps · (T_world + solver_iterations · bodies · T_contact)   (world)
 //! controller = n_particles · T_particle                               (pf law)
 //! ```
 //!
 //! with N = duration / dt control steps and `bodies` = cart + pole + every
-//! piece of debris (as if every piece were in contact at every step: the
-//! worst case). A scenario whose estimate exceeds [`MAX_SECONDS`] is refused,
+//! piece of debris taking part (as if every piece were in contact at every
+//! step: the worst case): all of a patch's, or the pieces of an endless
+//! field's window around the cart, whose width does not grow with the
+//! distance travelled (`debris_bodies`). A scenario whose estimate exceeds [`MAX_SECONDS`] is refused,
 //! naming the fields that drive the cost; so is one whose recording would
 //! exceed [`MAX_STEPS`] rows or whose frames would exceed [`MAX_POSE_BYTES`].
 //! A run that is long but accepted can still be interrupted: the loop polls a
@@ -23,7 +25,8 @@
 use super::field::Short;
 use super::kinds::{ControllerKind, PlantKind};
 use super::Scenario;
-use crate::plant::BodyPose;
+use crate::plant::debris::DebrisLayout;
+use crate::plant::{endless, BodyPose};
 use crate::{Error, Result};
 
 /// The most control steps of one episode (`duration / dt`): 10 million, a
@@ -49,6 +52,34 @@ const T_BUILD: f64 = 1e-3;
 /// One particle of the pf law's filter, per control step, s.
 const T_PARTICLE: f64 = 150e-9;
 
+/// How many debris pieces take part in a world step, and how many the world
+/// builds at the start. A patch: all of them, from the start. An endless
+/// field: the pieces of its window (at the density, over the window's width
+/// with its hysteresis and a 1 m stretch ahead, 200 m/s at 5 ms substeps),
+/// built as the cart reaches them (the build cost is spread over the steps).
+fn debris_bodies(s: &Scenario) -> (f64, f64) {
+    match s.debris_layout {
+        DebrisLayout::Patch => (s.debris_count as f64, s.debris_count as f64),
+        DebrisLayout::Endless => {
+            let prediction = s.world_preset.settings().prediction_distance;
+            let reach = endless::reach(s.debris_size, prediction, 2.0 * s.pole_half_length);
+            let window = 2.0 * (reach + endless::HYSTERESIS) + 1.0;
+            (s.debris_per_metre * window, 0.0)
+        }
+    }
+}
+
+/// The bodies of one recorded frame: the cart, the pole and the debris drawn.
+fn frame_bodies(s: &Scenario) -> f64 {
+    match (s.plant, s.debris_layout) {
+        (PlantKind::Analytic, _) => 2.0,
+        (PlantKind::World, DebrisLayout::Patch) => 2.0 + s.debris_count as f64,
+        (PlantKind::World, DebrisLayout::Endless) => {
+            2.0 + (endless::VIEW * s.debris_per_metre).round()
+        }
+    }
+}
+
 /// The estimated run time of `s`, s (an upper bound of measured rates).
 pub fn estimated_seconds(s: &Scenario) -> f64 {
     let steps = s.steps();
@@ -56,10 +87,11 @@ pub fn estimated_seconds(s: &Scenario) -> f64 {
     let (build, plant) = match s.plant {
         PlantKind::Analytic => (0.0, substeps * T_SUBSTEP),
         PlantKind::World => {
-            let bodies = 2.0 + s.debris_count as f64;
+            let (pieces, built) = debris_bodies(s);
+            let bodies = 2.0 + pieces;
             (
-                s.debris_count as f64 * T_BUILD,
-                substeps * (T_WORLD + s.solver_iterations as f64 * bodies * T_CONTACT),
+                built * T_BUILD,
+                substeps * (T_WORLD + s.resolved_solver_iterations() as f64 * bodies * T_CONTACT),
             )
         }
     };
@@ -98,9 +130,11 @@ pub fn check(s: &Scenario) -> Result<()> {
     if seconds > MAX_SECONDS {
         let drivers = match (s.plant, s.controller) {
             (PlantKind::World, ControllerKind::Pf) => {
-                "substeps, solver_iterations, debris_count or n_particles"
+                "substeps, solver_iterations, debris_count (debris_per_metre) or n_particles"
             }
-            (PlantKind::World, _) => "substeps, solver_iterations or debris_count",
+            (PlantKind::World, _) => {
+                "substeps, solver_iterations or debris_count (debris_per_metre)"
+            }
             (PlantKind::Analytic, ControllerKind::Pf) => "substeps or n_particles",
             (PlantKind::Analytic, _) => "substeps",
         };
@@ -116,10 +150,7 @@ pub fn check(s: &Scenario) -> Result<()> {
     }
     if s.pose_every > 0 {
         let frames = (steps / s.pose_every as f64).floor() + 2.0;
-        let bodies = match s.plant {
-            PlantKind::Analytic => 2.0,
-            PlantKind::World => 2.0 + s.debris_count as f64,
-        };
+        let bodies = frame_bodies(s);
         let bytes = frames * bodies * std::mem::size_of::<BodyPose>() as f64;
         if bytes > MAX_POSE_BYTES {
             return Err(Error::invalid(
@@ -145,7 +176,7 @@ mod tests {
     fn the_fuzzers_thousand_hour_world_is_refused_by_name() {
         let s = Scenario {
             substeps: 1000,
-            solver_iterations: 1000,
+            solver_iterations: Some(1000),
             debris_count: crate::plant::MAX_DEBRIS,
             debris_spread: (-1000.0, 1000.0),
             duration: 800.0,
@@ -186,7 +217,7 @@ mod tests {
             debris_count: 200,
             debris_spread: (-10.0, 10.0),
             substeps: 1,
-            solver_iterations: 1,
+            solver_iterations: Some(1),
             ..Scenario::default()
         };
         assert!(estimated_seconds(&s) < MAX_SECONDS);

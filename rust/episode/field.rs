@@ -206,6 +206,22 @@ impl Field for Option<f64> {
     }
 }
 
+impl Field for Option<usize> {
+    type Literal = Option<usize>;
+    fn from_literal(literal: Option<usize>) -> Self {
+        literal
+    }
+    fn check(&self, argument: &str, check: Check) -> Result<()> {
+        match self {
+            None => Ok(()),
+            Some(v) => v.check(argument, check),
+        }
+    }
+    fn hash_into<H: Hasher>(&self, state: &mut H) {
+        self.hash(state);
+    }
+}
+
 impl Field for (f64, f64) {
     type Literal = (f64, f64);
     fn from_literal(literal: (f64, f64)) -> Self {

@@ -53,6 +53,19 @@ impl Episode {
         }
     }
 
+    /// The distance the cart travelled, m: the sum of |p_{k+1} − p_k| over
+    /// the recorded rows (a path length sampled every dt; a finite sum even
+    /// when the last row is not).
+    pub fn distance_travelled(&self) -> f64 {
+        path_length(&self.cart_position)
+    }
+
+    /// The largest |ṗ| over the recorded rows, m/s (0 for an empty
+    /// recording; non-finite rows are left out).
+    pub fn max_speed(&self) -> f64 {
+        max_abs(&self.cart_velocity)
+    }
+
     /// Rows recorded.
     pub fn len(&self) -> usize {
         self.time.len()
@@ -142,4 +155,20 @@ impl Episode {
         self.force_estimate.resize(n, f64::NAN);
         self.end_reason = Some(reason);
     }
+}
+
+/// The sum of |x_{k+1} − x_k|, leaving out non-finite terms.
+pub fn path_length(x: &[f64]) -> f64 {
+    x.windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .filter(|d| d.is_finite())
+        .sum()
+}
+
+/// The largest |x_k| among the finite values (0 if none).
+pub fn max_abs(x: &[f64]) -> f64 {
+    x.iter()
+        .map(|v| v.abs())
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max)
 }

@@ -28,7 +28,8 @@ use crate::control::{
 use crate::filter::shared::MAX_MAGNITUDE;
 use crate::filter::{Scheme, SharedConfig};
 use crate::plant::{
-    CartPole, CartPoleParams, DebrisConfig, Integrator, Plant, State, WorldBuilder, MAX_DEBRIS,
+    skid_keep_out, CartPole, CartPoleParams, DebrisConfig, DebrisLayout, Integrator, Plant, State,
+    WorldBuilder, WorldPreset, MAX_DEBRIS,
 };
 use crate::{rng, Error, Result};
 
@@ -56,13 +57,22 @@ macro_rules! scenario_fields {
             /// The plant: "analytic" (eqs (3)-(4), integrated) or "world" (the rapier2d
             /// world with debris; the paper ran PhysX).
             plant: PlantKind = "world", unit "", check Check::Any;
+            /// Whose engine defaults the world takes: "rapier" (this package's tuning),
+            /// "physx2" or "physx3" (the PhysX SDK's; docs/interpretation.md).
+            world_preset: WorldPreset = "rapier", unit "", check Check::Any;
             /// The law: "eom" (eqs 5-6), "pf" (eqs 7-9, the paper's method), "lqr"
             /// (full-state baseline) or "none".
             controller: ControllerKind = "pf", unit "", check Check::Any;
             /// K, particles per set of the pf law's filter (section V-D).
             n_particles: usize = 500, unit "", check Check::Count(1, u32::MAX as usize);
-            /// Pieces of debris (world only; the analytic plant has none).
+            /// Where the debris lies (world only): "patch" (debris_count pieces over
+            /// debris_spread) or "endless" (debris_per_metre along the whole track).
+            debris_layout: DebrisLayout = "patch", unit "", check Check::Any;
+            /// Pieces of debris in the patch (the analytic plant has none).
             debris_count: usize = 22, unit "", check Check::Count(0, MAX_DEBRIS);
+            /// Pieces per metre of the endless field (11: the patch's 22 over 2 m); at
+            /// most 1 / (3 debris_size).
+            debris_per_metre: f64 = 11.0, unit "1/m", check Check::NonNegative;
             /// Side of each square debris piece (the paper's 5 mm and 10 mm).
             debris_size: f64 = 0.005, unit "m", check Check::Positive;
             /// Control period: one sensor reading and one force per dt.
@@ -128,19 +138,22 @@ macro_rules! scenario_fields {
             integrator: Integrator = "rk4", unit "", check Check::Any;
             /// Integrator or rapier steps per control step.
             substeps: usize = 4, unit "", check Check::Count(1, MAX_SUBSTEPS);
-            /// Rapier solver iterations per step (world only).
-            solver_iterations: usize = 8, unit "", check Check::Count(1, MAX_SOLVER_ITERATIONS);
+            /// Rapier solver iterations per step (world only); None: the preset's (8
+            /// under "rapier", 4 under "physx2" and "physx3").
+            solver_iterations: Option<usize> = None, unit "", check Check::Count(1, MAX_SOLVER_ITERATIONS);
             /// Friction coefficient of the cart's skids (world only).
             cart_friction: f64 = 0.0, unit "", check Check::NonNegative;
-            /// Friction coefficient of the ground (world only).
-            ground_friction: f64 = 0.8, unit "", check Check::NonNegative;
-            /// The interval of x the debris lies in (world only).
+            /// Friction coefficient of the ground (world only); None: the preset's
+            /// (0.8 under "rapier", 0.5 under the PhysX presets).
+            ground_friction: Option<f64> = None, unit "", check Check::NonNegative;
+            /// The interval of x the patch of debris lies in (world only).
             debris_spread: (f64, f64) = (-1.0, 1.0), unit "m", check Check::Ordered;
             /// Areal density of the debris (rapier2d's bodies are 2-D): a 5 mm piece
             /// weighs 25 g at the default.
             debris_density: f64 = 1000.0, unit "kg/m²", check Check::Positive;
-            /// Friction coefficient of the debris with the ground and the cart.
-            debris_friction: f64 = 0.8, unit "", check Check::NonNegative;
+            /// Friction coefficient of the debris with the ground and the cart; None:
+            /// the preset's (0.8 under "rapier", 0.5 under the PhysX presets).
+            debris_friction: Option<f64> = None, unit "", check Check::NonNegative;
             /// The track's half-length: |p| beyond it ends the episode.
             track_half_length: f64 = 5.0, unit "m", check Check::Positive;
             /// Record every body's pose every this many control steps (and at the last
@@ -262,9 +275,11 @@ impl Scenario {
     /// The debris of the world plant.
     pub fn debris(&self) -> DebrisConfig {
         DebrisConfig {
+            layout: self.debris_layout,
             count: self.debris_count,
             side: self.debris_size,
             spread: self.debris_spread,
+            per_metre: self.debris_per_metre,
             density: self.debris_density,
             friction: self.debris_friction,
         }
@@ -313,19 +328,53 @@ impl Scenario {
                 self.substeps,
                 self.initial_state(),
             )?),
-            PlantKind::World => Box::new(
-                WorldBuilder::new()
+            PlantKind::World => {
+                let world = WorldBuilder::new()
                     .params(self.params())
                     .debris_config(self.debris())
+                    .preset(self.world_preset)
                     .cart_friction(self.cart_friction)
-                    .ground_friction(self.ground_friction)
                     .substeps(self.substeps)
-                    .solver_iterations(self.solver_iterations)
                     .initial_state(self.initial_state())
-                    .seed(self.seed)
-                    .build()?,
-            ),
+                    .seed(self.seed);
+                let world = match self.ground_friction {
+                    Some(mu) => world.ground_friction(mu),
+                    None => world,
+                };
+                let world = match self.solver_iterations {
+                    Some(n) => world.solver_iterations(n),
+                    None => world,
+                };
+                Box::new(world.build()?)
+            }
         })
+    }
+
+    /// The solver iterations the world runs: the field's, or the preset's.
+    pub fn resolved_solver_iterations(&self) -> usize {
+        self.solver_iterations
+            .unwrap_or(self.world_preset.settings().solver_iterations)
+    }
+
+    /// The world's debris at the start whose centre lies in `[x_min, x_max)`:
+    /// each piece's centre `[x, y]` (m), in increasing x, for either layout
+    /// (an empty list for the analytic plant, which has none). The same pieces
+    /// as the episode's world starts with.
+    ///
+    /// # Errors
+    /// For a bad scenario or interval (`x_min > x_max`, NaN ends, an endless
+    /// field's infinite or too long interval).
+    pub fn debris_layout(&self, x_min: f64, x_max: f64) -> Result<Vec<[f64; 2]>> {
+        self.check_fields()?;
+        let d = self.debris();
+        d.validate()?;
+        crate::plant::debris::check_interval(x_min, x_max, None)?;
+        if self.plant == PlantKind::Analytic {
+            return Ok(Vec::new());
+        }
+        let keep_out = skid_keep_out(d.side, self.initial_state()[0]);
+        let xs = d.pieces_in(self.seed, &keep_out, x_min, x_max)?;
+        Ok(xs.into_iter().map(|x| [x, 0.5 * d.side]).collect())
     }
 
     /// The controller this scenario runs, built afresh.
@@ -394,6 +443,8 @@ mod tests {
                 ..DebrisConfig::default()
             }
         );
+        assert_eq!(s.world_preset, WorldPreset::default());
+        assert_eq!(s.resolved_solver_iterations(), 8);
     }
 
     #[test]
@@ -436,7 +487,7 @@ mod tests {
         let debris: Part = |s| s.debris().validate();
         let law: Part = |s| s.law().validate();
         let filter: Part = |s| s.pf_config().filter.validate();
-        let cases: [(&str, Set, Part); 17] = [
+        let cases: [(&str, Set, Part); 18] = [
             ("pole_half_length", |s, v| s.pole_half_length = v, params),
             ("pole_mass", |s, v| s.pole_mass = v, params),
             ("cart_mass", |s, v| s.cart_mass = v, params),
@@ -445,7 +496,12 @@ mod tests {
             ("cart_damping", |s, v| s.cart_damping = v, params),
             ("debris_size", |s, v| s.debris_size = v, debris),
             ("debris_density", |s, v| s.debris_density = v, debris),
-            ("debris_friction", |s, v| s.debris_friction = v, debris),
+            (
+                "debris_friction",
+                |s, v| s.debris_friction = Some(v),
+                debris,
+            ),
+            ("debris_per_metre", |s, v| s.debris_per_metre = v, debris),
             ("force_scale", |s, v| s.force_scale = v, law),
             ("force_limit", |s, v| s.force_limit = Some(v), law),
             (

@@ -12,13 +12,16 @@
 
 pub mod analytic;
 pub mod debris;
+pub mod endless;
+pub mod preset;
 pub mod sensor;
 pub mod world;
 
 pub use analytic::{CartPole, Integrator};
-pub use debris::{DebrisConfig, MAX_DEBRIS};
+pub use debris::{DebrisConfig, DebrisLayout, MAX_DEBRIS};
+pub use preset::WorldPreset;
 pub use sensor::Sensor;
-pub use world::{BodyKind, BodyPose, World, WorldBuilder};
+pub use world::{skid_keep_out, BodyKind, BodyPose, World, WorldBuilder};
 
 use crate::error::{check_non_negative, check_positive};
 use crate::Result;

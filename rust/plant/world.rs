@@ -3,8 +3,9 @@
 //!
 //! # Bodies
 //!
-//! * **Ground**: a fixed box 1000 m long whose top face is `y = 0`, so the cart
-//!   never runs off it; the episode decides where the track ends.
+//! * **Ground**: a fixed half-space whose top face is `y = 0`, so the cart
+//!   never runs off it however far it drives; the episode decides where the
+//!   track ends.
 //! * **Cart**: a *sliding box* of `cart_mass` kg, a 0.4 m × 0.15 m body with two
 //!   round skids (discs of radius 5 cm, [`SKID_RADIUS`], centred on its bottom
 //!   face 0.3 m apart, [`SKID_OFFSET`] either side of its centre). The skids
@@ -20,7 +21,16 @@
 //!   giving the torque `-b_h` times the pole's rate relative to the cart.
 //!   Cart-pole contacts are off; the pole can still hit the ground and debris.
 //! * **Debris**: [`DebrisConfig`] squares resting on the ground, laid out by a
-//!   seeded stream; none starts under a skid.
+//!   seeded stream; none starts under a skid. A patch's pieces are all bodies
+//!   from the start; an endless field's are bodies only while they are in a
+//!   window around the cart ([`super::endless`]).
+//!
+//! # Presets
+//!
+//! [`WorldPreset`] picks the engine settings (solver iterations, allowed
+//! penetration, contact prediction, damping, an angular-velocity limit and the
+//! default frictions): "rapier", this crate's tuning and the default, or the
+//! defaults of PhysX 2.8 or 3.x ([`super::preset`]).
 //!
 //! # Friction
 //!
@@ -28,8 +38,9 @@
 //! `Min` combine rule, which outranks the others' `Average`: the cart's friction
 //! against anything is `min(cart_friction, other)`, so the default cart is
 //! frictionless against the ground and the debris, as eqs (3)-(4) assume. The
-//! ground has `ground_friction` (default 0.8) and the debris `friction` (default
-//! 0.8); a piece grips the ground with their average. Restitution is 0 throughout.
+//! ground has `ground_friction` and the debris `friction` (by default the
+//! preset's: 0.8 under "rapier", 0.5 under the PhysX presets); a piece grips
+//! the ground with their average. Restitution is 0 throughout.
 //!
 //! # Stepping
 //!
@@ -40,9 +51,9 @@
 //!
 //! Rapier's default allowed penetration is 5 mm (0.005 × its length unit of 1 m),
 //! as large as the smallest debris: a skid would sink through a 5 mm piece instead
-//! of climbing it. It is set to 0.1 mm here, and contacts are predicted 2 cm
-//! ahead (rapier's default), four times the 5 mm a skid moves in one substep at
-//! 1 m/s. The integration test `world_debris.rs` checks the result: driving the
+//! of climbing it. The "rapier" preset sets it to 0.1 mm, and contacts are
+//! predicted 2 cm ahead (rapier's default), four times the 5 mm a skid moves in
+//! one substep at 1 m/s. The "physx2" preset allows PhysX 2's 25 mm skin. The integration test `world_debris.rs` checks the result: driving the
 //! cart at 1.5 m/s over one 5 mm piece lifts it by about the piece's side.
 //!
 //! # Angles
@@ -52,7 +63,9 @@
 
 use rapier2d_f64::prelude::*;
 
-use super::debris::DebrisConfig;
+use super::debris::{DebrisConfig, DebrisLayout};
+use super::endless::{DebrisField, PieceBody};
+use super::preset::{PresetSettings, WorldPreset};
 use super::{CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
 use crate::named::named_enum;
 use crate::plant::analytic::check_state;
@@ -115,10 +128,11 @@ pub struct BodyPose {
 pub struct WorldBuilder {
     params: CartPoleParams,
     debris: DebrisConfig,
+    preset: WorldPreset,
     cart_friction: f64,
-    ground_friction: f64,
+    ground_friction: Option<f64>,
     substeps: usize,
-    solver_iterations: usize,
+    solver_iterations: Option<usize>,
     initial_state: State,
     seed: u64,
     soft_ccd: f64,
@@ -136,10 +150,11 @@ impl WorldBuilder {
         Self {
             params: CartPoleParams::default(),
             debris: DebrisConfig::default(),
+            preset: WorldPreset::Rapier,
             cart_friction: 0.0,
-            ground_friction: 0.8,
+            ground_friction: None,
             substeps: 4,
-            solver_iterations: 8,
+            solver_iterations: None,
             initial_state: [0.0; 4],
             seed: 0,
             soft_ccd: 0.0,
@@ -213,9 +228,28 @@ impl WorldBuilder {
         self
     }
 
-    /// The debris' friction coefficient. Default 0.8.
+    /// The debris' friction coefficient. Default the preset's (0.8 under
+    /// "rapier").
     pub fn debris_friction(mut self, mu: f64) -> Self {
-        self.debris.friction = mu;
+        self.debris.friction = Some(mu);
+        self
+    }
+
+    /// The debris layout. Default [`DebrisLayout::Patch`].
+    pub fn debris_layout(mut self, layout: DebrisLayout) -> Self {
+        self.debris.layout = layout;
+        self
+    }
+
+    /// The endless field's pieces per metre. Default 11.
+    pub fn debris_per_metre(mut self, per_metre: f64) -> Self {
+        self.debris.per_metre = per_metre;
+        self
+    }
+
+    /// Whose engine defaults the world takes. Default [`WorldPreset::Rapier`].
+    pub fn preset(mut self, preset: WorldPreset) -> Self {
+        self.preset = preset;
         self
     }
 
@@ -225,9 +259,10 @@ impl WorldBuilder {
         self
     }
 
-    /// The ground's friction coefficient. Default 0.8.
+    /// The ground's friction coefficient. Default the preset's (0.8 under
+    /// "rapier").
     pub fn ground_friction(mut self, mu: f64) -> Self {
-        self.ground_friction = mu;
+        self.ground_friction = Some(mu);
         self
     }
 
@@ -237,10 +272,11 @@ impl WorldBuilder {
         self
     }
 
-    /// Rapier's solver iterations per step (>= 1). Default 8 (rapier's own is 4;
-    /// the light debris under a heavy cart needs more).
+    /// Rapier's solver iterations per step (>= 1). Default the preset's: 8
+    /// under "rapier" (rapier's own is 4; the light debris under a heavy cart
+    /// needs more), 4 under the PhysX presets.
     pub fn solver_iterations(mut self, n: usize) -> Self {
-        self.solver_iterations = n;
+        self.solver_iterations = Some(n);
         self
     }
 
@@ -269,11 +305,13 @@ impl WorldBuilder {
         self.params.validate()?;
         self.debris.validate()?;
         crate::error::check_non_negative("cart_friction", self.cart_friction)?;
-        crate::error::check_non_negative("ground_friction", self.ground_friction)?;
+        if let Some(mu) = self.ground_friction {
+            crate::error::check_non_negative("ground_friction", mu)?;
+        }
         if self.substeps == 0 {
             return Err(Error::invalid("substeps", "must be at least 1, got 0"));
         }
-        if self.solver_iterations == 0 {
+        if self.solver_iterations == Some(0) {
             return Err(Error::invalid(
                 "solver_iterations",
                 "must be at least 1, got 0",
@@ -293,6 +331,17 @@ impl WorldBuilder {
 const TAG_CART: u128 = 1;
 const TAG_DEBRIS: u128 = 3;
 
+/// Where the skids rest at the start with the cart at `x0`: the x intervals
+/// that no piece of side `side` may start in (a skid touches a piece whose
+/// centre is within sqrt(2 R s) + s/2 of the skid's centre; a full side is kept).
+pub fn skid_keep_out(side: f64, x0: f64) -> [(f64, f64); 2] {
+    let reach = (2.0 * SKID_RADIUS * side).sqrt() + side;
+    [
+        (x0 - SKID_OFFSET - reach, x0 - SKID_OFFSET + reach),
+        (x0 + SKID_OFFSET - reach, x0 + SKID_OFFSET + reach),
+    ]
+}
+
 /// The rapier2d cart-pole world. Build it with [`WorldBuilder`].
 pub struct World {
     physics: PhysicsWorld,
@@ -301,8 +350,12 @@ pub struct World {
     cart: RigidBodyHandle,
     pole: RigidBodyHandle,
     cart_colliders: [ColliderHandle; 3],
+    /// The patch's pieces (empty for an endless field).
     debris: Vec<RigidBodyHandle>,
+    /// The endless field (None for a patch).
+    field: Option<DebrisField>,
     debris_side: f64,
+    max_angular_velocity: Option<f64>,
     contacts: usize,
 }
 
@@ -311,7 +364,7 @@ impl std::fmt::Debug for World {
         f.debug_struct("World")
             .field("params", &self.params)
             .field("substeps", &self.substeps)
-            .field("debris", &self.debris.len())
+            .field("debris", &self.debris_count())
             .field("state", &self.state())
             .finish()
     }
@@ -322,24 +375,34 @@ impl World {
         let p = b.params;
         let l = p.pole_half_length;
         let [x0, v0, phi0, w0] = b.initial_state;
+        let preset: PresetSettings = b.preset.settings();
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, -p.gravity);
         let ip = &mut physics.integration_parameters;
-        ip.num_solver_iterations = b.solver_iterations;
-        ip.normalized_allowed_linear_error = 1e-4;
+        ip.num_solver_iterations = b.solver_iterations.unwrap_or(preset.solver_iterations);
+        ip.num_internal_stabilization_iterations = preset.stabilization_iterations;
         ip.length_unit = 1.0;
+        ip.normalized_allowed_linear_error = preset.allowed_penetration;
+        ip.normalized_prediction_distance = preset.prediction_distance;
 
-        // Ground: top face at y = 0.
+        // Ground: the half-space y <= 0.
         physics.insert(
-            RigidBodyBuilder::fixed().translation(Vector::new(0.0, -1.0)),
-            ColliderBuilder::cuboid(500.0, 1.0).friction(b.ground_friction),
+            RigidBodyBuilder::fixed(),
+            ColliderBuilder::halfspace(rapier2d_f64::na::Unit::new_unchecked(Vector::new(
+                0.0, 1.0,
+            )))
+            .friction(b.ground_friction.unwrap_or(preset.ground_friction)),
         );
+        let damped = |body: RigidBodyBuilder| {
+            body.linear_damping(preset.linear_damping)
+                .angular_damping(preset.angular_damping)
+        };
 
         // Cart: the colliders carry no mass; its mass properties are exact.
         let cart_inertia = p.cart_mass
             * ((2.0 * CART_HALF_WIDTH).powi(2) + (2.0 * CART_HALF_HEIGHT).powi(2))
             / 12.0;
-        let cart = physics.insert_body(
+        let cart = physics.insert_body(damped(
             RigidBodyBuilder::dynamic()
                 .translation(Vector::new(x0, CART_REST_HEIGHT))
                 .linvel(Vector::new(v0, 0.0))
@@ -350,7 +413,7 @@ impl World {
                 ))
                 .soft_ccd_prediction(b.soft_ccd)
                 .can_sleep(false),
-        );
+        ));
         let cart_collider = |builder: ColliderBuilder| {
             builder
                 .density(0.0)
@@ -376,7 +439,7 @@ impl World {
         // Pole: centre of mass l from the pivot along the rod.
         let (s, c) = phi0.sin_cos();
         let pivot = Vector::new(x0, CART_REST_HEIGHT + CART_HALF_HEIGHT);
-        let pole = physics.insert_body(
+        let pole = physics.insert_body(damped(
             RigidBodyBuilder::dynamic()
                 .translation(pivot + Vector::new(l * s, l * c))
                 .rotation(-phi0)
@@ -388,7 +451,7 @@ impl World {
                     p.pole_mass * l * l / 3.0,
                 ))
                 .can_sleep(false),
-        );
+        ));
         physics.insert_collider(
             ColliderBuilder::cuboid(POLE_HALF_WIDTH, l)
                 .density(0.0)
@@ -406,21 +469,39 @@ impl World {
         }
         physics.insert_impulse_joint(cart, pole, hinge);
 
-        // Debris, clear of the skids' resting footprint (a skid touches a piece of
-        // side s whose centre is within sqrt(2 R s) + s/2 of the skid's centre).
+        // Debris, clear of the skids' resting footprint.
         let d = b.debris;
-        let reach = (2.0 * SKID_RADIUS * d.side).sqrt() + d.side;
-        let keep_out = [
-            (x0 - SKID_OFFSET - reach, x0 - SKID_OFFSET + reach),
-            (x0 + SKID_OFFSET - reach, x0 + SKID_OFFSET + reach),
-        ];
-        let xs = d.layout(&keep_out, &mut rng::stream(b.seed, 0))?;
+        let keep_out = skid_keep_out(d.side, x0);
+        let friction = d.friction.unwrap_or(preset.debris_friction);
         let half = 0.5 * d.side;
+        let (xs, field) = match d.layout {
+            DebrisLayout::Patch => (d.layout(&keep_out, &mut rng::stream(b.seed, 0))?, None),
+            DebrisLayout::Endless => {
+                let body = PieceBody {
+                    density: d.density,
+                    friction,
+                    linear_damping: preset.linear_damping,
+                    angular_damping: preset.angular_damping,
+                    tag: TAG_DEBRIS,
+                };
+                let mut field = DebrisField::new(
+                    d,
+                    b.seed,
+                    keep_out,
+                    body,
+                    preset.prediction_distance,
+                    2.0 * l,
+                );
+                // The pieces around the start are bodies from the first step.
+                field.update(&mut physics, x0, v0, 0.0);
+                (Vec::new(), Some(field))
+            }
+        };
         let debris = xs
             .iter()
             .enumerate()
             .map(|(i, &x)| {
-                let h = physics.insert_body(
+                let h = physics.insert_body(damped(
                     RigidBodyBuilder::dynamic()
                         .translation(Vector::new(x, half))
                         // Not `.sleeping(true)`: a sleeping piece is woken one
@@ -428,11 +509,11 @@ impl World {
                         // tests/world_debris.rs), though sleep is 40 % faster
                         // with 200 pieces.
                         .user_data(i as u128),
-                );
+                ));
                 physics.insert_collider(
                     ColliderBuilder::cuboid(half, half)
                         .density(d.density)
-                        .friction(d.friction)
+                        .friction(friction)
                         .user_data(TAG_DEBRIS),
                     Some(h),
                 );
@@ -448,12 +529,16 @@ impl World {
             pole,
             cart_colliders: [body, skids[0], skids[1]],
             debris,
+            field,
             debris_side: d.side,
+            max_angular_velocity: preset.max_angular_velocity,
             contacts: 0,
         })
     }
 
-    /// Every body's pose: the cart, the pole, then each debris piece in layout order.
+    /// Every body's pose: the cart, the pole, then each debris piece of a
+    /// patch in layout order, or the pieces of an endless field nearest the
+    /// cart in increasing x ([`DebrisField::poses`]).
     fn body_poses(&self) -> Vec<BodyPose> {
         let pose = |h: RigidBodyHandle, kind, half_width, half_height| {
             let body = &self.physics.bodies[h];
@@ -469,7 +554,7 @@ impl World {
         };
         let l = self.params.pole_half_length;
         let half = 0.5 * self.debris_side;
-        let mut out = Vec::with_capacity(2 + self.debris.len());
+        let mut out = Vec::with_capacity(self.bodies());
         out.push(pose(
             self.cart,
             BodyKind::Cart,
@@ -482,6 +567,10 @@ impl World {
                 .iter()
                 .map(|&h| pose(h, BodyKind::Debris, half, half)),
         );
+        if let Some(field) = &self.field {
+            let x = self.physics.bodies[self.cart].translation().x;
+            out.extend(field.poses(&self.physics, x));
+        }
         out
     }
 
@@ -496,14 +585,101 @@ impl World {
         self.physics.bodies[self.cart].rotation().angle()
     }
 
-    /// The number of debris pieces.
+    /// The number of debris pieces taking part in the simulation now: every
+    /// piece of a patch, the live ones of an endless field.
     pub fn debris_count(&self) -> usize {
-        self.debris.len()
+        self.debris.len() + self.field.as_ref().map_or(0, DebrisField::live)
+    }
+
+    /// The rapier world, read-only: its integration parameters, bodies and
+    /// colliders (for tests and for users who want to inspect the engine).
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.physics
+    }
+
+    /// The cart's body handle in [`Self::physics`].
+    pub fn cart_handle(&self) -> RigidBodyHandle {
+        self.cart
+    }
+
+    /// The pole's body handle in [`Self::physics`].
+    pub fn pole_handle(&self) -> RigidBodyHandle {
+        self.pole
+    }
+
+    /// The endless field's bookkeeping (None for a patch).
+    pub fn debris_field(&self) -> Option<&DebrisField> {
+        self.field.as_ref()
+    }
+
+    /// Every debris piece's centre (m) and velocity (m/s) as rapier has them
+    /// now, live pieces only, in no particular order: for tests.
+    pub fn live_debris(&self) -> Vec<[f64; 4]> {
+        let live = self
+            .field
+            .as_ref()
+            .map_or(&[][..], DebrisField::live_handles);
+        self.debris
+            .iter()
+            .chain(live)
+            .map(|&h| {
+                let b = &self.physics.bodies[h];
+                [
+                    b.translation().x,
+                    b.translation().y,
+                    b.linvel().x,
+                    b.linvel().y,
+                ]
+            })
+            .collect()
+    }
+
+    /// Pushes the piece of debris nearest `x` (live only) to velocity `vx`:
+    /// for tests of the window's bookkeeping. Returns whether one was found.
+    pub fn shove_debris_near(&mut self, x: f64, vx: f64) -> bool {
+        let live = self
+            .field
+            .as_ref()
+            .map_or(&[][..], DebrisField::live_handles);
+        let nearest = self.debris.iter().chain(live).copied().min_by(|&a, &b| {
+            let da = (self.physics.bodies[a].translation().x - x).abs();
+            let db = (self.physics.bodies[b].translation().x - x).abs();
+            da.total_cmp(&db)
+        });
+        match nearest {
+            Some(h) => {
+                self.physics.bodies[h].set_linvel(Vector::new(vx, 0.0), true);
+                true
+            }
+            None => false,
+        }
     }
 
     /// Rapier steps per [`Plant::step`].
     pub fn substeps(&self) -> usize {
         self.substeps
+    }
+
+    /// PhysX's maxAngularVelocity: every dynamic body's |ω| is held to
+    /// `most` rad/s after each rapier step (PhysX applies it inside its
+    /// integration; here it acts between steps).
+    fn limit_angular_velocity(&mut self, most: f64) {
+        let live = self
+            .field
+            .as_ref()
+            .map_or(&[][..], DebrisField::live_handles);
+        let bodies = &mut self.physics.bodies;
+        for &h in [self.cart, self.pole]
+            .iter()
+            .chain(&self.debris)
+            .chain(live)
+        {
+            // Read first: a mutable borrow marks the body as changed by the user.
+            let w = bodies[h].angvel();
+            if w.abs() > most {
+                bodies[h].set_angvel(most.copysign(w), false);
+            }
+        }
     }
 
     fn count_contacts(&self) -> usize {
@@ -543,12 +719,21 @@ impl Plant for World {
         self.physics.integration_parameters.dt = dt / self.substeps as f64;
         let damping = self.params.cart_damping;
         let mut contacts = 0;
+        let h = self.physics.integration_parameters.dt;
         for _ in 0..self.substeps {
+            if let Some(field) = &mut self.field {
+                let cart = &self.physics.bodies[self.cart];
+                let (x, v) = (cart.translation().x, cart.linvel().x);
+                field.update(&mut self.physics, x, v, h);
+            }
             let cart = &mut self.physics.bodies[self.cart];
             let f = force - damping * cart.linvel().x;
             cart.reset_forces(false);
             cart.add_force(Vector::new(f, 0.0), true);
             self.physics.step();
+            if let Some(most) = self.max_angular_velocity {
+                self.limit_angular_velocity(most);
+            }
             contacts = contacts.max(self.count_contacts());
         }
         self.contacts = contacts;
@@ -569,6 +754,6 @@ impl Plant for World {
     }
 
     fn bodies(&self) -> usize {
-        2 + self.debris.len()
+        2 + self.debris.len() + self.field.as_ref().map_or(0, DebrisField::frame_pieces)
     }
 }

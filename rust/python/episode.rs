@@ -19,15 +19,46 @@ use super::field::PyField;
 use crate::control::{AngleInput, ForceSign, PositionSignal};
 use crate::episode::{self, scenario_fields, ControllerKind, EndReason, PlantKind};
 use crate::filter::Scheme;
-use crate::plant::Integrator;
+use crate::plant::{DebrisLayout, Integrator, WorldPreset};
 use crate::Error;
+
+/// The debris the world of ``scenario`` starts with whose centres lie in
+/// ``[x_min, x_max)`` (m): a float64 array of shape (n, 2), each row a piece's
+/// centre ``[x, y]``, in increasing x. Either layout: a patch (the pieces of
+/// ``debris_spread``; infinite ends are fine) or the endless field (a pure
+/// function of the seed and x, so that split intervals give the same pieces;
+/// the interval must be finite, within 1e9 m of the origin, and hold at most
+/// 1e7 pieces). Empty for the analytic plant, which has no debris.
+#[pyfunction]
+fn debris_layout<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    x_min: &Bound<'py, PyAny>,
+    x_max: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let scenario = scenario
+        .cast::<Scenario>()
+        .map_err(|_| PyTypeError::new_err("scenario: must be a Scenario"))?
+        .get()
+        .inner
+        .clone();
+    let x_min = convert::real("x_min", x_min)?;
+    let x_max = convert::real("x_max", x_max)?;
+    let pieces = py.detach(|| scenario.debris_layout(x_min, x_max)).py()?;
+    let n = pieces.len();
+    let flat: Vec<f64> = pieces.into_iter().flatten().collect();
+    flat.into_pyarray(py).reshape([n, 2])
+}
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Episode>()?;
     m.add_function(wrap_pyfunction!(run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(run_episodes, m)?)?;
+    m.add_function(wrap_pyfunction!(debris_layout, m)?)?;
     m.add("PLANTS", PlantKind::NAMES.to_vec())?;
+    m.add("DEBRIS_LAYOUTS", DebrisLayout::NAMES.to_vec())?;
+    m.add("WORLD_PRESETS", WorldPreset::NAMES.to_vec())?;
     m.add("CONTROLLERS", ControllerKind::NAMES.to_vec())?;
     m.add("POSITION_SIGNALS", PositionSignal::NAMES.to_vec())?;
     m.add("ANGLE_INPUTS", AngleInput::NAMES.to_vec())?;
@@ -431,6 +462,21 @@ fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
 impl Episode {
     fn __len__(&self) -> usize {
         self.len
+    }
+
+    /// The distance the cart travelled, m: the sum of |Δp| over the rows (a
+    /// path length sampled every dt).
+    #[getter]
+    fn distance_travelled(&self, py: Python<'_>) -> PyResult<f64> {
+        let p = self.cart_position.bind(py).readonly();
+        Ok(episode::recorder::path_length(p.as_slice()?))
+    }
+
+    /// The largest |ṗ| over the rows, m/s.
+    #[getter]
+    fn max_speed(&self, py: Python<'_>) -> PyResult<f64> {
+        let v = self.cart_velocity.bind(py).readonly();
+        Ok(episode::recorder::max_abs(v.as_slice()?))
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {

@@ -83,6 +83,25 @@ impl PyField for Option<f64> {
     }
 }
 
+impl PyField for Option<usize> {
+    fn py_type() -> String {
+        "int | None".into()
+    }
+    fn extract(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if value.is_none() {
+            Ok(None)
+        } else {
+            convert::count(argument, value, 0).map(Some)
+        }
+    }
+    fn to_py(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        match self {
+            None => Ok(py.None()),
+            Some(v) => v.into_py_any(py),
+        }
+    }
+}
+
 fn floats<const N: usize>(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
     let values = convert::vec1(argument, value)?;
     <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
