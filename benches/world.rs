@@ -1,5 +1,6 @@
 //! Benches of the cart-pole: the rapier world's control step with 0, 22 and
-//! 200 debris pieces, and whole 20 s episodes.
+//! 200 debris pieces, the endless field's step standing and at 30 m/s, and
+//! whole 20 s episodes (over the patch and over the endless field).
 //!
 //! Throughput is in control steps (dt = 20 ms, 4 rapier substeps each): the
 //! real-time factor, simulated seconds per wall second, is `elem/s × 0.02`.
@@ -15,7 +16,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use pfpendulum::control::lqr::LqrConfig;
 use pfpendulum::control::{Controller, ForceSign, LqrController, Observation};
 use pfpendulum::episode::{run_episode, ControllerKind, PlantKind, Scenario};
-use pfpendulum::plant::{CartPoleParams, DebrisConfig, Plant, WorldBuilder};
+use pfpendulum::plant::{CartPoleParams, DebrisConfig, DebrisLayout, Plant, World, WorldBuilder};
 
 const DT: f64 = 0.02;
 const STEPS: u64 = 100;
@@ -66,6 +67,60 @@ fn world_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// An endless field of 11 pieces of 5 mm a metre, under a weak gravity (so
+/// that the pole, which nothing balances here, stays up and out of the debris).
+fn endless_world(v0: f64) -> World {
+    WorldBuilder::new()
+        .gravity(1e-3)
+        .initial_state([0.0, v0, 0.0, 0.0])
+        .debris_config(DebrisConfig {
+            layout: DebrisLayout::Endless,
+            per_metre: 11.0,
+            ..DebrisConfig::default()
+        })
+        .seed(1)
+        .build()
+        .unwrap()
+}
+
+/// A control step holding the cart at `speed` m/s with a velocity loop.
+fn hold_speed(world: &mut World, speed: f64) {
+    let v = world.state()[1];
+    world.step(40.0 * (speed - v), DT);
+}
+
+/// The endless field's cost per control step does not grow with the distance
+/// travelled: 100 steps of a cart standing over the field, against 100 steps
+/// at 30 m/s after 300 m (about 3 300 pieces passed and stored). The window
+/// is stretched ahead by 2 |v| h, 0.3 m at 30 m/s, so the moving cart has a
+/// few more pieces live; the bar is 1.2× the standing cart's cost.
+fn endless_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("endless_step");
+    group.throughput(Throughput::Elements(STEPS));
+    group.sample_size(30);
+    for (name, speed, warm_up) in [("standing", 0.0, 50), ("30_m_per_s_after_300_m", 30.0, 500)] {
+        group.bench_function(name, |b| {
+            b.iter_batched(
+                || {
+                    let mut world = endless_world(speed);
+                    for _ in 0..warm_up {
+                        hold_speed(&mut world, speed);
+                    }
+                    world
+                },
+                |mut world| {
+                    for _ in 0..STEPS {
+                        hold_speed(&mut world, speed);
+                    }
+                    black_box(world.state())
+                },
+                BatchSize::LargeInput,
+            );
+        });
+    }
+    group.finish();
+}
+
 /// Whole 20 s episodes. The pf law reads eqs (7)-(9) with the flipped sign
 /// and 0.2 N·m·s/rad of hinge damping, the variant that keeps the pole up for
 /// the 20 s (docs/interpretation.md), so each iteration really runs 1000 steps;
@@ -106,7 +161,25 @@ fn episodes(c: &mut Criterion) {
         });
     }
     group.finish();
+
+    // The same pf variant over the endless field of 11 pieces a metre: it
+    // cannot outrun the debris, and it falls (seed 0 at 6.7 s, as most seeds
+    // do; docs/reproduction.md), so the throughput counts the steps it runs:
+    // the real-time factor is elem/s x dt either way.
+    let endless = Scenario {
+        debris_layout: DebrisLayout::Endless,
+        debris_per_metre: 11.0,
+        ..pf
+    };
+    let steps = run_episode(&endless).unwrap().len() as u64 - 1;
+    let mut group = c.benchmark_group("episode_endless");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(steps));
+    group.bench_function(format!("world_pf_k500_11_per_metre_{steps}_steps"), |b| {
+        b.iter(|| run_episode(black_box(&endless)).unwrap())
+    });
+    group.finish();
 }
 
-criterion_group!(benches, world_step, episodes);
+criterion_group!(benches, world_step, endless_step, episodes);
 criterion_main!(benches);

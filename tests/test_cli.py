@@ -27,7 +27,10 @@ FIGURES = [
     "fig20_force_pf_more10mm.png",
     "survival_curves.png",
     "survival_by_size.png",
+    "survival_by_size_patch.png",
+    "survival_by_density.png",
     "summary.png",
+    "debris_path.png",
 ]
 VERDICT = re.compile(r"\*\*(reproduced|not reproduced|reproduced only under [a-z ]+)")
 
@@ -44,7 +47,8 @@ def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     report = (out / "report.md").read_text(encoding="utf-8")
     rows = [line for line in report.splitlines() if line.startswith("| ")]
-    claims = [r for r in rows if VERDICT.search(r.split(" | ")[-1])]
+    # The verdict on the endless field is the sixth column of the claims' table.
+    claims = [r for r in rows if VERDICT.search(r.split(" | ")[5] if r.count(" | ") > 5 else "")]
     # One row per claim: Fig. 5, Figs 6-7, 8-9, 10-11, 10 (x2), 12, 15-17, 18-20, VI-A, VII.
     assert len(claims) == 11
     assert "2 seeds per setting" in report
@@ -66,10 +70,15 @@ def test_quick_runs_every_setting_at_a_sixth_of_the_default_cost():
     assert simulated_steps(quick) * 180 <= simulated_steps(default) * 30
     # The test above runs fewer seeds still.
     assert simulated_steps(ex.Config.quick(seeds=2)) < simulated_steps(quick)
-    # Every setting, law, K and fix of the default run, at fewer debris sizes.
-    kinds = {k[:-1] if k[0] == "sweep" else k for k in reproduce.batches(quick)}
-    assert kinds == {k[:-1] if k[0] == "sweep" else k for k in reproduce.batches(default)}
+
+    # Every setting, law, ground, K and fix of the default run, at fewer debris
+    # sizes and densities.
+    def kinds(config):
+        return {k[:-1] if k[0] in ("sweep", "density") else k for k in reproduce.batches(config)}
+
+    assert kinds(quick) == kinds(default)
     assert set(quick.sweep_sizes) < set(default.sweep_sizes)
+    assert set(quick.sweep_densities) < set(default.sweep_densities)
 
 
 @pytest.mark.parametrize(

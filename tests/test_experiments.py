@@ -16,15 +16,24 @@ def fake_episode(end_time, reason, angle=0.1, estimate=None, duration=20.0, dt=0
     t = np.arange(round(end_time / dt) + 1) * dt
     phi = np.full(t.size, angle, dtype=float)
     est = np.full(t.size, np.nan) if estimate is None else np.full(t.size, estimate)
+    p = np.linspace(0.0, 2.0, t.size)
     return SimpleNamespace(
         time=t,
         angle=phi,
         angle_estimate=est,
         force_estimate=np.full(t.size, np.nan),
-        cart_position=np.linspace(0.0, 2.0, t.size),
+        cart_position=p,
+        cart_velocity=np.full(t.size, 2.0 / max(end_time, dt)),
+        debris_contacts=np.zeros(t.size, dtype=np.int64),
+        distance_travelled=2.0,
+        max_speed=2.0 / max(end_time, dt),
         end_reason=reason,
         scenario=SimpleNamespace(
-            duration=duration, angle_input="abs", pole_half_length=0.5, debris_spread=(-1.0, 1.0)
+            duration=duration,
+            angle_input="abs",
+            pole_half_length=0.5,
+            plant="analytic",
+            debris_size=0.005,
         ),
     )
 
@@ -96,13 +105,37 @@ def test_estimation_error_is_against_the_absolute_angle():
     assert o.mean_estimation_error == pytest.approx(0.05)
     assert math.isnan(o.error_near_zero) and o.error_away_from_zero == pytest.approx(0.05)
     assert not o.survived and o.end_time == pytest.approx(1.0)
-    # The cart runs from 0 to 2 m over 51 steps: 25 of them lie below 1 m.
-    assert o.fraction_in_debris_field == pytest.approx(25 / 51)
-    assert o.final_distance == pytest.approx(2.0)
+    # The analytic plant has no debris to be near.
+    assert o.fraction_near_debris == 0.0 and o.contacts_per_second == 0.0
+    assert o.final_distance == pytest.approx(2.0) and o.distance_travelled == 2.0
     curve = ex.mean_error_curve([e, fake_episode(0.5, "fallen", estimate=0.1)], 60)
     assert curve.shape == (60,)
     assert curve[0] == pytest.approx(0.025) and curve[40] == pytest.approx(0.05)
     assert np.all(np.isnan(curve[51:]))
+
+
+def test_fraction_near_debris_against_a_brute_force_count():
+    s = pf.Scenario(debris_layout="endless", debris_per_metre=0.7, debris_size=0.01, seed=4)
+    xs = pf.debris_layout(s, -5.0, 25.0)[:, 0]
+    # Rows at every piece, halfway between neighbours, and at random.
+    rng = np.random.default_rng(0)
+    p = np.concatenate([xs[xs > 0], (xs[1:] + xs[:-1])[xs[1:] > 0] / 2, rng.uniform(0, 20, 300)])
+    e = SimpleNamespace(scenario=s, cart_position=p)
+    reach = ex.CART_FOOTPRINT + 0.5 * s.debris_size
+    expected = np.mean(np.min(np.abs(p[:, None] - xs[None, :]), axis=1) < reach)
+    assert 0.1 < expected < 0.9
+    assert ex.fraction_near_debris(e) == pytest.approx(expected, abs=1e-12)
+    # A patch far behind the cart is never near.
+    far = SimpleNamespace(scenario=pf.Scenario(seed=4), cart_position=np.full(10, 50.0))
+    assert ex.fraction_near_debris(far) == 0.0
+
+
+def test_contacts_per_second_counts_new_pairs():
+    e = SimpleNamespace(
+        time=np.arange(6) * 0.5, debris_contacts=np.array([0, 1, 1, 2, 0, 1], dtype=np.int64)
+    )
+    # Rises 0->1, 1->2 and 0->1: three new pairs over 2.5 s.
+    assert ex.contacts_per_second(e) == pytest.approx(3 / 2.5)
 
 
 def test_verdict_rules_use_the_wilson_interval():
@@ -158,15 +191,51 @@ def test_particle_sweep_and_ablation_counts():
     assert sorted(fig5) == [50, 100, 500]
     assert all(len(v) == 5 for v in fig5.values())
     assert [s.n_particles for s in fig5[100]] == [100] * 5
+    config = ex.Config(seeds=2, sweep_seeds=3, particle_trials=5)
     sweep = ex.sweep_scenarios(config)
-    assert len(sweep) == len(ex.SWEEP_LAWS) * len(config.sweep_sizes)
-    assert ex.count(sweep.values()) == len(sweep) * 2
-    assert sweep[("pf variant", 0.0)][0].debris_count == 0
-    assert sweep[("lqr (fixed plant)", 0.02)][0].debris_size == 0.02
+    laws = ex.SWEEP_LAWS + ex.PHYSX_SWEEP_LAWS
+    assert len(sweep) == sum(len(law.sizes(config.sweep_sizes)) for law in laws)
+    # The PhysX rows leave out the pieces that pile up under the skids.
+    assert ("pf variant, physx2", 0.0025) not in sweep and ("pf variant", 0.0025) in sweep
+    assert ex.count(sweep.values()) == len(sweep) * 3
+    assert sweep[("pf variant", 0.0)][0].debris_per_metre == 0
+    lqr = sweep[("lqr (fixed plant)", 0.02)][0]
+    assert (lqr.debris_size, lqr.debris_layout, lqr.debris_per_metre) == (0.02, "endless", 11.0)
+    assert sweep[("pf variant, physx2", 0.005)][0].world_preset == "physx2"
+    patch = ex.sweep_scenarios(config, ex.PATCH)
+    assert len(patch) == len(ex.PATCH_SWEEP_LAWS) * len(config.sweep_sizes)
+    assert patch[("pf variant", 0.01)][0].debris_count == 22
+    assert patch[("pf variant", 0.01)][0].debris_layout == "patch"
+    density = ex.density_scenarios(config)
+    assert density[("pf variant", 44.0)][0].debris_per_metre == 44.0
+    assert density[("pf variant", 44.0)][0].debris_size == 0.005
     ablation = ex.ablation_scenarios(config)
     assert len(ablation) == 4 * len(ex.PF_VARIANT_FIXES)
     undone = ablation[("pf_22x5mm", "sign flip")][0]
     assert (undone.force_sign, undone.hinge_damping) == ("as_written", 0.2)
+    assert undone.debris_layout == "endless" and undone.debris_per_metre == 11.0
+
+
+def test_grounds_put_each_setting_on_its_debris():
+    config = ex.Config(seeds=1)
+    pf22 = ex.paper_settings(config)[2]
+    by_ground = {
+        g.key: ex.setting_scenarios(pf22, ex.PF_VARIANT, config, ground=g.key)[0]
+        for g in ex.GROUNDS
+    }
+    assert by_ground["patch"].debris_layout == "patch"
+    assert by_ground["patch"].debris_count == 22
+    for key in ("endless", "endless_physx2", "endless_physx3", "endless_5m"):
+        assert by_ground[key].debris_layout == "endless"
+        assert by_ground[key].debris_per_metre == 22 / ex.PATCH_WIDTH
+    assert by_ground["endless_physx2"].world_preset == "physx2"
+    assert by_ground["endless_physx3"].world_preset == "physx3"
+    # The ground's 5 m track overrides the variant's unbounded one.
+    assert by_ground["endless"].track_half_length == 1e6
+    assert by_ground["endless_5m"].track_half_length == 5.0
+    lqr = ex.setting_scenarios(pf22, ex.LQR_BASELINE, config, ground="endless")[0]
+    assert (lqr.controller, lqr.hinge_damping) == ("lqr", 0.2)
+    assert [g.key for g in pf22.grounds(ex.LQR_BASELINE)] == list(ex.LQR_GROUNDS)
 
 
 def test_config_refuses_bad_sizes():
@@ -243,14 +312,17 @@ def fake_results(config):
         particles={k[1:]: up for k in keys if k[0] == "particles"},
         particle_curves={},
         sweep={k[1:]: up for k in keys if k[0] == "sweep"},
+        density={k[1:]: up for k in keys if k[0] == "density"},
         ablation={k[1:]: up for k in keys if k[0] == "ablation"},
         episodes={},
     )
 
 
 def claim_rows(text):
+    """The rows of the claims' table (the report's first table)."""
+    table = text.split("## Rules")[0]
     return [
-        line.split(" | ") for line in text.splitlines() if line.startswith("| ") and "**" in line
+        line.split(" | ") for line in table.splitlines() if line.startswith("| ") and "**" in line
     ]
 
 
@@ -260,11 +332,12 @@ def test_the_report_renders_whatever_claims_holds(monkeypatch):
     listed = claims.claims(config)
     rows = claim_rows(report.render(res, []))
     assert [r[0].removeprefix("| ") for r in rows] == [c.ref for c in listed]
-    assert [r[-1] for r in rows] == [
-        f"**{report.verdict(c, res)[0]}** |"
-        if not report.needs(c, res)
-        else f"**{report.verdict(c, res)[0]} (needs: {', '.join(report.needs(c, res))})** |"
-        for c in listed
+    grounds = len(ex.GROUNDS) - 1
+    assert [r[-1 - grounds] for r in rows] == [
+        f"**{report.full_verdict(c, res, ex.ENDLESS)}**" for c in listed
+    ]
+    assert [r[-1].removesuffix(" |") for r in rows] == [
+        report.full_verdict(c, res, "endless_5m") for c in listed
     ]
     # Adding a claim is one entry: it is rendered with its measure and verdict rule.
     extra = claims.Claim(
@@ -273,18 +346,20 @@ def test_the_report_renders_whatever_claims_holds(monkeypatch):
         ex.PF_VARIANT,
         "paper",
         "pf_22x5mm",
-        lambda r, interp: f"measured under {interp}",
-        lambda r, interp: interp != ex.LITERAL,
+        lambda r, interp, ground: f"measured under {interp} on {ground}",
+        lambda r, interp, ground: interp != ex.LITERAL and ground != ex.PATCH,
     )
     monkeypatch.setattr(report, "claims", lambda c: [*listed, extra])
     rows = claim_rows(report.render(res, []))
     assert len(rows) == len(listed) + 1
     assert rows[-1][1:4] == [
         "a claim added for this test",
-        "measured under literal",
-        "*pf variant*: measured under pf variant",
+        "measured under literal on endless",
+        "*pf variant*: measured under pf variant on endless",
     ]
-    assert rows[-1][-1] == "**reproduced only under pf variant** |"
+    assert rows[-1][5] == "**reproduced only under pf variant**"
+    # Its verdict on the patch stands beside it.
+    assert rows[-1][6] == "not reproduced"
 
 
 def test_every_claim_reads_a_run_that_exists():

@@ -7,10 +7,14 @@ report shows its measurement under one interpretation (``measure``) and when
 it holds (``rule``). report.py renders whatever ``claims(config)`` returns, in
 order: adding a claim is one entry there.
 
-Both ``measure`` and ``rule`` take the run's Results and an interpretation:
-``experiments.LITERAL`` for Scenario's defaults, or the claim's ``variant``.
-For a claim on a paper setting, any interpretation other than the literal one
-reads the setting's own variant (``Setting.variant``).
+Both ``measure`` and ``rule`` take the run's Results, an interpretation
+(``experiments.LITERAL`` for Scenario's defaults, or the claim's ``variant``)
+and a ground (``experiments.GROUNDS``: the verdicts stand on the endless field,
+``experiments.ENDLESS``; the patch's and the presets' are shown beside). For a
+claim on a paper setting, any interpretation other than the literal one reads
+the setting's own variant (``Setting.variant``). Fig. 5's particle study runs
+on the patch whatever the ground; the sweep runs on the patch and the endless
+field (``ground_of`` says which a claim reads).
 """
 
 from __future__ import annotations
@@ -35,8 +39,8 @@ PROPORTIONAL = 0.9
 EXPERIMENTS = ("paper", "particles", "sweep")
 """The runs a claim can read: a paper setting (on both plants), Fig. 5's study, the sweep."""
 
-Measure = Callable[["Results", str], str]
-Rule = Callable[["Results", str], bool]
+Measure = Callable[["Results", str, str], str]
+Rule = Callable[["Results", str, str], bool]
 
 
 @dataclass(frozen=True)
@@ -69,12 +73,29 @@ class Claim:
 # --- reading the results ---
 
 
-def paper(res: Results, key: str, interp: str, plant: str = "world") -> ex.Survival:
-    """A paper setting's Survival under the literal law or (otherwise) its own variant."""
+def paper(
+    res: Results, key: str, interp: str, plant: str = "world", ground: str = ex.ENDLESS
+) -> ex.Survival:
+    """A paper setting's Survival under the literal law, the LQR baseline or
+    (otherwise) its own variant, on ``ground`` (the analytic plant: the patch's
+    run, which has no debris)."""
     setting = next(s for s in res.settings if s.key == key)
-    if interp != ex.LITERAL:
+    if interp not in (ex.LITERAL, ex.LQR_BASELINE):
         interp = setting.variant
-    return res.paper[(key, interp, plant)]
+    if plant == "analytic":
+        ground = ex.PATCH
+    return res.paper[(key, interp, plant, ground)]
+
+
+def ground_of(claim: Claim, ground: str) -> str | None:
+    """The ground a claim's measurement reads when asked for ``ground``: the
+    ground itself, the patch for Fig. 5's study, and None where the run does
+    not exist (the sweep runs on the patch and the endless field only)."""
+    if claim.experiment == "particles":
+        return ex.PATCH
+    if claim.experiment == "sweep":
+        return ground if ground in (ex.PATCH, ex.ENDLESS) else None
+    return ground
 
 
 def _particle_key(interp: str) -> str:
@@ -108,20 +129,27 @@ def _rad(value: float) -> str:
     return f"{value:.4f} rad"
 
 
+def fmt_exposure(s: ex.Survival) -> str:
+    """How much debris the runs met: time over a piece, distance, top speed, contacts."""
+    return (
+        f"over debris {s.fraction_near_debris:.0%} of the time, "
+        f"travels {s.median_distance_travelled:.3g} m (median), "
+        f"top speed {s.max_speed:.3g} m/s, {s.contacts_per_second:.3g} contacts/s"
+    )
+
+
 def fmt_survival(s: ex.Survival, estimates: bool = True) -> str:
-    """One cell: survivors, Wilson CI, time to failure, RMS angle, estimation error."""
+    """One cell: survivors, Wilson CI, time to failure, RMS angle, estimation
+    error, exposure to the debris."""
     lo, hi = s.rate_ci
     reasons = ", ".join(f"{k} {v}" for k, v in s.reasons.items())
     parts = [f"**{s.survived}/{s.n} up** [{lo:.2f}, {hi:.2f}]", fmt_time(s)]
     if reasons:
         parts.append(f"({reasons})")
     parts.append(f"RMS φ {s.rms_angle:.3f} rad")
-    parts.append(
-        f"cart in the debris field {s.fraction_in_debris_field:.0%} of the time, "
-        f"ends {s.median_final_distance:.3g} m out (median)"
-    )
     if estimates and math.isfinite(s.mean_estimation_error):
         parts.append(f"mean |φ̂ − φ| {s.mean_estimation_error:.4f} rad")
+    parts.append(fmt_exposure(s))
     return "; ".join(parts)
 
 
@@ -130,10 +158,10 @@ def fmt_survival(s: ex.Survival, estimates: bool = True) -> str:
 
 def survival_of(key: str) -> Measure:
     """The setting's survival cell."""
-    return lambda res, interp: fmt_survival(paper(res, key, interp))
+    return lambda res, interp, ground: fmt_survival(paper(res, key, interp, ground=ground))
 
 
-def particle_errors(res: Results, interp: str) -> str:
+def particle_errors(res: Results, interp: str, ground: str = ex.PATCH) -> str:
     """Fig. 5: the mean estimation error at each K."""
     key = _particle_key(interp)
     cells = []
@@ -143,11 +171,12 @@ def particle_errors(res: Results, interp: str) -> str:
     return "mean |φ̂ − φ|: " + "; ".join(cells)
 
 
-def sweep_survivors(res: Results, interp: str) -> str:
+def sweep_survivors(res: Results, interp: str, ground: str = ex.ENDLESS) -> str:
     """VII: survivors of the pf and the eom law at each debris size."""
     pf, eom = _sweep_pair(interp)
     cells = [
-        f"{s * 1e3:g} mm: {res.sweep[(pf, s)].survived} vs {res.sweep[(eom, s)].survived}"
+        f"{s * 1e3:g} mm: {res.sweep[(ground, pf, s)].survived} vs "
+        f"{res.sweep[(ground, eom, s)].survived}"
         for s in res.config.sweep_sizes
     ]
     return f"up of {res.config.seeds}, pf vs eom: " + "; ".join(cells)
@@ -156,8 +185,8 @@ def sweep_survivors(res: Results, interp: str) -> str:
 def errors_near_zero(key: str) -> Measure:
     """Fig. 10's remark: the error where |phi| is almost 0 and elsewhere, both plants."""
 
-    def measure(res: Results, interp: str) -> str:
-        s = paper(res, key, interp)
+    def measure(res: Results, interp: str, ground: str) -> str:
+        s = paper(res, key, interp, ground=ground)
         a = paper(res, key, interp, "analytic")
         return (
             f"mean |φ̂ − φ| {_rad(s.error_near_zero)} where |φ| < {ex.NEAR_ZERO}, "
@@ -171,8 +200,8 @@ def errors_near_zero(key: str) -> Measure:
 def force_correlation(key: str) -> Measure:
     """V-D: corr(f_hat, f1(|phi|)), then the survival cell."""
 
-    def measure(res: Results, interp: str) -> str:
-        s = paper(res, key, interp)
+    def measure(res: Results, interp: str, ground: str) -> str:
+        s = paper(res, key, interp, ground=ground)
         return f"corr(f̂, f1(|φ|)) {s.force_estimate_correlation:.3f}; " + fmt_survival(s)
 
     return measure
@@ -183,27 +212,30 @@ def force_correlation(key: str) -> Measure:
 
 def holds(key: str) -> Rule:
     """The pole is held on the setting (experiments.mostly_survives)."""
-    return lambda res, interp: ex.mostly_survives(paper(res, key, interp))
+    return lambda res, interp, ground: ex.mostly_survives(paper(res, key, interp, ground=ground))
 
 
 def loses_what_it_held(key: str, held: str) -> Rule:
     """The pole is lost on ``key`` (experiments.mostly_fails) and held on ``held``."""
-    return lambda res, interp: (
-        ex.mostly_fails(paper(res, key, interp)) and ex.mostly_survives(paper(res, held, interp))
+    return lambda res, interp, ground: (
+        ex.mostly_fails(paper(res, key, interp, ground=ground))
+        and ex.mostly_survives(paper(res, held, interp, ground=ground))
     )
 
 
-def errors_fall_with_k(res: Results, interp: str) -> bool:
+def errors_fall_with_k(res: Results, interp: str, ground: str = ex.PATCH) -> bool:
     """Fig. 5: the mean estimation error falls strictly from each K to the next."""
     key = _particle_key(interp)
     errs = [res.particles[(key, k)].mean_estimation_error for k in res.config.particle_counts]
     return all(a > b for a, b in itertools.pairwise(errs))
 
 
-def more_robust(res: Results, interp: str) -> bool:
+def more_robust(res: Results, interp: str, ground: str = ex.ENDLESS) -> bool:
     """VII: pf never survives less often than eom, and somewhere significantly more."""
     pf, eom = _sweep_pair(interp)
-    cells = [(res.sweep[(pf, s)], res.sweep[(eom, s)]) for s in res.config.sweep_sizes]
+    cells = [
+        (res.sweep[(ground, pf, s)], res.sweep[(ground, eom, s)]) for s in res.config.sweep_sizes
+    ]
     never_worse = all(a.rate >= b.rate for a, b in cells)
     somewhere_better = any(a.rate_ci[0] > b.rate_ci[1] for a, b in cells)
     return never_worse and somewhere_better
@@ -211,14 +243,16 @@ def more_robust(res: Results, interp: str) -> bool:
 
 def estimate_within(key: str, tolerance: float) -> Rule:
     """The mean |phi_hat - phi| is below ``tolerance`` (rad)."""
-    return lambda res, interp: paper(res, key, interp).mean_estimation_error < tolerance
+    return lambda res, interp, ground: (
+        paper(res, key, interp, ground=ground).mean_estimation_error < tolerance
+    )
 
 
 def worse_near_zero(key: str) -> Rule:
     """The estimate's error is larger where |phi| < NEAR_ZERO than elsewhere."""
 
-    def rule(res: Results, interp: str) -> bool:
-        s = paper(res, key, interp)
+    def rule(res: Results, interp: str, ground: str) -> bool:
+        s = paper(res, key, interp, ground=ground)
         return s.error_near_zero > s.error_away_from_zero
 
     return rule
@@ -226,7 +260,9 @@ def worse_near_zero(key: str) -> Rule:
 
 def correlated(key: str, at_least: float) -> Rule:
     """corr(f_hat, f1(|phi|)) is at least ``at_least``."""
-    return lambda res, interp: paper(res, key, interp).force_estimate_correlation >= at_least
+    return lambda res, interp, ground: (
+        paper(res, key, interp, ground=ground).force_estimate_correlation >= at_least
+    )
 
 
 # --- the claims ---

@@ -1,6 +1,6 @@
 """The ``pfpendulum`` command.
 
-``pfpendulum reproduce [--out DIR] [--quick] [--seeds N]`` runs the paper's
+``pfpendulum reproduce [--out DIR] [--quick] [--seeds N] [--sweep-seeds N]`` runs the paper's
 experiments 1 and 2 and the particle-count study (and the survival statistics
 beyond them), and writes the figures and report.md to DIR.
 
@@ -59,7 +59,10 @@ def _reproduce(args: argparse.Namespace) -> int:
         print(f"pfpendulum reproduce: --out {args.out} is not a directory", file=sys.stderr)
         return 2
     make = experiments.Config.quick if args.quick else experiments.Config.default
-    config = make() if args.seeds is None else make(seeds=args.seeds)
+    kwargs = {"seeds": args.seeds} if args.seeds is not None else {}
+    if args.sweep_seeds is not None:
+        kwargs["sweep_seeds"] = args.sweep_seeds
+    config = make(**kwargs)
     start = time.perf_counter()
     _, paths = reproduce(args.out, config, threads=args.threads)
     print(f"wrote {len(paths)} files to {args.out} in {time.perf_counter() - start:.0f} s")
@@ -84,6 +87,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p_rep.add_argument(
         "--seeds", type=_positive_int, default=None, help="seeds per setting (default 20, quick 3)"
+    )
+    p_rep.add_argument(
+        "--sweep-seeds",
+        type=_positive_int,
+        default=None,
+        help="seeds per cell of the size and density sweeps (default 10, quick 2)",
     )
     p_rep.add_argument(
         "--threads", type=_positive_int, default=None, help="worker threads (default: all cores)"

@@ -9,9 +9,13 @@ Saito & Kobayashi (WCECS 2013), sections V-D to VI:
 - experiment 2 (Figs 15-20): the pf law over "more" pieces of 5 mm and of
   10 mm, and over pieces larger than 10 mm (where the paper reports failure).
 
-Beyond the paper, every setting is run over many seeds, and the eom, pf and
-LQR laws are swept over debris sizes from 0 to 20 mm, on the world plant and
-(for the paper's settings) on the analytic plant.
+Beyond the paper, every setting is run over many seeds, under the literal law,
+its named variant and an LQR baseline, on five grounds (``GROUNDS``): the
+paper's patch of debris, which the cart can drive out of, and an endless field
+of the same density (debris wherever the cart goes) under rapier, under the
+PhysX 2 and 3 presets, and on the 5 m track. The eom, pf and LQR laws are
+swept over debris sizes from 0 to 20 mm and over densities, on the world plant
+and (for the paper's settings) on the analytic plant.
 
 Every experiment is a list of ``Scenario``s; a run reduces each ``Episode`` to
 an ``Outcome`` at once. Each claim is evaluated under the *literal* defaults of
@@ -39,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import Scenario, f1, pole_offset, run_episodes
+from . import Scenario, debris_layout, f1, pole_offset, run_episodes
 
 Z95 = 1.959963984540054
 """The standard normal's 97.5 % quantile: two-sided 95 % intervals."""
@@ -50,6 +54,7 @@ LITERAL = "literal"
 PF_VARIANT = "pf variant"
 EOM_VARIANT = "eom variant"
 FIXED_PLANT = "fixed plant"
+LQR_BASELINE = "lqr baseline"
 
 FIXES: dict[str, dict[str, object]] = {
     # interpretation.md, "pf variant, unbounded track": the three named fixes
@@ -75,6 +80,13 @@ INTERPRETATIONS: dict[str, dict[str, object]] = {
     },
     # The pf variant's two plant changes without a law change: for the LQR.
     FIXED_PLANT: {**FIXES["hinge damping"], **FIXES["unbounded track"]},
+    # A paper setting's debris under the full-state LQR, on the fixed plant: the
+    # baseline each setting is shown beside.
+    LQR_BASELINE: {
+        "controller": "lqr",
+        **FIXES["hinge damping"],
+        **FIXES["unbounded track"],
+    },
 }
 
 PF_VARIANT_FIXES: dict[str, dict[str, object]] = {
@@ -85,11 +97,69 @@ pf variant without one of them shows whether a verdict depends on it (the
 report's ablation)."""
 
 
+# --- the grounds the debris lies on ---
+
+PATCH_WIDTH = 2.0
+"""m: the patch's spread, (-1, 1): an endless field of a setting's density has
+``debris_count / PATCH_WIDTH`` pieces a metre."""
+
+
+@dataclass(frozen=True)
+class Ground:
+    """Where a setting's debris lies, and which engine defaults the world takes."""
+
+    key: str
+    title: str
+    fields: dict[str, object]
+    """Scenario fields; they apply after the interpretation's (the 5 m track
+    overrides a variant's unbounded one)."""
+
+    @property
+    def endless(self) -> bool:
+        return self.fields.get("debris_layout") == "endless"
+
+
+PATCH = "patch"
+ENDLESS = "endless"
+
+GROUNDS: tuple[Ground, ...] = (
+    Ground(PATCH, "patch, |x| < 1 m", {"debris_layout": "patch"}),
+    Ground(ENDLESS, "endless field", {"debris_layout": "endless"}),
+    Ground(
+        "endless_physx2",
+        "endless, physx2 preset",
+        {"debris_layout": "endless", "world_preset": "physx2"},
+    ),
+    Ground(
+        "endless_physx3",
+        "endless, physx3 preset",
+        {"debris_layout": "endless", "world_preset": "physx3"},
+    ),
+    Ground(
+        "endless_5m",
+        "endless, 5 m track",
+        {"debris_layout": "endless", "track_half_length": 5.0},
+    ),
+)
+"""The grounds every paper setting runs on. The robustness verdicts stand on
+``ENDLESS`` (the cart cannot leave the debris); the patch's stand beside them."""
+
+GROUND = {g.key: g for g in GROUNDS}
+
+LQR_GROUNDS = (ENDLESS,)
+"""Where a paper setting's LQR baseline runs (Setting.grounds)."""
+
+
 @dataclass(frozen=True)
 class Config:
     """How big a run is. ``default()`` fits 3 minutes on two cores, ``quick()`` 30 s."""
 
     seeds: int = 20
+    """Seeds per paper setting, law and ground: what the claims stand on."""
+    sweep_seeds: int = 10
+    """Seeds per cell of the sweeps beyond the paper (size, density): their
+    cells are read as curves, not as verdicts, and a surviving episode over
+    debris costs about 0.5 s, so they take fewer seeds to fit the 3 minutes."""
     duration: float = 20.0
     particle_trials: int = 5
     particle_counts: tuple[int, ...] = (50, 100, 500)
@@ -97,26 +167,32 @@ class Config:
     large_size: float = 0.015
     sweep_sizes: tuple[float, ...] = (0.0, 0.0025, 0.005, 0.0075, 0.010, 0.0125, 0.015, 0.020)
     sweep_count: int = 22
+    sweep_densities: tuple[float, ...] = (0.0, 2.0, 5.0, 11.0, 22.0, 44.0)
+    """Pieces a metre of the endless density sweep (5 mm pieces)."""
     figure_seed: int = 0
 
     @staticmethod
-    def default(seeds: int = 20) -> Config:
-        """The full run: 20 seeds a point, 20 s episodes."""
-        return Config(seeds=seeds)
+    def default(seeds: int = 20, sweep_seeds: int | None = None) -> Config:
+        """The full run: 20 seeds a claim, 10 a sweep cell, 20 s episodes."""
+        return Config(seeds=seeds, sweep_seeds=sweep_seeds or min(seeds, 10))
 
     @staticmethod
-    def quick(seeds: int = 3) -> Config:
+    def quick(seeds: int = 3, sweep_seeds: int | None = None) -> Config:
         """The test run: every setting and figure, fewer seeds, 5 s episodes."""
         return Config(
             seeds=seeds,
+            sweep_seeds=sweep_seeds or min(seeds, 2),
             duration=5.0,
             particle_trials=2,
             sweep_sizes=(0.0, 0.005, 0.010, 0.020),
+            sweep_densities=(0.0, 11.0, 44.0),
         )
 
     def __post_init__(self) -> None:
         if self.seeds < 1:
             raise ValueError(f"seeds must be at least 1, got {self.seeds}")
+        if self.sweep_seeds < 1:
+            raise ValueError(f"sweep_seeds must be at least 1, got {self.sweep_seeds}")
         if not self.duration > 0:
             raise ValueError(f"duration must be positive, got {self.duration}")
         if self.more_count < 1:
@@ -139,12 +215,39 @@ class Setting:
     variant: str
     """The named interpretation that is shown beside the literal law."""
 
-    def fields(self) -> dict[str, object]:
-        """Scenario fields of the setting itself (not of an interpretation)."""
-        out: dict[str, object] = {"controller": self.controller, "debris_count": self.debris_count}
-        if self.debris_count > 0:
-            out["debris_size"] = self.debris_size
-        return out
+    def fields(self, ground: Ground = GROUND[PATCH]) -> dict[str, object]:
+        """Scenario fields of the setting itself on ``ground`` (not of an
+        interpretation): the patch's count, or the endless field of its density."""
+        return {
+            "controller": self.controller,
+            **debris_fields(self.debris_count, self.debris_size, ground),
+        }
+
+    @property
+    def laws(self) -> tuple[str, str, str]:
+        """The interpretations it runs under: literal, its variant, the LQR baseline."""
+        return (LITERAL, self.variant, LQR_BASELINE)
+
+    def grounds(self, interpretation: str) -> tuple[Ground, ...]:
+        """The grounds it runs on under ``interpretation``: all of ``GROUNDS``, but the
+        LQR baseline on the endless field only (it holds the pole wherever it runs,
+        and a surviving run over debris is the dearest kind: ``LQR_GROUNDS``)."""
+        if interpretation == LQR_BASELINE:
+            return tuple(g for g in GROUNDS if g.key in LQR_GROUNDS)
+        return GROUNDS
+
+
+def debris_fields(count: int, size: float, ground: Ground) -> dict[str, object]:
+    """``count`` pieces of ``size`` m on ``ground``: a patch of them, or the
+    endless field of their density (``count / PATCH_WIDTH`` a metre)."""
+    out: dict[str, object] = dict(ground.fields)
+    if ground.endless:
+        out["debris_per_metre"] = count / PATCH_WIDTH
+    else:
+        out["debris_count"] = count
+    if count > 0:
+        out["debris_size"] = size
+    return out
 
 
 def paper_settings(config: Config) -> list[Setting]:
@@ -173,12 +276,19 @@ def paper_settings(config: Config) -> list[Setting]:
 
 
 def setting_scenarios(
-    setting: Setting, interpretation: str, config: Config, plant: str = "world"
+    setting: Setting,
+    interpretation: str,
+    config: Config,
+    plant: str = "world",
+    ground: str = PATCH,
 ) -> list[Scenario]:
-    """One Scenario per seed 0..seeds-1 of a setting under a named interpretation."""
+    """One Scenario per seed 0..seeds-1 of a setting under a named
+    interpretation, on a ground (``GROUNDS``; the ground's fields come last)."""
+    g = GROUND[ground]
     fields = {
-        **setting.fields(),
+        **setting.fields(g),
         **INTERPRETATIONS[interpretation],
+        **g.fields,
         "plant": plant,
         "duration": config.duration,
     }
@@ -201,49 +311,106 @@ class SweepLaw:
     name: str
     controller: str
     interpretation: str
+    preset: str = "rapier"
+    """The world preset (endless sweeps only; the patch sweep runs rapier)."""
+    min_size: float = 0.0
+    """m: the smallest nonzero debris side it is swept over."""
+
+    def sizes(self, sizes: Sequence[float]) -> list[float]:
+        """The sizes of ``sizes`` this law is swept over."""
+        return [s for s in sizes if s == 0 or s >= self.min_size]
 
 
 SWEEP_LAWS = (
     SweepLaw("eom (literal)", "eom", LITERAL),
     SweepLaw("pf (literal)", "pf", LITERAL),
-    SweepLaw("lqr (literal plant)", "lqr", LITERAL),
     SweepLaw("eom variant", "eom", EOM_VARIANT),
     SweepLaw("pf variant", "pf", PF_VARIANT),
     SweepLaw("lqr (fixed plant)", "lqr", FIXED_PLANT),
 )
+"""The laws of every sweep (the LQR on the literal 5 m track is left out: it
+costs as much as the fixed plant's and adds only off-track ends)."""
+
+PHYSX_MIN_SIZE = 0.005
+"""m: the PhysX rows of the size sweep start at 5 mm. Under both presets'
+friction of 0.5 the skids shove small pieces instead of climbing them, and
+2.5 mm pieces pile up under a skid (260 live pieces after 36 m under physx2,
+seed 0): such an episode costs 8-18 s, a third of the default run's budget
+for one cell, so it is left out."""
+
+PHYSX_SWEEP_LAWS = (
+    SweepLaw("pf variant, physx2", "pf", PF_VARIANT, "physx2", PHYSX_MIN_SIZE),
+    SweepLaw("pf variant, physx3", "pf", PF_VARIANT, "physx3", PHYSX_MIN_SIZE),
+)
+"""The size sweep on the endless field also runs the pf variant under the
+PhysX presets: does a 25 mm skin make 5-10 mm pieces harmless (VI-A)?"""
+
+PATCH_SWEEP_LAWS = tuple(law for law in SWEEP_LAWS if law.controller != "lqr")
+"""The patch's size sweep: the laws section VII compares (pf and eom), so that
+its verdict on the patch stands beside the endless field's."""
 
 
-def sweep_scenarios(config: Config) -> dict[tuple[str, float], list[Scenario]]:
-    """Beyond the paper: every law of ``SWEEP_LAWS`` at every debris size, ``seeds`` each."""
-    out = {}
-    for law in SWEEP_LAWS:
-        for size in config.sweep_sizes:
-            debris = (
-                {"debris_count": config.sweep_count, "debris_size": size}
-                if size > 0
-                else {"debris_count": 0}
-            )
-            fields = {
-                **INTERPRETATIONS[law.interpretation],
-                **debris,
-                "controller": law.controller,
-                "duration": config.duration,
-            }
-            out[(law.name, size)] = [Scenario(seed=s, **fields) for s in range(config.seeds)]
-    return out
+def size_sweep_laws(ground: str) -> tuple[SweepLaw, ...]:
+    """The laws of the size sweep on ``ground`` (PATCH or ENDLESS)."""
+    return PATCH_SWEEP_LAWS if ground == PATCH else SWEEP_LAWS + PHYSX_SWEEP_LAWS
 
 
-def ablation_scenarios(config: Config) -> dict[tuple[str, str], list[Scenario]]:
-    """The pf variant with one fix removed, for each pf setting of the paper."""
+def _law_scenarios(law: SweepLaw, debris: dict[str, object], config: Config) -> list[Scenario]:
+    fields = {
+        **INTERPRETATIONS[law.interpretation],
+        **debris,
+        "controller": law.controller,
+        "duration": config.duration,
+    }
+    if law.preset != "rapier":
+        fields["world_preset"] = law.preset
+    return [Scenario(seed=s, **fields) for s in range(config.sweep_seeds)]
+
+
+def sweep_scenarios(
+    config: Config, ground: str = ENDLESS
+) -> dict[tuple[str, float], list[Scenario]]:
+    """Beyond the paper: each law of ``size_sweep_laws(ground)`` at every debris
+    size, ``sweep_seeds`` each: ``sweep_count`` pieces over the patch, or their
+    density (11 a metre at 22) over the endless field."""
+    g = GROUND[ground]
+    return {
+        (law.name, size): _law_scenarios(
+            law, debris_fields(config.sweep_count if size > 0 else 0, size, g), config
+        )
+        for law in size_sweep_laws(ground)
+        for size in law.sizes(config.sweep_sizes)
+    }
+
+
+def density_scenarios(config: Config) -> dict[tuple[str, float], list[Scenario]]:
+    """Beyond the paper: each law of ``SWEEP_LAWS`` over the endless field of 5 mm
+    pieces at each density of ``sweep_densities`` (pieces a metre)."""
+    g = GROUND[ENDLESS]
+    return {
+        (law.name, d): _law_scenarios(
+            law, {**g.fields, "debris_per_metre": d, "debris_size": 0.005}, config
+        )
+        for law in SWEEP_LAWS
+        for d in config.sweep_densities
+    }
+
+
+def ablation_scenarios(
+    config: Config, ground: str = ENDLESS
+) -> dict[tuple[str, str], list[Scenario]]:
+    """The pf variant with one fix removed, for each pf setting of the paper, on ``ground``."""
+    g = GROUND[ground]
     out = {}
     for setting in paper_settings(config):
         if setting.controller != "pf":
             continue
         for name, undo in PF_VARIANT_FIXES.items():
             fields = {
-                **setting.fields(),
+                **setting.fields(g),
                 **INTERPRETATIONS[PF_VARIANT],
                 **undo,
+                **g.fields,
                 "duration": config.duration,
             }
             out[(setting.key, name)] = [Scenario(seed=s, **fields) for s in range(config.seeds)]
@@ -266,10 +433,19 @@ class Outcome:
     """rad: sqrt(mean phi^2) over the recorded steps."""
     mean_estimation_error: float
     """rad: mean |phi_hat - phi| (|phi| when the filter sees |phi|); nan without a filter."""
-    fraction_in_debris_field: float
-    """Fraction of steps with the cart inside the debris spread (the whole field, debris or not)."""
+    fraction_near_debris: float
+    """Fraction of the recorded steps with a piece's starting centre under the
+    cart's footprint (|x - p| < 0.2 m + half a side): how much of the run is
+    spent over debris; 0 without debris."""
     final_distance: float
-    """m: |p| at the end: how far the cart drove."""
+    """m: |p| at the end: how far from the start the cart ended."""
+    distance_travelled: float = math.nan
+    """m: the path length of the cart (Episode.distance_travelled)."""
+    max_speed: float = math.nan
+    """m/s: the largest |p_dot| (Episode.max_speed)."""
+    contacts_per_second: float = math.nan
+    """New cart-debris contact pairs a second: the sum of the rises of
+    ``debris_contacts`` from one step to the next, over the episode's length."""
     error_near_zero: float = math.nan
     """rad: mean |phi_hat - phi| where |phi| < NEAR_ZERO (Fig. 10's remark); nan if none."""
     error_away_from_zero: float = math.nan
@@ -315,12 +491,49 @@ def estimation_error(episode) -> np.ndarray:
     return np.abs(episode.angle_estimate - target)
 
 
+CART_FOOTPRINT = 0.2
+"""m: half the cart's length on the ground (its body and skids both end 0.2 m
+from its centre; rust/plant/world.rs)."""
+
+
+def fraction_near_debris(episode) -> float:
+    """The fraction of rows with a piece's starting centre within the cart's
+    footprint (``CART_FOOTPRINT`` plus half a side) of the cart's position."""
+    s = episode.scenario
+    p = np.asarray(episode.cart_position)
+    p = p[np.isfinite(p)]
+    if p.size == 0 or s.plant != "world":
+        return 0.0
+    reach = CART_FOOTPRINT + 0.5 * s.debris_size
+    lo, hi = float(p.min()) - reach, float(p.max()) + reach
+    try:
+        xs = debris_layout(s, lo, np.nextafter(hi, np.inf))[:, 0]
+    except ValueError:
+        # An interval too long to lay out (a cart that fled beyond 1e9 m, or
+        # past 1e7 pieces): not measured.
+        return math.nan
+    if xs.size == 0:
+        return 0.0
+    # The nearest piece to each row's position, from the sorted centres.
+    i = np.clip(np.searchsorted(xs, p), 1, xs.size - 1) if xs.size > 1 else np.zeros(p.size, int)
+    nearest = np.minimum(np.abs(xs[i] - p), np.abs(xs[np.maximum(i - 1, 0)] - p))
+    return float(np.mean(nearest < reach))
+
+
+def contacts_per_second(episode) -> float:
+    """New cart-debris contact pairs a second (rises of ``debris_contacts``)."""
+    c = np.asarray(episode.debris_contacts, dtype=np.int64)
+    t = float(episode.time[-1])
+    if c.size < 2 or t <= 0:
+        return 0.0
+    return float(np.sum(np.maximum(np.diff(c), 0)) + max(int(c[0]), 0)) / t
+
+
 def outcome(episode) -> Outcome:
     """Reduces an Episode (or anything with its arrays and scenario) to an Outcome."""
     err = estimation_error(episode)
     near = np.abs(episode.angle) < NEAR_ZERO
     p = episode.cart_position
-    lo, hi = episode.scenario.debris_spread
     return Outcome(
         survived=episode.end_reason == "duration",
         end_time=float(episode.time[-1]),
@@ -328,8 +541,11 @@ def outcome(episode) -> Outcome:
         duration=float(episode.scenario.duration),
         rms_angle=float(np.sqrt(np.mean(np.square(episode.angle)))),
         mean_estimation_error=_mean_finite(err),
-        fraction_in_debris_field=float(np.mean((p > lo) & (p < hi))),
+        fraction_near_debris=fraction_near_debris(episode),
         final_distance=float(abs(p[-1])),
+        distance_travelled=float(episode.distance_travelled),
+        max_speed=float(episode.max_speed),
+        contacts_per_second=contacts_per_second(episode),
         error_near_zero=_mean_finite(err[near]),
         error_away_from_zero=_mean_finite(err[~near]),
         force_estimate_correlation=_correlation(*force_target(episode)),
@@ -395,8 +611,12 @@ class Survival:
     reasons: dict[str, int] = field(default_factory=dict)
     rms_angle: float = math.nan
     mean_estimation_error: float = math.nan
-    fraction_in_debris_field: float = math.nan
+    fraction_near_debris: float = math.nan
     median_final_distance: float = math.nan
+    median_distance_travelled: float = math.nan
+    max_speed: float = math.nan
+    """m/s: the largest cart speed of any episode."""
+    contacts_per_second: float = math.nan
     error_near_zero: float = math.nan
     error_away_from_zero: float = math.nan
     force_estimate_correlation: float = math.nan
@@ -448,8 +668,11 @@ def survival(outcomes: Sequence[Outcome], resamples: int = 2000, seed: int = 0) 
         reasons=dict(sorted(reasons.items())),
         rms_angle=mean_of("rms_angle"),
         mean_estimation_error=mean_of("mean_estimation_error"),
-        fraction_in_debris_field=mean_of("fraction_in_debris_field"),
+        fraction_near_debris=mean_of("fraction_near_debris"),
         median_final_distance=float(np.median([o.final_distance for o in outcomes])),
+        median_distance_travelled=float(np.median([o.distance_travelled for o in outcomes])),
+        max_speed=float(max(o.max_speed for o in outcomes)),
+        contacts_per_second=mean_of("contacts_per_second"),
         error_near_zero=mean_of("error_near_zero"),
         error_away_from_zero=mean_of("error_away_from_zero"),
         force_estimate_correlation=mean_of("force_estimate_correlation"),

@@ -101,7 +101,7 @@ def force_estimate(path: Path, title: str, panels: Mapping[str, Sequence[Line]])
 def survival_curves(
     path: Path,
     panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
-    debris_count: int,
+    debris_count: int | str,
 ) -> Path:
     """Kaplan-Meier curves: one panel per law, one step curve (times, S from each
     time on) per debris size, ``debris_count`` pieces of each."""
@@ -121,9 +121,8 @@ def survival_curves(
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7, title="debris", title_fontsize=7)
-    fig.suptitle(
-        f"Survival (Kaplan-Meier) over {debris_count} pieces of debris, world plant", fontsize=10
-    )
+    amount = f"{debris_count} pieces" if isinstance(debris_count, int) else debris_count
+    fig.suptitle(f"Survival (Kaplan-Meier) over debris ({amount}), world plant", fontsize=10)
     return _save(fig, path)
 
 
@@ -131,24 +130,66 @@ def survival_by_size(
     path: Path,
     sizes_mm: Sequence[float],
     rates: Mapping[str, Sequence[Interval]],
-    debris_count: int,
+    debris_count: int | str,
+    title: str = "Survival against debris size, world plant",
+    xlabel: str | None = None,
 ) -> Path:
     """Survival rate (Wilson 95 % CI) against the debris side, one line per law
-    (``debris_count`` pieces of each size)."""
+    (``debris_count`` pieces of each size, or a text such as "11 a metre");
+    with ``xlabel``, against whatever ``sizes_mm`` holds (a density, say)."""
     fig = Figure(figsize=(7.0, 4.0))
     ax = fig.subplots()
-    offsets = np.linspace(-0.4, 0.4, max(len(rates), 1))
+    xs = np.asarray(sizes_mm, dtype=float)
+    spacing = float(np.min(np.diff(np.sort(xs)))) if xs.size > 1 else 1.0
+    offsets = np.linspace(-0.15, 0.15, max(len(rates), 1)) * spacing
     for off, (law, cells) in zip(offsets, rates.items(), strict=True):
-        x = np.asarray(sizes_mm, dtype=float) + off
+        # A cell the sweep left out (NaN) is not drawn.
+        kept = np.array([np.isfinite(c.value) for c in cells], dtype=bool)
+        cells = [c for c, k in zip(cells, kept, strict=True) if k]
+        x = (xs + off)[kept]
         v = np.array([c.value for c in cells])
         err = np.array([[c.value - c.low for c in cells], [c.high - c.value for c in cells]])
         ax.errorbar(x, v, yerr=err, marker="o", ms=4, capsize=2, label=law)
-    ax.set_xlabel(f"debris side (mm), {debris_count} pieces")
+    ax.set_xlabel(xlabel or f"debris side (mm), {debris_count} pieces")
     ax.set_ylabel("survival rate (Wilson 95 % CI)")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
-    ax.set_title("Survival against debris size, world plant", fontsize=10)
+    ax.set_title(title, fontsize=10)
+    return _save(fig, path)
+
+
+@dataclass(frozen=True)
+class Path_:
+    """One cart's run over its debris: time, position, the steps in contact,
+    and the pieces' starting centres (m) along the stretch it covered."""
+
+    t: np.ndarray
+    p: np.ndarray
+    contact: np.ndarray
+    debris_x: np.ndarray
+
+
+def debris_path(path: Path, title: str, panels: Mapping[str, Path_]) -> Path:
+    """The debris field with the cart's path over it: position against time,
+    each piece a faint horizontal line at its starting x, the steps with a
+    cart-debris contact marked on the path."""
+    fig = Figure(figsize=(5.0 * len(panels), 3.8))
+    axes = fig.subplots(1, len(panels), squeeze=False)
+    for ax, (name, run) in zip(axes[0], panels.items(), strict=True):
+        t0, t1 = float(run.t[0]), float(run.t[-1])
+        if run.debris_x.size:
+            ax.hlines(run.debris_x, t0, t1, colors="0.6", lw=0.4, alpha=0.5)
+        ax.plot(run.t, run.p, lw=1.2, color="C0", label="cart position p")
+        hit = np.asarray(run.contact, dtype=bool)
+        if hit.any():
+            ax.plot(run.t[hit], run.p[hit], ".", ms=2.5, color="C3", label="debris contact")
+        ax.set_title(f"{name}: {run.debris_x.size} pieces passed", fontsize=9)
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel("position (m); grey: debris")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    fig.suptitle(title, fontsize=10)
     return _save(fig, path)
 
 

@@ -1,28 +1,43 @@
 """report.md: each claim of the paper, our measurement, and a verdict.
 
-A claim is evaluated on the world plant under the literal defaults of
-``Scenario`` first. Only if it fails there is it evaluated under the named
+A claim is evaluated on the world plant, over the endless debris field, under
+the literal defaults of ``Scenario`` first. Only if it fails there is it evaluated under the named
 interpretation of docs/interpretation.md that its setting lists, and the
 verdict then says so: "reproduced", "not reproduced", or "reproduced only
-under <interpretation>". The rules (thresholds) are stated in the report.
+under <interpretation>". The same verdict on the patch, under the PhysX
+presets and on the 5 m track stands beside it. The rules (thresholds) are
+stated in the report.
 """
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 from . import Scenario
 from . import experiments as ex
-from .claims import ESTIMATE_TOLERANCE, PROPORTIONAL, Claim, claims, fmt_time, paper
+from .claims import (
+    ESTIMATE_TOLERANCE,
+    PROPORTIONAL,
+    Claim,
+    claims,
+    fmt_time,
+    ground_of,
+    paper,
+)
 
 if TYPE_CHECKING:
     from .reproduce import Results
 
 
-def verdict(claim: Claim, res: Results) -> tuple[str, bool, bool]:
-    """The verdict, and whether the claim held under the literal law and the variant."""
-    literal = claim.rule(res, ex.LITERAL)
-    variant = claim.rule(res, claim.variant)
+def verdict(claim: Claim, res: Results, ground: str = ex.ENDLESS) -> tuple[str, bool, bool]:
+    """The verdict on ``ground``, and whether the claim held under the literal law and
+    the variant there. ("-", False, False) where the claim's run does not exist."""
+    g = ground_of(claim, ground)
+    if g is None:
+        return "-", False, False
+    literal = claim.rule(res, ex.LITERAL, g)
+    variant = claim.rule(res, claim.variant, g)
     if literal:
         return "reproduced", literal, variant
     if variant:
@@ -30,15 +45,22 @@ def verdict(claim: Claim, res: Results) -> tuple[str, bool, bool]:
     return "not reproduced", literal, variant
 
 
-def needs(claim: Claim, res: Results) -> list[str]:
+def needs(claim: Claim, res: Results, ground: str = ex.ENDLESS) -> list[str]:
     """For a claim that the pf variant holds the pole: the fixes it cannot lose."""
-    if not claim.ablate or (claim.setting, "sign flip") not in res.ablation:
+    if not claim.ablate or (ground, claim.setting, "sign flip") not in res.ablation:
         return []
     return [
         fix
         for fix in ex.PF_VARIANT_FIXES
-        if not ex.mostly_survives(res.ablation[(claim.setting, fix)])
+        if not ex.mostly_survives(res.ablation[(ground, claim.setting, fix)])
     ]
+
+
+def full_verdict(claim: Claim, res: Results, ground: str) -> str:
+    """The verdict with the fixes a variant cannot lose, where they were measured."""
+    text, _, held_variant = verdict(claim, res, ground)
+    deps = needs(claim, res, ground) if held_variant and text != "reproduced" else []
+    return text + (" (needs: " + ", ".join(deps) + ")" if deps else "")
 
 
 def analytic(claim: Claim, res: Results) -> str:
@@ -56,14 +78,55 @@ def spread_text(spread: tuple[float, float]) -> str:
     return f"|p| < {hi:g} m" if lo == -hi else f"{lo:g} m < p < {hi:g} m"
 
 
-def _fields(interp: str) -> str:
-    fields = ex.INTERPRETATIONS[interp]
+def _fields(fields: dict[str, object]) -> str:
     return ", ".join(f"`{k}={v!r}`" for k, v in fields.items()) or "Scenario's defaults"
+
+
+def _row(cells: list[str]) -> str:
+    return "| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |"
+
+
+def _cell(s: ex.Survival) -> str:
+    """A compact cell of the per-ground tables."""
+    lo, hi = s.rate_ci
+    err = f"; err {s.mean_estimation_error:.4f}" if math.isfinite(s.mean_estimation_error) else ""
+    return (
+        f"**{s.survived}/{s.n}** [{lo:.2f}, {hi:.2f}]; {fmt_time(s).replace('median end ', '')}; "
+        f"RMS φ {s.rms_angle:.3f}{err}; {s.median_distance_travelled:.3g} m, "
+        f"≤ {s.max_speed:.3g} m/s; over debris {s.fraction_near_debris:.0%}; "
+        f"{s.contacts_per_second:.3g} contacts/s"
+    )
+
+
+def _sweep_table(
+    res: Results, keys: list[tuple[str, list[ex.Survival | None]]], columns: list[str]
+) -> list[str]:
+    """A sweep's table; a cell the sweep leaves out (None) reads "-"."""
+    lines = [
+        "| law | " + " | ".join(columns) + " |",
+        "|---|" + "---|" * len(columns),
+    ]
+    for name, cells in keys:
+        row = []
+        for s in cells:
+            if s is None:
+                row.append("-")
+                continue
+            reasons = ", ".join(f"{k} {v}" for k, v in s.reasons.items())
+            row.append(
+                f"{s.survived} [{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}]; "
+                + fmt_time(s).replace("median end ", "")
+                + (f" ({reasons})" if reasons else "")
+                + f"; {s.median_distance_travelled:.3g} m"
+            )
+        lines.append(f"| {name} | " + " | ".join(row) + " |")
+    return lines
 
 
 def render(res: Results, figures: list[str]) -> str:
     """The whole report.md."""
     c = res.config
+    others = [g for g in ex.GROUNDS if g.key != ex.ENDLESS]
     lines = [
         "# Reproduction report: Saito & Kobayashi (WCECS 2013)",
         "",
@@ -74,25 +137,45 @@ def render(res: Results, figures: list[str]) -> str:
         "docs/interpretation.md). Where that fails, it is measured again under the named "
         "interpretation shown, and the verdict says which one it depends on.",
         "",
-        "| paper | claim | literal (world) | named interpretation (world) | analytic plant, "
-        "up: literal / variant | verdict |",
-        "|---|---|---|---|---|---|",
+        "The verdicts stand on the **endless field**: debris along the whole track at the "
+        "paper setting's density (22 pieces over the patch's 2 m: 11 a metre), so that the "
+        "cart cannot drive out of it. Beside them: the verdict on the paper's **patch** "
+        f"({spread_text(Scenario().debris_spread)}, which a fleeing cart leaves in seconds), "
+        "on the endless field under the **PhysX 2 and 3 presets**, and on the endless field "
+        "with the **5 m track** (a finite track covered with debris).",
+        "",
+        _row(
+            [
+                "paper",
+                "claim",
+                "literal (endless)",
+                "named interpretation (endless)",
+                "analytic plant, up: literal / variant",
+                "verdict (endless field)",
+                *(f"verdict ({g.title})" for g in others),
+            ]
+        ),
+        "|---|---|---|---|---|---|" + "---|" * len(others),
     ]
     for claim in claims(c):
-        text, _, held_variant = verdict(claim, res)
-        deps = needs(claim, res) if held_variant and text != "reproduced" else []
-        if deps:
-            text += " (needs: " + ", ".join(deps) + ")"
-        cells = [
-            claim.ref,
-            claim.text,
-            claim.measure(res, ex.LITERAL),
-            f"*{claim.variant}*: {claim.measure(res, claim.variant)}",
-            analytic(claim, res),
-            f"**{text}**",
-        ]
-        lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
+        g = ground_of(claim, ex.ENDLESS) or ex.ENDLESS
+        lines.append(
+            _row(
+                [
+                    claim.ref,
+                    claim.text,
+                    claim.measure(res, ex.LITERAL, g),
+                    f"*{claim.variant}*: {claim.measure(res, claim.variant, g)}",
+                    analytic(claim, res),
+                    f"**{full_verdict(claim, res, ex.ENDLESS)}**",
+                    *(full_verdict(claim, res, o.key) for o in others),
+                ]
+            )
+        )
     lines += [
+        "",
+        "Fig. 5's study runs on the patch on every ground; the sweep (VII) runs on the patch "
+        "and the endless field only.",
         "",
         "## Rules",
         "",
@@ -109,61 +192,109 @@ def render(res: Results, figures: list[str]) -> str:
         "that it estimates a physical force.",
         "- f̂ in Figs 12, 17 and 20 is the filter's estimate before eq (9)'s gain: the force "
         "applied is ±r f̂ with r = 5.",
-        f"- Figures show seed {c.figure_seed}; the table shows every seed.",
+        "- Exposure: *over debris* is the fraction of steps with a piece's starting centre "
+        f"within the cart's footprint ({ex.CART_FOOTPRINT:g} m plus half a side) of the cart; "
+        "distances are path lengths (medians over seeds); the top speed is the largest over "
+        "seeds; contacts/s counts new cart-debris contact pairs a second (means over seeds).",
+        f"- Figures show seed {c.figure_seed}; the tables show every seed.",
         "",
-        "## Interpretations the verdicts depend on",
+        "## Interpretations and grounds",
         "",
     ]
-    for name in ex.INTERPRETATIONS:
-        lines.append(f"- **{name}**: {_fields(name)}.")
+    for name, fields in ex.INTERPRETATIONS.items():
+        lines.append(f"- **{name}**: {_fields(fields)}.")
+    for g in ex.GROUNDS:
+        lines.append(
+            f"- ground **{g.title}**: {_fields(g.fields)}, after the interpretation's fields; "
+            + (
+                f"`debris_per_metre` = pieces / {ex.PATCH_WIDTH:g} m."
+                if g.endless
+                else "`debris_count` pieces."
+            )
+        )
+    for ground in (ex.ENDLESS, ex.PATCH):
+        lines += [
+            "",
+            f"The pf variant without one of its fixes ({ex.GROUND[ground].title}; up of "
+            f"{c.seeds}): "
+            + "; ".join(
+                f"{s.title}: "
+                + ", ".join(
+                    f"without {fix} {res.ablation[(ground, s.key, fix)].survived}"
+                    for fix in ex.PF_VARIANT_FIXES
+                )
+                for s in res.settings
+                if s.controller == "pf"
+            )
+            + ".",
+        ]
     lines += [
         "",
-        "The pf variant without one of its fixes (world; up of "
-        f"{c.seeds}): "
-        + "; ".join(
-            f"{s.title}: "
-            + ", ".join(
-                f"without {fix} {res.ablation[(s.key, fix)].survived}"
-                for fix in ex.PF_VARIANT_FIXES
-            )
-            for s in res.settings
-            if s.controller == "pf"
-        )
-        + ".",
+        "## Every setting on every ground",
         "",
-        f"## Beyond the paper: {c.sweep_count} pieces of each size, world plant",
+        "Each cell: survivors [Wilson 95 %]; median end [bootstrap 95 %]; mean RMS φ (rad); "
+        "mean |φ̂ − φ| (rad, pf law only); median distance travelled and the top speed; the "
+        "fraction of the time over debris; contacts a second. The LQR baseline runs on the "
+        "endless field only (it holds the pole wherever it runs; a surviving run over debris "
+        "is the dearest kind).",
         "",
-        f"Each cell: survivors of {c.seeds} [Wilson 95 %]; the median time to failure "
-        "[bootstrap 95 %].",
-        "",
-        "| law | " + " | ".join(f"{s * 1e3:g} mm" for s in c.sweep_sizes) + " |",
-        "|---|" + "---|" * len(c.sweep_sizes),
+        _row(["setting", "law", *(g.title for g in ex.GROUNDS)]),
+        "|---|---|" + "---|" * len(ex.GROUNDS),
     ]
-    for law in ex.SWEEP_LAWS:
-        cells = []
-        for size in c.sweep_sizes:
-            s = res.sweep[(law.name, size)]
-            reasons = ", ".join(f"{k} {v}" for k, v in s.reasons.items())
-            cells.append(
-                f"{s.survived} [{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}]; "
-                + fmt_time(s).replace("median end ", "")
-                + (f" ({reasons})" if reasons else "")
+    for setting in res.settings:
+        for interp in setting.laws:
+            lines.append(
+                _row(
+                    [
+                        setting.title,
+                        interp,
+                        *(
+                            _cell(res.paper[(setting.key, interp, "world", g.key)])
+                            if g in setting.grounds(interp)
+                            else "-"
+                            for g in ex.GROUNDS
+                        ),
+                    ]
+                )
             )
-        lines.append(f"| {law.name} | " + " | ".join(cells) + " |")
+    sizes = [f"{s * 1e3:g} mm" for s in c.sweep_sizes]
+    for ground in (ex.ENDLESS, ex.PATCH):
+        g = ex.GROUND[ground]
+        amount = (
+            f"{c.sweep_count / ex.PATCH_WIDTH:g} pieces a metre"
+            if g.endless
+            else f"{c.sweep_count} pieces"
+        )
+        lines += [
+            "",
+            f"## Beyond the paper: debris size, {g.title} ({amount})",
+            "",
+            f"Each cell: survivors of {c.sweep_seeds} [Wilson 95 %]; the median time to failure "
+            "[bootstrap 95 %]; the median distance travelled."
+            + (
+                f" The PhysX rows start at {ex.PHYSX_MIN_SIZE * 1e3:g} mm: smaller pieces pile "
+                "up under the skids at those presets' friction of 0.5, and one such episode "
+                "costs 8-18 s (experiments.PHYSX_MIN_SIZE)."
+                if g.endless
+                else ""
+            ),
+            "",
+        ]
+        rows = [
+            (law.name, [res.sweep.get((ground, law.name, size)) for size in c.sweep_sizes])
+            for law in ex.size_sweep_laws(ground)
+        ]
+        lines += _sweep_table(res, rows, sizes)
     lines += [
         "",
-        "Mean fraction of time the cart spends inside the debris field (the spread, "
-        f"{spread_text(Scenario().debris_spread)}), "
-        f"{c.sweep_count} x 5 mm: "
-        + "; ".join(
-            f"{law.name} {res.sweep[(law.name, 0.005)].fraction_in_debris_field:.0%}"
-            for law in ex.SWEEP_LAWS
-            if (law.name, 0.005) in res.sweep
-        )
-        + ".",
+        "## Beyond the paper: debris density, endless field of 5 mm pieces",
         "",
-        "## Figures",
         "",
     ]
+    rows = [
+        (law.name, [res.density[(law.name, d)] for d in c.sweep_densities]) for law in ex.SWEEP_LAWS
+    ]
+    lines += _sweep_table(res, rows, [f"{d:g} / m" for d in c.sweep_densities])
+    lines += ["", "## Figures", ""]
     lines += [f"![{name}]({name})" for name in figures]
     return "\n".join(lines) + "\n"
