@@ -13,12 +13,17 @@
 //! carried from the previous step (uniform after a resampling).
 //! A row of observations containing a NaN is missing: the particles are predicted
 //! and keep their weights.
+//!
+//! The loop runs over a [`BatchedModel`] ([`run_batched`]): a Rust
+//! [`StateSpaceModel`] (through [`BootstrapFilter`]) or a model written in Python
+//! (`rust/python/python_model.rs`), with the same weights, ESS, resampling,
+//! moments and log-likelihood code for both.
 
 use rand::Rng;
 
 use super::resample::{resample, Scheme};
 use super::weights::{effective_sample_size, normalise};
-use crate::model::{check_observations, FilterOutput, StateSpaceModel};
+use crate::model::{check_observations, BatchedModel, FilterOutput, StateSpaceModel};
 use crate::{error, Error, Result};
 
 /// Settings of a [`BootstrapFilter`].
@@ -61,18 +66,36 @@ pub struct BootstrapFilter<M> {
     config: BootstrapConfig,
 }
 
+impl BootstrapConfig {
+    /// Checks the settings: `n_particles >= 1`, `ess_threshold` in `[0, 1]`.
+    ///
+    /// # Errors
+    /// Naming the setting at fault.
+    pub fn check(&self) -> Result<()> {
+        if self.n_particles == 0 {
+            return Err(Error::invalid("n_particles", "must be at least 1, got 0"));
+        }
+        if !(0.0..=1.0).contains(&self.ess_threshold) {
+            return Err(Error::invalid(
+                "ess_threshold",
+                format!("must lie in [0, 1], got {}", self.ess_threshold),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether a step that follows one with effective sample size `ess`
+    /// resamples first: always when `ess_threshold >= 1`, else when
+    /// `ess < ess_threshold · K`.
+    fn resamples_after(&self, ess: f64) -> bool {
+        self.ess_threshold >= 1.0 || ess < self.ess_threshold * self.n_particles as f64
+    }
+}
+
 impl<M: StateSpaceModel> BootstrapFilter<M> {
     /// Validates the settings.
     pub fn new(model: M, config: BootstrapConfig) -> Result<Self> {
-        if config.n_particles == 0 {
-            return Err(Error::invalid("n_particles", "must be at least 1, got 0"));
-        }
-        if !(0.0..=1.0).contains(&config.ess_threshold) {
-            return Err(Error::invalid(
-                "ess_threshold",
-                format!("must lie in [0, 1], got {}", config.ess_threshold),
-            ));
-        }
+        config.check()?;
         config
             .n_particles
             .checked_mul(model.state_dim().max(1))
@@ -90,130 +113,163 @@ impl<M: StateSpaceModel> BootstrapFilter<M> {
         &self.config
     }
 
-    /// Whether a step that follows one with effective sample size `ess`
-    /// resamples first: always when `ess_threshold >= 1`, else when
-    /// `ess < ess_threshold · K`.
-    fn resamples_after(&self, ess: f64) -> bool {
-        self.config.ess_threshold >= 1.0
-            || ess < self.config.ess_threshold * self.config.n_particles as f64
-    }
-
-    /// Filters `ys`, row-major `(T, d)`, drawing from `rng`.
+    /// Filters `ys`, row-major `(T, d)`, drawing from `rng`: [`run_batched`]
+    /// over the model.
     ///
     /// # Errors
-    /// If `ys` has the wrong row length or holds an infinite value (nothing runs
-    /// before that check). If the particles, their mean or covariance overflow
-    /// (named `model`), or the log-likelihood estimate does (named `ys`): no
-    /// output is ever NaN or infinite.
+    /// As [`run_batched`].
     pub fn run<R: Rng + ?Sized>(&self, ys: &[f64], rng: &mut R) -> Result<BootstrapOutput> {
-        let d = self.model.observation_dim();
-        let n = self.model.state_dim();
-        let k = self.config.n_particles;
-        let steps = check_observations("ys", ys, d)?;
-        let kn = error::checked_size("n_particles", k, n)?;
-        let mut x = error::try_vec("n_particles", kn, 0.0)?;
-        let mut x_prev = error::try_vec("n_particles", kn, 0.0)?;
-        let mut log_w = error::try_vec("n_particles", k, 0.0)?;
-        let mut w = error::try_vec("n_particles", k, 1.0 / k as f64)?;
-        let mut loglik_t = error::try_vec("n_particles", k, 0.0)?;
-        let mut ancestors = error::try_vec("n_particles", k, 0usize)?;
-        let cov_len = error::checked_size("ys", steps, n * n)?;
-        let mut out = BootstrapOutput {
-            moments: FilterOutput {
-                steps,
-                state_dim: n,
-                mean: Vec::with_capacity(steps * n),
-                cov: error::try_vec("ys", cov_len, 0.0)?,
-                loglik: 0.0,
-            },
-            ess: Vec::with_capacity(steps),
-            resampled: Vec::with_capacity(steps),
-        };
-        out.moments.cov.clear();
-        let ln_k = (k as f64).ln();
-        for t in 0..steps {
-            let mut did_resample = false;
-            if t == 0 {
-                self.model.sample_initial(rng, &mut x);
+        run_batched(&self.config, &mut &self.model, ys, rng)
+    }
+}
+
+/// The bootstrap filter of `config` over any [`BatchedModel`]: filters `ys`,
+/// row-major `(T, d)`, drawing the resampling's uniforms (and whatever the
+/// model draws from it) from `rng`. The model is called once to draw `x_0`
+/// (even when `ys` is empty), then once a step to predict and once a step to
+/// weigh (not for a missing row): never once a particle.
+///
+/// # Errors
+/// If the settings are invalid, or `ys` has the wrong row length or holds an
+/// infinite value (nothing runs before these checks). The model's own errors,
+/// as they are. If the model draws no state or the wrong number of values
+/// (named `model`). If the particles, their mean or covariance overflow (named
+/// `model`), or the log-likelihood estimate does (named `ys`): no output is
+/// ever NaN or infinite.
+pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
+    config: &BootstrapConfig,
+    model: &mut B,
+    ys: &[f64],
+    rng: &mut R,
+) -> Result<BootstrapOutput> {
+    config.check()?;
+    let d = model.observation_dim();
+    let k = config.n_particles;
+    let steps = check_observations("ys", ys, d)?;
+    let (mut x, n) = model.initial(k, rng)?;
+    if n == 0 || Some(x.len()) != k.checked_mul(n) {
+        return Err(Error::shape(
+            "model",
+            format!(
+                "the initial draw must be {k} particles of n >= 1 values, got {} values with n = {n}",
+                x.len()
+            ),
+        ));
+    }
+    let kn = x.len();
+    let mut x_prev = error::try_vec("n_particles", kn, 0.0)?;
+    let mut log_w = error::try_vec("n_particles", k, 0.0)?;
+    let mut w = error::try_vec("n_particles", k, 1.0 / k as f64)?;
+    let mut loglik_t = error::try_vec("n_particles", k, 0.0)?;
+    let mut ancestors = error::try_vec("n_particles", k, 0usize)?;
+    let cov_len = error::checked_size("ys", steps, n * n)?;
+    let mut out = BootstrapOutput {
+        moments: FilterOutput {
+            steps,
+            state_dim: n,
+            mean: Vec::with_capacity(steps * n),
+            cov: error::try_vec("ys", cov_len, 0.0)?,
+            loglik: 0.0,
+        },
+        ess: Vec::with_capacity(steps),
+        resampled: Vec::with_capacity(steps),
+    };
+    out.moments.cov.clear();
+    let ln_k = (k as f64).ln();
+    for t in 0..steps {
+        let mut did_resample = false;
+        if t == 0 {
+            log_w.fill(-ln_k);
+        } else {
+            if config.resamples_after(out.ess[t - 1]) {
+                resample(config.scheme, &w, rng, &mut ancestors)
+                    .map_err(|e| e.renamed("n_particles"))?;
+                gather_rows(&x, &ancestors, n, &mut x_prev);
                 log_w.fill(-ln_k);
+                did_resample = true;
             } else {
-                if self.resamples_after(out.ess[t - 1]) {
-                    resample(self.config.scheme, &w, rng, &mut ancestors)
-                        .map_err(|e| e.renamed("n_particles"))?;
-                    gather_rows(&x, &ancestors, n, &mut x_prev);
-                    log_w.fill(-ln_k);
-                    did_resample = true;
-                } else {
-                    x_prev.copy_from_slice(&x);
-                    // log_w already holds log W_{t-1}, normalised.
-                }
-                self.model.predict(t, &x_prev, rng, &mut x);
+                x_prev.copy_from_slice(&x);
+                // log_w already holds log W_{t-1}, normalised.
             }
-            if let Some(bad) = x.iter().position(|v| !v.is_finite()) {
-                // An explosive model (|F| ~ 1e308) overflows its particles; say so
-                // rather than return NaN moments.
-                return Err(Error::invalid(
-                    "model",
-                    format!(
-                        "particle {} became non-finite at step {t}: the model's states overflow",
-                        bad / n
-                    ),
-                ));
-            }
-            let y = &ys[t * d..(t + 1) * d];
-            if !y.iter().any(|v| v.is_nan()) {
-                self.model.log_likelihood(t, y, &x, &mut loglik_t);
-                for (lw, ll) in log_w.iter_mut().zip(&loglik_t) {
-                    *lw += ll;
-                }
-            }
-            let norm = normalise(&log_w, &mut w);
-            // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
-            out.moments.loglik += norm.log_total;
-            let ess = effective_sample_size(&w);
-            out.ess.push(ess);
-            // The next step carries log W_t unless it resamples (then log_w is
-            // reset to -ln K): a logarithm per particle is skipped when it would
-            // be overwritten, and after the last step.
-            let next_resamples =
-                self.config.ess_threshold >= 1.0 || ess < self.config.ess_threshold * k as f64;
-            if t + 1 < steps && !next_resamples {
-                for (lw, &wk) in log_w.iter_mut().zip(&w) {
-                    *lw = wk.ln();
-                }
-            }
-            out.resampled.push(did_resample);
-            push_moments(&x, &w, n, &mut out.moments);
-            // Finite particles can still overflow their moments: a covariance
-            // of states near 1e200 is near 1e400. And an observation far
-            // beyond every particle (±1e308) underflows every likelihood, so
-            // the log-likelihood estimate is -inf. Neither is an answer.
-            let (mean, cov) = (&out.moments.mean, &out.moments.cov);
-            if !mean[mean.len() - n..]
+            model.transition(t, &x_prev, rng, &mut x)?;
+        }
+        if let Some(bad) = x.iter().position(|v| !v.is_finite()) {
+            // An explosive model (|F| ~ 1e308) overflows its particles; say so
+            // rather than return NaN moments.
+            return Err(Error::invalid(
+                "model",
+                format!(
+                    "particle {} became non-finite at step {t}: the model's states overflow",
+                    bad / n
+                ),
+            ));
+        }
+        let y = &ys[t * d..(t + 1) * d];
+        if !y.iter().any(|v| v.is_nan()) {
+            model.log_likelihood(t, y, &x, &mut loglik_t)?;
+            // -inf is an impossible particle (weight 0); NaN or +inf is no
+            // density, and normalise would quietly read NaN as weight 0.
+            if let Some(bad) = loglik_t
                 .iter()
-                .chain(&cov[cov.len() - n * n..])
-                .all(|v| v.is_finite())
+                .position(|v| v.is_nan() || *v == f64::INFINITY)
             {
                 return Err(Error::invalid(
                     "model",
                     format!(
-                        "the particles' mean or covariance overflowed at step {t}: \
-                         the model's states are too large for a float"
+                        "the log-likelihood of particle {bad} is {} at step {t}; \
+                         it must be finite or -inf",
+                        loglik_t[bad]
                     ),
                 ));
             }
-            if !out.moments.loglik.is_finite() {
-                return Err(Error::invalid(
-                    "ys",
-                    format!(
-                        "the log-likelihood estimate overflowed at step {t}: observation \
-                         {y:?} is too far from every particle"
-                    ),
-                ));
+            for (lw, ll) in log_w.iter_mut().zip(&loglik_t) {
+                *lw += ll;
             }
         }
-        Ok(out)
+        let norm = normalise(&log_w, &mut w);
+        // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
+        out.moments.loglik += norm.log_total;
+        let ess = effective_sample_size(&w);
+        out.ess.push(ess);
+        // The next step carries log W_t unless it resamples (then log_w is
+        // reset to -ln K): a logarithm per particle is skipped when it would
+        // be overwritten, and after the last step.
+        if t + 1 < steps && !config.resamples_after(ess) {
+            for (lw, &wk) in log_w.iter_mut().zip(&w) {
+                *lw = wk.ln();
+            }
+        }
+        out.resampled.push(did_resample);
+        push_moments(&x, &w, n, &mut out.moments);
+        // Finite particles can still overflow their moments: a covariance
+        // of states near 1e200 is near 1e400. And an observation far
+        // beyond every particle (±1e308) underflows every likelihood, so
+        // the log-likelihood estimate is -inf. Neither is an answer.
+        let (mean, cov) = (&out.moments.mean, &out.moments.cov);
+        if !mean[mean.len() - n..]
+            .iter()
+            .chain(&cov[cov.len() - n * n..])
+            .all(|v| v.is_finite())
+        {
+            return Err(Error::invalid(
+                "model",
+                format!(
+                    "the particles' mean or covariance overflowed at step {t}: \
+                     the model's states are too large for a float"
+                ),
+            ));
+        }
+        if !out.moments.loglik.is_finite() {
+            return Err(Error::invalid(
+                "ys",
+                format!(
+                    "the log-likelihood estimate overflowed at step {t}: observation \
+                     {y:?} is too far from every particle"
+                ),
+            ));
+        }
     }
+    Ok(out)
 }
 
 /// `dst` row i = `src` row `ancestors[i]`, rows of `n` values.

@@ -4,11 +4,15 @@
 //! that can be sampled, and an observation density that can be evaluated.
 //! [`LinearGaussianModel`] is the paper's eqs (1)-(2) with Gaussian noise, and
 //! [`kalman_filter`] is its exact filter, the reference every particle filter
-//! here is tested against.
+//! here is tested against. [`BatchedModel`] is the fallible, whole-array view
+//! of a model that the bootstrap filter runs on, so that a model written in
+//! Python shares the filter's code with the Rust ones.
 
+mod batched;
 mod kalman;
 mod linear_gaussian;
 
+pub use batched::BatchedModel;
 pub use kalman::{kalman_filter, FilterOutput};
 pub use linear_gaussian::LinearGaussianModel;
 
