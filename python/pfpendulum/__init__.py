@@ -8,7 +8,9 @@ particles and time steps; this package re-exports it.
 - ``resample(weights, scheme, *, uniforms, seed)`` and ``effective_sample_size``;
 - ``SharedLikelihoodFilter``: section IV of the paper;
 - ``LinearGaussianModel`` (eqs 1-2), ``BootstrapFilter`` (section III) and the
-  exact ``kalman_filter``;
+  exact ``kalman_filter``; ``BootstrapFilter`` also runs any model written in
+  Python (the protocol ``StateSpaceModel``) and, through ``from_particles``, the
+  models of the ``particles`` package (``pfpendulum.models``);
 - ``CartPole``: the analytic cart-pole of eqs (3)-(4);
 - ``Scenario``, ``run_episode``, ``run_episodes`` and ``Episode``: closed-loop
   episodes of the paper's controllers (and an LQR baseline) on the analytic
@@ -43,6 +45,7 @@ from ._core import (
     run_episode,
     run_episodes,
 )
+from .models import StateSpaceModel, from_particles
 
 __all__ = [
     "ANGLE_INPUTS",
@@ -61,9 +64,11 @@ __all__ = [
     "LinearGaussianModel",
     "Scenario",
     "SharedLikelihoodFilter",
+    "StateSpaceModel",
     "__version__",
     "effective_sample_size",
     "f1",
+    "from_particles",
     "kalman_filter",
     "pole_offset",
     "resample",

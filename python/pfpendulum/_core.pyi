@@ -6,6 +6,8 @@ from typing import Any, ClassVar, Literal, TypeAlias, final, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pfpendulum.models import StateSpaceModel
+
 __version__: str
 RESAMPLING_SCHEMES: list[str]
 
@@ -97,6 +99,7 @@ class FilterResult:
         cov: ArrayLike,
         loglik: float,
         ess: ArrayLike | None = None,
+        resampled: ArrayLike | None = None,
     ) -> FilterResult: ...
     def __reduce__(self) -> tuple[object, ...]: ...
     @property
@@ -107,12 +110,14 @@ class FilterResult:
     def loglik(self) -> float: ...
     @property
     def ess(self) -> NDArray[np.float64] | None: ...
+    @property
+    def resampled(self) -> NDArray[np.bool_] | None: ...
 
 @final
 class BootstrapFilter:
     def __new__(
         cls,
-        model: LinearGaussianModel,
+        model: LinearGaussianModel | StateSpaceModel,
         n_particles: int | None = None,
         resampling: Scheme | None = None,
         ess_threshold: float | None = None,
@@ -122,7 +127,7 @@ class BootstrapFilter:
     @property
     def n_particles(self) -> int: ...
     @property
-    def model(self) -> LinearGaussianModel: ...
+    def model(self) -> LinearGaussianModel | StateSpaceModel: ...
     @property
     def seed(self) -> int: ...
     def __reduce__(self) -> tuple[object, ...]: ...

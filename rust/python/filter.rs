@@ -8,6 +8,7 @@ use pyo3::types::{PyDict, PyTuple};
 use super::convert;
 use super::error::IntoPy;
 use super::model::{model_repr, FilterResult, LinearGaussianModel};
+use super::python_model::{self, PythonModel};
 use crate::filter::{self, weights, BootstrapConfig, Scheme, SharedOptions, SharedState};
 use crate::rng;
 
@@ -373,16 +374,31 @@ impl SharedLikelihoodFilter {
     }
 }
 
-/// The bootstrap particle filter (section III) over a ``LinearGaussianModel``.
+/// The bootstrap particle filter (section III) over a ``LinearGaussianModel``
+/// (all in Rust) or over any state-space model written in Python
+/// (``pfpendulum.StateSpaceModel``: methods ``initial(rng, n)``,
+/// ``transition(t, x, rng)`` and ``log_likelihood(t, x, y)``, each called with
+/// the whole particle array once a step; the weights, ESS, resampling, moments
+/// and log-likelihood are computed in Rust either way).
 ///
 /// Resamples when ESS < ``ess_threshold`` · K; 1.0 (the default) means every
 /// step and 0.0 never. ``run`` is a pure function of (model, settings, seed, ys):
 /// each call starts afresh from ``seed`` (drawn from the OS once, at
-/// construction, when None is given).
+/// construction, when None is given). A Python model's ``rng`` is
+/// ``numpy.random.default_rng(seed)``, made afresh for each run.
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct BootstrapFilter {
-    inner: filter::BootstrapFilter<crate::model::LinearGaussianModel>,
+    model: FilterModel,
+    config: BootstrapConfig,
     seed: u64,
+}
+
+/// The two kinds of model a BootstrapFilter runs.
+enum FilterModel {
+    /// The Rust fast path (boxed: its matrices dwarf a Python reference).
+    Linear(Box<filter::BootstrapFilter<crate::model::LinearGaussianModel>>),
+    /// An object with the protocol's methods (checked at construction).
+    Python(Py<PyAny>),
 }
 
 #[pymethods]
@@ -396,12 +412,10 @@ impl BootstrapFilter {
         ess_threshold: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let model = model.cast::<LinearGaussianModel>().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "model: must be a LinearGaussianModel, got {}",
-                convert::type_name(model)
-            ))
-        })?;
+        let linear = model.cast::<LinearGaussianModel>().ok();
+        if linear.is_none() {
+            python_model::check_protocol(model)?;
+        }
         let defaults = BootstrapConfig::default();
         let config = BootstrapConfig {
             n_particles: match n_particles {
@@ -418,33 +432,62 @@ impl BootstrapFilter {
                 defaults.ess_threshold,
             )?,
         };
+        config.check().py()?;
         let seed = convert::seed_or_entropy("seed", seed)?;
-        let inner = filter::BootstrapFilter::new(model.get().inner.clone(), config).py()?;
-        Ok(Self { inner, seed })
+        let model = match linear {
+            Some(m) => FilterModel::Linear(Box::new(
+                filter::BootstrapFilter::new(m.get().inner.clone(), config).py()?,
+            )),
+            None => FilterModel::Python(model.clone().unbind()),
+        };
+        Ok(Self {
+            model,
+            config,
+            seed,
+        })
     }
 
-    /// Filters ``ys`` of shape (T, d) (or (T,) when d = 1; NaN rows are missing).
-    /// Returns a ``FilterResult`` with ``mean`` (T, n), ``cov`` (T, n, n),
-    /// ``loglik``, and ``ess`` (T,).
+    /// Filters ``ys`` of shape (T, d) (or (T,) when d = 1; a row holding a NaN
+    /// is missing: the particles are predicted and not weighed). Returns a
+    /// ``FilterResult`` with ``mean`` (T, n), ``cov`` (T, n, n), ``loglik``,
+    /// ``ess`` (T,) and ``resampled`` (T,). A Python model's ``y`` is ``ys[t]``:
+    /// a float when ``ys`` is 1-D, else a 1-D array; an exception raised in
+    /// one of its methods propagates as it is.
     fn run(&self, py: Python<'_>, ys: &Bound<'_, PyAny>) -> PyResult<FilterResult> {
-        use crate::model::StateSpaceModel;
-        let ys = convert::observations(ys, self.inner.model().observation_dim())?;
         let mut r = rng::from_seed(self.seed);
-        let inner = &self.inner;
-        let out = py.detach(|| inner.run(&ys, &mut r)).py()?;
-        FilterResult::new(py, out.moments, Some(out.ess))
+        let out = match &self.model {
+            FilterModel::Linear(inner) => {
+                use crate::model::StateSpaceModel;
+                let ys = convert::observations(ys, inner.model().observation_dim())?;
+                py.detach(|| inner.run(&ys, &mut r)).py()?
+            }
+            FilterModel::Python(model) => {
+                let (ys, d, flat) = python_model::observations(ys)?;
+                let mut m = PythonModel::new(model.bind(py), self.seed, d, flat)?;
+                match filter::run_batched(&self.config, &mut m, &ys, &mut r) {
+                    Ok(out) => out,
+                    Err(e) => return Err(m.into_error(e)),
+                }
+            }
+        };
+        FilterResult::new(py, out.moments, Some((out.ess, out.resampled)))
     }
 
     /// Particles, K.
     #[getter]
     fn n_particles(&self) -> usize {
-        self.inner.config().n_particles
+        self.config.n_particles
     }
 
-    /// The model filtered.
+    /// The model filtered: a ``LinearGaussianModel`` or the Python model given.
     #[getter]
-    fn model(&self) -> LinearGaussianModel {
-        LinearGaussianModel::from(self.inner.model().clone())
+    fn model(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        Ok(match &self.model {
+            FilterModel::Linear(inner) => {
+                Py::new(py, LinearGaussianModel::from(inner.model().clone()))?.into_any()
+            }
+            FilterModel::Python(model) => model.clone_ref(py),
+        })
     }
 
     /// The seed every ``run`` starts from.
@@ -453,30 +496,35 @@ impl BootstrapFilter {
         self.seed
     }
 
-    /// The construction, as Python (evaluated, it gives an equal filter).
-    fn __repr__(&self) -> String {
-        let c = self.inner.config();
-        format!(
-            "BootstrapFilter({}, n_particles={}, resampling='{}', ess_threshold={}, seed={})",
-            model_repr(self.inner.model()),
+    /// The construction, as Python (evaluated, it gives an equal filter; for a
+    /// Python model, as far as the model's own repr does).
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let c = &self.config;
+        let model = match &self.model {
+            FilterModel::Linear(inner) => model_repr(inner.model()),
+            FilterModel::Python(model) => model.bind(py).repr()?.to_string(),
+        };
+        Ok(format!(
+            "BootstrapFilter({model}, n_particles={}, resampling='{}', ess_threshold={}, seed={})",
             c.n_particles,
             c.scheme.name(),
             convert::py_float(c.ess_threshold),
             self.seed
-        )
+        ))
     }
 
-    /// Pickling: the construction (the filter keeps no state between runs).
+    /// Pickling: the construction (the filter keeps no state between runs; a
+    /// Python model must pickle itself).
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let py = slf.py();
         let this = slf.get();
-        let c = this.inner.config();
+        let c = &this.config;
         let args = PyTuple::new(
             py,
             [
-                Bound::new(py, this.model())?.into_any(),
+                this.model(py)?.into_bound(py),
                 c.n_particles.into_pyobject(py)?.into_any(),
                 c.scheme.name().into_pyobject(py)?.into_any(),
                 c.ess_threshold.into_pyobject(py)?.into_any(),

@@ -14,6 +14,7 @@ mod field;
 mod filter;
 mod model;
 mod plant;
+mod python_model;
 
 /// The compiled core of pfpendulum.
 #[pymodule]

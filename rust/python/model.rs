@@ -202,9 +202,10 @@ impl LinearGaussianModel {
 /// States and observations of a simulation.
 type Trajectory<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
-/// Filtered moments: ``mean`` (T, n), ``cov`` (T, n, n), ``loglik``, and ``ess``
-/// (T,) for particle filters (None for the Kalman filter). The arrays are
-/// read-only. The constructor checks the shapes and that every value is
+/// Filtered moments: ``mean`` (T, n), ``cov`` (T, n, n), ``loglik``, and, for
+/// particle filters (None for the Kalman filter), ``ess`` (T,), the effective
+/// sample size after weighting at each step, and ``resampled`` (T,), whether
+/// step t began by resampling (never step 0). The arrays are read-only. The constructor checks the shapes and that every value is
 /// finite (``loglik`` may be -inf: an observation impossible under the model);
 /// the filters build results themselves, and pickling uses it.
 #[pyclass(module = "pfpendulum._core", frozen)]
@@ -217,10 +218,27 @@ pub struct FilterResult {
     loglik: f64,
     #[pyo3(get)]
     ess: Option<Py<PyArray1<f64>>>,
+    #[pyo3(get)]
+    resampled: Option<Py<PyArray1<bool>>>,
 }
 
 impl FilterResult {
-    pub fn new(py: Python<'_>, out: FilterOutput, ess: Option<Vec<f64>>) -> PyResult<Self> {
+    /// The result of `out`, with a particle filter's ESS and resampling flags.
+    pub fn new(
+        py: Python<'_>,
+        out: FilterOutput,
+        particle: Option<(Vec<f64>, Vec<bool>)>,
+    ) -> PyResult<Self> {
+        let (ess, resampled) = particle.unzip();
+        Self::from_parts(py, out, ess, resampled)
+    }
+
+    fn from_parts(
+        py: Python<'_>,
+        out: FilterOutput,
+        ess: Option<Vec<f64>>,
+        resampled: Option<Vec<bool>>,
+    ) -> PyResult<Self> {
         let (t, n) = (out.steps, out.state_dim);
         Ok(Self {
             mean: convert::read_only(out.mean.into_pyarray(py).reshape([t, n])?)?,
@@ -229,8 +247,44 @@ impl FilterResult {
             ess: ess
                 .map(|e| convert::read_only(e.into_pyarray(py)))
                 .transpose()?,
+            resampled: resampled
+                .map(|r| convert::read_only(r.into_pyarray(py)))
+                .transpose()?,
         })
     }
+}
+
+/// `len` booleans from a 1-D array-like of booleans (a TypeError for any other
+/// dtype: 0 and 1 are not flags).
+fn flags(argument: &str, value: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<bool>> {
+    let array = value
+        .py()
+        .import("numpy")?
+        .getattr("asarray")?
+        .call1((value,))
+        .map_err(|e| {
+            PyTypeError::new_err(format!(
+                "{argument}: expected an array of booleans: {}",
+                e.value(value.py())
+            ))
+        })?;
+    let array = array.cast::<PyArray1<bool>>().map_err(|_| {
+        let described = match array.cast::<numpy::PyUntypedArray>() {
+            Ok(a) => format!("dtype {} and shape {:?}", a.dtype(), a.shape()),
+            Err(_) => convert::type_name(&array),
+        };
+        PyTypeError::new_err(format!(
+            "{argument}: expected a 1-D array of booleans, got {described}"
+        ))
+    })?;
+    let flags = array.readonly().as_array().to_vec();
+    if flags.len() != len {
+        return Err(PyValueError::new_err(format!(
+            "{argument}: shape mismatch: expected ({len},) to match mean's, got ({},)",
+            flags.len()
+        )));
+    }
+    Ok(flags)
 }
 
 /// A ValueError unless every value is finite.
@@ -247,13 +301,14 @@ fn check_all_finite(argument: &str, values: &[f64]) -> PyResult<()> {
 #[pymethods]
 impl FilterResult {
     #[new]
-    #[pyo3(signature = (mean, cov, loglik, ess = None))]
+    #[pyo3(signature = (mean, cov, loglik, ess = None, resampled = None))]
     fn py_new(
         py: Python<'_>,
         mean: &Bound<'_, PyAny>,
         cov: &Bound<'_, PyAny>,
         loglik: &Bound<'_, PyAny>,
         ess: Option<&Bound<'_, PyAny>>,
+        resampled: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let (mean, t, n) = convert::rows2("mean", mean)?;
         check_all_finite("mean", &mean)?;
@@ -284,6 +339,11 @@ impl FilterResult {
                 Some(e)
             }
         };
+        let resampled = match resampled {
+            None => None,
+            Some(r) if r.is_none() => None,
+            Some(r) => Some(flags("resampled", r, t)?),
+        };
         let out = FilterOutput {
             steps: t,
             state_dim: n,
@@ -291,17 +351,22 @@ impl FilterResult {
             cov,
             loglik,
         };
-        Self::new(py, out, ess)
+        Self::from_parts(py, out, ess, resampled)
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
         let shape = self.mean.bind(py).shape();
         format!(
-            "<FilterResult: {} steps, state_dim {}, loglik {}{}>",
+            "<FilterResult: {} steps, state_dim {}, loglik {}{}{}>",
             shape[0],
             shape[1],
             convert::py_float(self.loglik),
-            if self.ess.is_some() { ", with ess" } else { "" }
+            if self.ess.is_some() { ", with ess" } else { "" },
+            if self.resampled.is_some() {
+                ", with resampled"
+            } else {
+                ""
+            }
         )
     }
 
@@ -318,6 +383,10 @@ impl FilterResult {
                 r.cov.bind(py).clone().into_any(),
                 r.loglik.into_pyobject(py)?.into_any(),
                 match &r.ess {
+                    Some(e) => e.bind(py).clone().into_any(),
+                    None => py.None().into_bound(py),
+                },
+                match &r.resampled {
                     Some(e) => e.bind(py).clone().into_any(),
                     None => py.None().into_bound(py),
                 },

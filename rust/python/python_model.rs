@@ -1,0 +1,284 @@
+//! A state-space model written in Python, run by the core's bootstrap loop
+//! (`crate::filter::run_batched`).
+//!
+//! The protocol (`pfpendulum.StateSpaceModel`) is three methods, each called
+//! with the whole particle array, once a step at most:
+//!
+//! - `initial(rng, n)` returns x_0 for n particles, shape (n, d);
+//! - `transition(t, x, rng)` returns x_t given x_{t-1}, shape (n, d);
+//! - `log_likelihood(t, x, y)` returns log p(y_t | x_t), shape (n,).
+//!
+//! `rng` is a `numpy.random.Generator`, `default_rng(seed)` of the filter's
+//! seed, made afresh for each run, so that a run is a pure function of the
+//! seed. Every return value is checked here, where the callback is known, and
+//! an error names it. An exception raised inside a callback is kept, the loop
+//! is stopped with a core error, and the exception is raised again as it was,
+//! traceback and all ([`PythonModel::into_error`]).
+
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyFloat;
+use rand::Rng;
+
+use super::convert;
+use super::error::to_py;
+use crate::model::BatchedModel;
+use crate::{Error, Result};
+
+/// The protocol's methods, in the order a run calls them.
+const METHODS: [&str; 3] = ["initial", "transition", "log_likelihood"];
+
+/// A TypeError naming `model` unless it has the protocol's three methods.
+pub fn check_protocol(model: &Bound<'_, PyAny>) -> PyResult<()> {
+    let mut missing = Vec::new();
+    for name in METHODS {
+        let callable = match model.getattr(name) {
+            Ok(m) => m.is_callable(),
+            Err(_) => false,
+        };
+        if !callable {
+            missing.push(name);
+        }
+    }
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(PyTypeError::new_err(format!(
+        "model: must be a LinearGaussianModel or a state-space model with the methods \
+         initial(rng, n), transition(t, x, rng) and log_likelihood(t, x, y) \
+         (pfpendulum.StateSpaceModel); got {}, which lacks {}",
+        convert::type_name(model),
+        missing.join(", ")
+    )))
+}
+
+/// Observations for a Python model: the row-major values, the dimension d of a
+/// row, and whether `ys` was 1-D (then each `y` handed to `log_likelihood` is a
+/// float, otherwise a 1-D array of d values).
+pub fn observations(ys: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize, bool)> {
+    let py = ys.py();
+    let array = match ys.cast::<PyUntypedArray>() {
+        Ok(a) => a.clone(),
+        Err(_) => py
+            .import("numpy")?
+            .getattr("asarray")?
+            .call1((ys,))
+            .map_err(|e| {
+                PyTypeError::new_err(format!("ys: expected an array of floats: {}", e.value(py)))
+            })?
+            .cast_into::<PyUntypedArray>()?,
+    };
+    let (ndim, shape) = (array.ndim(), array.shape().to_vec());
+    match ndim {
+        1 => Ok((convert::observations(&array, 1)?, 1, true)),
+        2 if shape[1] >= 1 => Ok((convert::observations(&array, shape[1])?, shape[1], false)),
+        _ => {
+            // A wrong dtype is reported before a wrong shape, as everywhere.
+            convert::values_nd("ys", &array, ndim)?;
+            Err(PyValueError::new_err(format!(
+                "ys: shape mismatch: expected (T, d) with d >= 1, or (T,), got {shape:?}"
+            )))
+        }
+    }
+}
+
+/// A Python model during one run.
+pub struct PythonModel<'py> {
+    initial: Bound<'py, PyAny>,
+    transition: Bound<'py, PyAny>,
+    log_likelihood: Bound<'py, PyAny>,
+    rng: Bound<'py, PyAny>,
+    observation_dim: usize,
+    flat: bool,
+    /// The particles' count and state dimension, once `initial` has told.
+    k: usize,
+    n: usize,
+    /// The exception that stopped the run, if a callback raised one.
+    error: Option<PyErr>,
+}
+
+impl<'py> PythonModel<'py> {
+    /// Binds the model's methods and seeds its generator,
+    /// `numpy.random.default_rng(seed)`.
+    pub fn new(
+        model: &Bound<'py, PyAny>,
+        seed: u64,
+        observation_dim: usize,
+        flat: bool,
+    ) -> PyResult<Self> {
+        check_protocol(model)?;
+        let py = model.py();
+        let rng = py
+            .import("numpy.random")?
+            .getattr("default_rng")?
+            .call1((seed,))?;
+        Ok(Self {
+            initial: model.getattr(METHODS[0])?,
+            transition: model.getattr(METHODS[1])?,
+            log_likelihood: model.getattr(METHODS[2])?,
+            rng,
+            observation_dim,
+            flat,
+            k: 0,
+            n: 0,
+            error: None,
+        })
+    }
+
+    /// The Python exception for the core error that ended a run: the one a
+    /// callback raised (or a check here made), else the core's own.
+    pub fn into_error(self, error: Error) -> PyErr {
+        self.error.unwrap_or_else(|| to_py(error))
+    }
+
+    /// Keeps `e` to be raised, and stops the loop.
+    fn fail(&mut self, e: PyErr) -> Error {
+        self.error = Some(e);
+        Error::invalid(
+            "model",
+            "a Python callback failed (its exception is raised)",
+        )
+    }
+
+    /// The particles as a fresh (K, n) float64 array (the model may write to it).
+    fn particles(&self, x: &[f64]) -> PyResult<Bound<'py, PyAny>> {
+        Ok(PyArray1::from_slice(self.initial.py(), x)
+            .reshape([self.k, self.n])?
+            .into_any())
+    }
+
+    /// A returned array of particles, checked: 2-D of float64-convertible
+    /// values, `rows` rows (and `n` columns once known), every value finite.
+    fn states(
+        &self,
+        name: &str,
+        t: usize,
+        value: &Bound<'py, PyAny>,
+        rows: usize,
+    ) -> PyResult<(Vec<f64>, usize)> {
+        let (values, shape) =
+            convert::values_nd(&format!("model.{name} returned at step {t}"), value, 2)?;
+        let cols = if self.n == 0 { shape[1].max(1) } else { self.n };
+        if shape != [rows, cols] {
+            let expected = if self.n == 0 {
+                format!("({rows}, d) with d >= 1")
+            } else {
+                format!("({rows}, {cols})")
+            };
+            return Err(PyValueError::new_err(format!(
+                "model.{name}: must return an array of shape {expected} (particles, state \
+                 dimension), got {shape:?} at step {t}"
+            )));
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "model.{name}: returned {} for particle {}, component {} at step {t}; \
+                 states must be finite",
+                values[i],
+                i / cols,
+                i % cols
+            )));
+        }
+        Ok((values, cols))
+    }
+
+    /// The observation `y_t` as the model sees it.
+    fn observation(&self, y: &[f64]) -> Bound<'py, PyAny> {
+        let py = self.initial.py();
+        if self.flat {
+            PyFloat::new(py, y[0]).into_any()
+        } else {
+            PyArray1::from_slice(py, y).into_any()
+        }
+    }
+
+    fn try_log_likelihood(
+        &self,
+        t: usize,
+        y: &[f64],
+        particles: &[f64],
+        out: &mut [f64],
+    ) -> PyResult<()> {
+        let value =
+            self.log_likelihood
+                .call1((t, self.particles(particles)?, self.observation(y)))?;
+        let name = format!("model.log_likelihood returned at step {t}");
+        convert::with_slice1(&name, &value, |ll| {
+            if ll.len() != self.k {
+                return Err(PyValueError::new_err(format!(
+                    "model.log_likelihood: must return an array of shape ({},), one value a \
+                     particle, got ({},) at step {t}",
+                    self.k,
+                    ll.len()
+                )));
+            }
+            if let Some(i) = ll.iter().position(|v| v.is_nan() || *v == f64::INFINITY) {
+                return Err(PyValueError::new_err(format!(
+                    "model.log_likelihood: returned {} for particle {i} at step {t}; values \
+                     must be finite, or -inf for an impossible particle",
+                    ll[i]
+                )));
+            }
+            if ll.iter().all(|v| *v == f64::NEG_INFINITY) {
+                return Err(PyValueError::new_err(format!(
+                    "model.log_likelihood: returned -inf for every particle at step {t}: \
+                     observation {y:?} is impossible under all of them"
+                )));
+            }
+            out.copy_from_slice(ll);
+            Ok(())
+        })
+    }
+}
+
+impl BatchedModel for PythonModel<'_> {
+    fn observation_dim(&self) -> usize {
+        self.observation_dim
+    }
+
+    fn initial<R: Rng + ?Sized>(&mut self, k: usize, _rng: &mut R) -> Result<(Vec<f64>, usize)> {
+        let drawn = self
+            .initial
+            .call1((&self.rng, k))
+            .and_then(|value| self.states("initial", 0, &value, k));
+        match drawn {
+            Ok((x, n)) => {
+                (self.k, self.n) = (k, n);
+                Ok((x, n))
+            }
+            Err(e) => Err(self.fail(e)),
+        }
+    }
+
+    fn transition<R: Rng + ?Sized>(
+        &mut self,
+        t: usize,
+        previous: &[f64],
+        _rng: &mut R,
+        next: &mut [f64],
+    ) -> Result<()> {
+        let moved = self
+            .particles(previous)
+            .and_then(|x| self.transition.call1((t, x, &self.rng)))
+            .and_then(|value| self.states("transition", t, &value, self.k));
+        match moved {
+            Ok((x, _)) => {
+                next.copy_from_slice(&x);
+                Ok(())
+            }
+            Err(e) => Err(self.fail(e)),
+        }
+    }
+
+    fn log_likelihood(
+        &mut self,
+        t: usize,
+        y: &[f64],
+        particles: &[f64],
+        out: &mut [f64],
+    ) -> Result<()> {
+        self.try_log_likelihood(t, y, particles, out)
+            .map_err(|e| self.fail(e))
+    }
+}

@@ -1,0 +1,518 @@
+"""BootstrapFilter over state-space models written in Python (pfpendulum.models):
+the protocol, particles' models through from_particles, missing observations,
+the ESS and resampling record, and what the filter does with bad callbacks."""
+
+import pickle
+import re
+import traceback
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import pfpendulum as pf
+
+try:  # in the [test] extra; without it only its own tests are skipped
+    import particles
+    from particles import state_space_models as ssms
+except ImportError:  # pragma: no cover
+    particles = ssms = None
+needs_particles = pytest.mark.skipif(particles is None, reason="particles is not installed")
+
+Q, R, P0 = 0.1, 0.5, 1.0
+
+
+class RandomWalk:
+    """x_0 ~ N(0, P0), x_t = x_{t-1} + N(0, Q), y_t = x_t + N(0, R): the protocol,
+    vectorised with numpy, drawing only from the filter's ``rng``."""
+
+    def __init__(self):
+        self.calls = {"initial": 0, "transition": 0, "log_likelihood": 0}
+        self.seen = []
+
+    def initial(self, rng, n):
+        self.calls["initial"] += 1
+        return np.sqrt(P0) * rng.standard_normal((n, 1))
+
+    def transition(self, t, x, rng):
+        self.calls["transition"] += 1
+        return x + np.sqrt(Q) * rng.standard_normal(x.shape)
+
+    def log_likelihood(self, t, x, y):
+        self.calls["log_likelihood"] += 1
+        self.seen.append((t, x.shape, x.dtype, y))
+        return -0.5 * (np.log(2 * np.pi * R) + (y - x[:, 0]) ** 2 / R)
+
+
+def linear_gaussian():
+    return pf.LinearGaussianModel([[1.0]], [[1.0]], [[1.0]], [[Q]], [[R]], [0.0], [[P0]])
+
+
+def observations(steps, seed=5):
+    return linear_gaussian().simulate(steps, seed=seed)[1][:, 0]
+
+
+# --- the protocol against the exact filter ---------------------------------------------
+
+
+def test_python_random_walk_agrees_with_kalman_within_monte_carlo_error():
+    """The means and the log-likelihood of a Python model against the Kalman filter.
+
+    The Monte Carlo error is measured over R = 8 seeds, not assumed: at each step,
+    (mean over runs - exact) / (sd over runs / sqrt(R)) is Student-t with 7
+    degrees of freedom (mean square 7/5 = 1.4) when the filter is unbiased (its
+    O(1/K) bias is negligible at K = 2000). The mean square of the 40 statistics
+    must stay below 2.5 and every |t| below 10: wrong weights, a broken
+    resampling or a transition applied twice miss by far more.
+
+    The log-likelihood estimate is unbiased on the natural scale, so on the log
+    scale its mean lies below the exact value by about half its variance (a
+    delta-method bias, 0.5 var); the mean over the runs, corrected by that, must
+    lie within 4 standard errors (sd / sqrt(R)) of the exact value.
+    """
+    ys = observations(40)
+    exact = pf.kalman_filter(linear_gaussian(), ys)
+    runs = [pf.BootstrapFilter(RandomWalk(), n_particles=2000, seed=s).run(ys) for s in range(8)]
+    means = np.array([r.mean[:, 0] for r in runs])
+    stat = (means.mean(0) - exact.mean[:, 0]) / (means.std(0, ddof=1) / np.sqrt(len(runs)))
+    assert np.mean(stat**2) < 2.5 and np.max(np.abs(stat)) < 10, stat
+    ll = np.array([r.loglik for r in runs])
+    var = ll.var(ddof=1)
+    gap = ll.mean() + 0.5 * var - exact.loglik
+    assert abs(gap) < 4 * np.sqrt(var / len(runs)) + 1e-9, (ll, exact.loglik)
+
+
+def test_python_model_is_called_once_a_step_with_the_whole_array():
+    ys = observations(15)
+    ys[[4, 9]] = np.nan
+    m = RandomWalk()
+    res = pf.BootstrapFilter(m, n_particles=300, seed=1).run(ys)
+    assert m.calls == {"initial": 1, "transition": 14, "log_likelihood": 13}
+    assert res.mean.shape == (15, 1) and res.cov.shape == (15, 1, 1)
+    steps = [t for t, *_ in m.seen]
+    assert steps == [t for t in range(15) if t not in (4, 9)]
+    assert all(shape == (300, 1) and dtype == np.float64 for _, shape, dtype, _ in m.seen)
+    # 1-D ys: y is a float, ys[t].
+    assert all(isinstance(y, float) and y == ys[t] for t, _, _, y in m.seen)
+
+
+def test_two_dimensional_ys_give_each_row_as_an_array():
+    ys = np.column_stack([observations(6), observations(6, seed=8)])
+    ys[2, 1] = np.nan  # one NaN makes the whole row missing
+
+    class Two(RandomWalk):
+        def log_likelihood(self, t, x, y):
+            self.seen.append((t, y))
+            return -0.5 * ((y[0] - x[:, 0]) ** 2 + (y[1] - x[:, 0]) ** 2) / R
+
+    m = Two()
+    pf.BootstrapFilter(m, n_particles=50, seed=1).run(ys)
+    assert [t for t, _ in m.seen] == [0, 1, 3, 4, 5]
+    for t, y in m.seen:
+        assert isinstance(y, np.ndarray) and y.shape == (2,) and np.array_equal(y, ys[t])
+
+
+# --- missing observations, the ESS and the resampling record --------------------------
+
+
+@pytest.mark.parametrize("kind", ["python", "linear"])
+def test_a_nan_row_means_predict_only_for_every_model(kind):
+    """With no resampling (ess_threshold 0), a step that is not weighed keeps the
+    weights, so its ESS is the previous one (up to rounding); the next observed
+    step reweighs. The log-likelihood of the steps before a gap is that of the
+    run up to the gap: the missing step adds log sum W = 0."""
+    model = RandomWalk() if kind == "python" else linear_gaussian()
+    ys = observations(12)
+    ys[6] = np.nan
+    f = pf.BootstrapFilter(model, n_particles=500, ess_threshold=0.0, seed=2)
+    res = f.run(ys)
+    assert res.ess[6] == pytest.approx(res.ess[5], rel=1e-9)
+    assert res.ess[7] != pytest.approx(res.ess[6], rel=1e-6)
+    assert not res.resampled.any()
+    assert f.run(ys[:7]).loglik == pytest.approx(f.run(ys[:6]).loglik, abs=1e-12)
+    # Predicted, not held: the spread grows through the gap (Q > 0 is added).
+    assert res.cov[6, 0, 0] > res.cov[5, 0, 0]
+    # Nothing observed: uniform weights throughout, ESS = K, log-likelihood 0.
+    empty = f.run(np.full(5, np.nan))
+    assert np.allclose(empty.ess, 500, rtol=1e-12) and abs(empty.loglik) < 1e-12
+
+
+@pytest.mark.parametrize("kind", ["python", "linear"])
+@pytest.mark.parametrize("threshold", [0.0, 0.5, 0.9, 1.0])
+def test_resampled_follows_the_ess_rule(kind, threshold):
+    """Step t resamples first iff t > 0 and ESS_{t-1} < ess_threshold · K (always
+    at threshold 1); both arrays are read-only, of length T."""
+    model = RandomWalk() if kind == "python" else linear_gaussian()
+    k = 200
+    res = pf.BootstrapFilter(model, n_particles=k, ess_threshold=threshold, seed=3).run(
+        observations(30)
+    )
+    expected = np.concatenate([[False], (res.ess[:-1] < threshold * k) | (threshold >= 1.0)])
+    assert res.resampled.dtype == np.bool_ and np.array_equal(res.resampled, expected)
+    assert np.all((res.ess >= 1 - 1e-9) & (res.ess <= k * (1 + 1e-12)))
+    with pytest.raises(ValueError):
+        res.resampled[0] = True
+    if 0 < threshold < 1:
+        assert 0 < res.resampled.sum() < 29  # the rule is exercised both ways
+
+
+def test_kalman_results_have_no_particle_record():
+    res = pf.kalman_filter(linear_gaussian(), observations(4))
+    assert res.ess is None and res.resampled is None
+
+
+# --- particles' models, unchanged ------------------------------------------------------
+
+
+@needs_particles
+def test_from_particles_stochvol_matches_particles_own_filter():
+    """Same model, same algorithm (bootstrap, systematic resampling at every step,
+    N = 500): the two log-likelihood estimates have the same law, so the
+    difference of their means over R = 6 seeds each, over its standard error
+    sqrt(var_a / R + var_b / R), is about standard normal (Welch, ~10 degrees
+    of freedom); |z| < 4.5 fails by chance about once in a thousand, a wrong
+    PY or a misaligned xp by many standard errors. The filtered means must
+    agree likewise, in mean square over the steps (< 2.5, as above)."""
+    sv = ssms.StochVol()
+    np.random.seed(11)  # particles simulates from np.random
+    _, data = sv.simulate(30)
+    ys = np.array(data, dtype=float).ravel()
+    seeds = range(6)
+    ours = [
+        pf.BootstrapFilter(pf.from_particles(sv), n_particles=500, seed=s).run(ys) for s in seeds
+    ]
+    theirs = []
+    for s in seeds:
+        np.random.seed(100 + s)
+        alg = particles.SMC(
+            fk=ssms.Bootstrap(ssm=sv, data=data),
+            N=500,
+            resampling="systematic",
+            ESSrmin=1.0,
+            collect=[particles.collectors.Moments()],
+            verbose=False,
+        )
+        alg.run()
+        theirs.append((alg.logLt, np.array([m["mean"] for m in alg.summaries.moments])))
+    a = np.array([r.loglik for r in ours])
+    b = np.array([ll for ll, _ in theirs])
+    z = (a.mean() - b.mean()) / np.sqrt(a.var(ddof=1) / 6 + b.var(ddof=1) / 6)
+    assert abs(z) < 4.5, (a, b)
+    ma = np.array([r.mean[:, 0] for r in ours])
+    mb = np.array([m for _, m in theirs])
+    zs = (ma.mean(0) - mb.mean(0)) / np.sqrt(ma.var(0, ddof=1) / 6 + mb.var(0, ddof=1) / 6)
+    assert np.mean(zs**2) < 2.5, zs
+
+
+@needs_particles
+def test_from_particles_passes_xp_row_for_row():
+    """StochVolLeverage's PY depends on x_{t-1}: the xp handed to PY must be the
+    parents of x, row for row (None at t = 0), as in particles."""
+    seen = []
+
+    class Spy(ssms.StochVolLeverage):
+        def PX(self, t, xp):
+            d = super().PX(t, xp)
+            seen.append(("PX", t, xp.copy()))
+            return d
+
+        def PY(self, t, xp, x):
+            seen.append(("PY", t, None if xp is None else xp.copy(), x.copy()))
+            return super().PY(t, xp, x)
+
+    m = Spy(phi=-0.5)
+    res = pf.BootstrapFilter(pf.from_particles(m), n_particles=64, seed=4).run([0.1, -0.3, 0.2])
+    assert np.all(np.isfinite(res.mean)) and np.isfinite(res.loglik)
+    assert seen[0][0] == "PY" and seen[0][2] is None and seen[0][3].shape == (64,)
+    for px, py in zip(seen[1::2], seen[2::2], strict=True):
+        assert px[0] == "PX" and py[0] == "PY" and px[1] == py[1]
+        assert np.array_equal(px[2], py[2])
+
+
+@needs_particles
+def test_from_particles_runs_are_a_function_of_the_filter_seed():
+    """particles draws from np.random; by default each run seeds it from the
+    filter's rng, so runs repeat whatever np.random's state was. With
+    seed_global_rng=False they depend on np.random instead."""
+    sv = ssms.StochVol()
+    ys = [0.5, -0.2, 1.1, 0.0, -0.7]
+    f = pf.BootstrapFilter(pf.from_particles(sv), n_particles=100, seed=7)
+    np.random.seed(1)
+    a = f.run(ys)
+    np.random.seed(2)
+    b = f.run(ys)
+    assert np.array_equal(a.mean, b.mean) and a.loglik == b.loglik
+    assert f.run(ys).loglik != pf.BootstrapFilter(f.model, n_particles=100, seed=8).run(ys).loglik
+    g = pf.BootstrapFilter(pf.from_particles(sv, seed_global_rng=False), n_particles=100, seed=7)
+    np.random.seed(3)
+    c = g.run(ys)
+    np.random.seed(3)
+    d = g.run(ys)
+    np.random.seed(4)
+    e = g.run(ys)
+    assert c.loglik == d.loglik and c.loglik != e.loglik
+
+
+@needs_particles
+def test_from_particles_multivariate_states():
+    """A model whose states are (n, d) arrays (MvNormal): seen as they are."""
+    from particles import kalman
+
+    lg = kalman.MVLinearGauss(
+        F=np.eye(2), G=np.array([[1.0, 0.0]]), covX=0.1 * np.eye(2), covY=np.array([[R]])
+    )
+    ys = observations(8)
+    res = pf.BootstrapFilter(pf.from_particles(lg), n_particles=200, seed=1).run(ys[:, None])
+    assert res.mean.shape == (8, 2) and np.all(np.isfinite(res.cov))
+
+
+@needs_particles
+def test_from_particles_refuses_what_is_not_a_particles_model():
+    with pytest.raises(TypeError, match=r"^ssm: .*lacks PX0, PX, PY"):
+        pf.from_particles(object())
+    with pytest.raises(TypeError, match=r"^seed_global_rng"):
+        pf.from_particles(ssms.StochVol(), seed_global_rng=1)
+    assert isinstance(pf.from_particles(ssms.StochVol()), pf.StateSpaceModel)
+
+
+# --- bad callbacks ---------------------------------------------------------------------
+
+
+def with_method(name, fn):
+    """A RandomWalk whose method ``name`` is ``fn(self, *args)``."""
+    return type("Broken", (RandomWalk,), {name: fn})()
+
+
+BAD = [
+    ("initial", lambda s, rng, n: rng.standard_normal(n), ValueError, "2-D"),
+    ("initial", lambda s, rng, n: np.zeros((n - 1, 1)), ValueError, "shape"),
+    ("initial", lambda s, rng, n: np.zeros((n, 0)), ValueError, "shape"),
+    ("initial", lambda s, rng, n: np.full((n, 1), np.nan), ValueError, "finite"),
+    ("initial", lambda s, rng, n: np.zeros((n, 1), complex), TypeError, "real numbers"),
+    ("initial", lambda s, rng, n: np.zeros((n, 1), bool), TypeError, "real numbers"),
+    ("initial", lambda s, rng, n: None, TypeError, "real numbers"),
+    ("initial", lambda s, rng, n: [["a"]] * n, TypeError, "real numbers"),
+    ("transition", lambda s, t, x, rng: x[:, 0], ValueError, "2-D"),
+    ("transition", lambda s, t, x, rng: np.hstack([x, x]), ValueError, "shape"),
+    ("transition", lambda s, t, x, rng: x * np.inf, ValueError, "finite"),
+    ("transition", lambda s, t, x, rng: x.astype(object), TypeError, "real numbers"),
+    ("log_likelihood", lambda s, t, x, y: -(x**2), ValueError, "1-D"),
+    ("log_likelihood", lambda s, t, x, y: np.zeros(len(x) + 1), ValueError, "shape"),
+    ("log_likelihood", lambda s, t, x, y: 0.0, ValueError, "1-D"),
+    ("log_likelihood", lambda s, t, x, y: np.full(len(x), np.nan), ValueError, "finite"),
+    ("log_likelihood", lambda s, t, x, y: np.full(len(x), np.inf), ValueError, "finite"),
+    ("log_likelihood", lambda s, t, x, y: np.full(len(x), -np.inf), ValueError, "impossible"),
+    ("log_likelihood", lambda s, t, x, y: np.zeros(len(x), complex), TypeError, "real numbers"),
+]
+
+
+@pytest.mark.parametrize("name, fn, error, words", BAD)
+def test_bad_returns_are_errors_that_name_the_callback(name, fn, error, words):
+    f = pf.BootstrapFilter(with_method(name, fn), n_particles=20, seed=1)
+    with pytest.raises(error, match=rf"^model\.{name}\b") as info:
+        f.run(observations(4))
+    assert words in str(info.value)
+    assert "step" in str(info.value)
+
+
+def test_minus_inf_for_some_particles_is_weight_zero():
+    def ll(self, t, x, y):
+        out = RandomWalk.log_likelihood(self, t, x, y)
+        out[x[:, 0] < 0] = -np.inf  # half the particles are impossible
+        return out
+
+    res = pf.BootstrapFilter(with_method("log_likelihood", ll), n_particles=400, seed=1).run(
+        np.abs(observations(10)) + 0.5
+    )
+    assert np.all(np.isfinite(res.mean)) and np.isfinite(res.loglik)
+    # Every particle with weight is positive, so is every weighted mean.
+    assert np.all(res.mean[:, 0] > 0)
+
+
+class Boom(Exception):
+    pass
+
+
+def test_an_exception_in_a_callback_propagates_with_its_traceback():
+    def ll(self, t, x, y):
+        if t == 3:
+            raise Boom(f"at {t}")
+        return RandomWalk.log_likelihood(self, t, x, y)
+
+    with pytest.raises(Boom, match="at 3") as info:
+        pf.BootstrapFilter(with_method("log_likelihood", ll), n_particles=10, seed=1).run(
+            observations(6)
+        )
+    frames = [f.name for f in traceback.extract_tb(info.value.__traceback__)]
+    assert frames[-1] == "ll", frames
+    # Not wrapped: no PanicException, no chained core error.
+    assert info.value.__cause__ is None and info.value.__context__ is None
+
+
+def test_keyboard_interrupt_in_a_callback_stops_the_run():
+    def tr(self, t, x, rng):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        pf.BootstrapFilter(with_method("transition", tr), n_particles=10, seed=1).run(
+            observations(3)
+        )
+
+
+class TwoMethods:
+    def initial(self, rng, n):
+        return np.zeros((n, 1))
+
+    def transition(self, t, x, rng):
+        return x
+
+
+@pytest.mark.parametrize(
+    "model, lacks",
+    [
+        (object(), "initial, transition, log_likelihood"),
+        (TwoMethods(), "log_likelihood"),
+        (type("NotCallable", (TwoMethods,), {"log_likelihood": 3})(), "log_likelihood"),
+        (np.eye(2), "initial, transition, log_likelihood"),
+    ],
+)
+def test_an_object_that_is_not_a_model_is_a_type_error_naming_model(model, lacks):
+    with pytest.raises(TypeError, match=rf"^model: .*lacks {lacks}$"):
+        pf.BootstrapFilter(model)
+
+
+def test_settings_are_checked_for_python_models_too():
+    with pytest.raises(ValueError, match=r"^n_particles"):
+        pf.BootstrapFilter(RandomWalk(), n_particles=0)
+    with pytest.raises(ValueError, match=r"^ess_threshold"):
+        pf.BootstrapFilter(RandomWalk(), ess_threshold=1.5)
+    f = pf.BootstrapFilter(RandomWalk(), n_particles=5, seed=1)
+    for ys, error in [(np.ones((3, 2, 1)), ValueError), ([np.inf], ValueError), ("ab", TypeError)]:
+        with pytest.raises(error, match=r"^ys"):
+            f.run(ys)
+
+
+# --- determinism, pickling, the record --------------------------------------------------
+
+
+def test_runs_are_a_pure_function_of_the_seed_and_rng_is_default_rng_of_it():
+    ys = observations(20)
+    states = []
+
+    def initial(self, rng, n):
+        states.append(rng.bit_generator.state)
+        return RandomWalk.initial(self, rng, n)
+
+    f = pf.BootstrapFilter(with_method("initial", initial), n_particles=300, seed=9)
+    a, b = f.run(ys), f.run(ys)
+    for name in ("mean", "cov", "ess", "resampled"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.loglik == b.loglik
+    assert states[0] == states[1] == np.random.default_rng(9).bit_generator.state
+    c = pf.BootstrapFilter(RandomWalk(), n_particles=300, seed=10).run(ys)
+    assert not np.array_equal(a.mean, c.mean)
+
+
+def test_a_filter_over_a_python_model_pickles_and_reprs():
+    f = pf.BootstrapFilter(RandomWalk(), n_particles=50, ess_threshold=0.5, seed=3)
+    back = pickle.loads(pickle.dumps(f))
+    assert isinstance(back.model, RandomWalk) and back.seed == 3
+    ys = observations(5)
+    assert np.array_equal(back.run(ys).mean, f.run(ys).mean)
+    assert re.match(
+        r"^BootstrapFilter\(<.*RandomWalk object at .*>, n_particles=50, resampling='systematic', "
+        r"ess_threshold=0.5, seed=3\)$",
+        repr(f),
+    )
+
+
+def test_filter_result_carries_resampled_through_pickle_and_checks_it():
+    res = pf.BootstrapFilter(linear_gaussian(), n_particles=50, seed=1).run(observations(5))
+    back = pickle.loads(pickle.dumps(res))
+    assert np.array_equal(back.resampled, res.resampled) and np.array_equal(back.ess, res.ess)
+    made = pf.FilterResult(res.mean, res.cov, res.loglik, res.ess, [False, True, True, True, True])
+    assert made.resampled.tolist() == [False, True, True, True, True]
+    with pytest.raises(TypeError, match=r"^resampled"):
+        pf.FilterResult(res.mean, res.cov, res.loglik, res.ess, [0, 1, 1, 1, 1])
+    with pytest.raises(ValueError, match=r"^resampled"):
+        pf.FilterResult(res.mean, res.cov, res.loglik, res.ess, [True])
+    with pytest.raises(TypeError, match=r"^resampled"):
+        pf.FilterResult(res.mean, res.cov, res.loglik, res.ess, np.ones((5, 1), bool))
+
+
+# --- properties ------------------------------------------------------------------------
+
+SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+ODD_VALUES = st.sampled_from([0.0, -1.0, 1e300, -1e308, np.nan, np.inf, -np.inf])
+
+
+class Scripted:
+    """A model that returns what it is told: the given shapes, filled with the
+    given values, so that any return a model could make is tried."""
+
+    def __init__(self, d, shapes, value):
+        self.d, self.shapes, self.value = d, shapes, value
+
+    def _make(self, which, n, good):
+        shape = self.shapes.get(which)
+        if shape is None:
+            return good
+        out = np.zeros(tuple(n if s == "n" else s for s in shape))
+        out.flat[: min(out.size, 3)] = self.value
+        return out
+
+    def initial(self, rng, n):
+        x = self._make("initial", n, rng.standard_normal((n, self.d)))
+        self.drawn_shape = x.shape
+        return x
+
+    def transition(self, t, x, rng):
+        return self._make("transition", len(x), x + 0.1 * rng.standard_normal(x.shape))
+
+    def log_likelihood(self, t, x, y):
+        return self._make("log_likelihood", len(x), -0.5 * np.sum((x - np.mean(y)) ** 2, 1))
+
+
+SHAPES = st.sampled_from([None, ("n",), ("n", 1), ("n", 2), (1,), (), ("n", "n"), (0, 1)])
+
+
+@SETTINGS
+@given(
+    d=st.integers(1, 3),
+    shapes=st.fixed_dictionaries(
+        {}, optional=dict.fromkeys(["initial", "transition", "log_likelihood"], SHAPES)
+    ),
+    value=ODD_VALUES,
+    n_particles=st.integers(-2, 40) | st.sampled_from([2**64, True, 1.5, None]),
+    ess_threshold=st.sampled_from([None, 0.0, 0.5, 1.0, -0.1, 2.0, np.nan]),
+    ys=st.lists(st.sampled_from([0.1, -2.0, 1e10, np.nan, np.inf]), max_size=8)
+    | st.integers(0, 6).map(lambda t: np.full((t, 2), 0.3)),
+)
+def test_bootstrap_over_any_python_model_is_total(d, shapes, value, n_particles, ess_threshold, ys):
+    """Whatever the model returns and whatever the settings, a run either gives
+    finite outputs of the documented shapes, or raises a ValueError/TypeError
+    that names an argument or the callback at fault."""
+    names = r"^(n_particles|ess_threshold|ys|model(\.(initial|transition|log_likelihood))?)\b"
+    model = Scripted(d, shapes, value)
+    try:
+        f = pf.BootstrapFilter(model, n_particles=n_particles, ess_threshold=ess_threshold, seed=1)
+        res = f.run(ys)
+    except (ValueError, TypeError) as e:
+        assert re.match(names, str(e)), f"{type(e).__name__}: {e}"
+        return
+    t, d = len(ys), model.drawn_shape[1]  # the state dimension is what initial drew
+    assert res.mean.shape == (t, d) and res.cov.shape == (t, d, d)
+    assert res.ess.shape == (t,) and res.resampled.shape == (t,)
+    assert np.all(np.isfinite(res.mean)) and np.all(np.isfinite(res.cov))
+    assert np.all(np.isfinite(res.ess)) and np.isfinite(res.loglik)
+
+
+@SETTINGS
+@given(
+    thing=st.sampled_from([None, 3, "StochVol", object(), TwoMethods, np.zeros(3)]),
+    flag=st.sampled_from([True, False, 0, None, "yes"]),
+)
+def test_from_particles_refuses_cleanly(thing, flag):
+    with pytest.raises(TypeError, match=r"^(ssm|seed_global_rng)\b"):
+        pf.from_particles(thing, seed_global_rng=flag)
