@@ -15,7 +15,10 @@
 //! is stopped with a core error, and the exception is raised again as it was,
 //! traceback and all ([`PythonModel::into_error`]).
 
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyFloat;
@@ -83,6 +86,26 @@ pub fn observations(ys: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize, bool)> 
     }
 }
 
+/// `value` when it is exactly a numpy ndarray (no subclass: a masked array
+/// is one) of float64 in C order with `ndim` dimensions: the common return of
+/// a model, read in place. Anything else goes through `convert`, which
+/// applies the crate's rules (and costs a few µs more a call).
+fn plain_floats<'py>(
+    value: &Bound<'py, PyAny>,
+    ndim: usize,
+) -> Option<PyReadonlyArrayDyn<'py, f64>> {
+    // SAFETY: a type check on a live object, with the GIL held.
+    let exact = unsafe { numpy::npyffi::PyArray_CheckExact(value.py(), value.as_ptr()) } != 0;
+    if !exact {
+        return None;
+    }
+    let array = value.cast::<PyArrayDyn<f64>>().ok()?;
+    if array.ndim() != ndim || !array.is_c_contiguous() {
+        return None;
+    }
+    array.try_readonly().ok()
+}
+
 /// A Python model during one run.
 pub struct PythonModel<'py> {
     initial: Bound<'py, PyAny>,
@@ -142,10 +165,19 @@ impl<'py> PythonModel<'py> {
     }
 
     /// The particles as a fresh (K, n) float64 array (the model may write to it).
-    fn particles(&self, x: &[f64]) -> PyResult<Bound<'py, PyAny>> {
-        Ok(PyArray1::from_slice(self.initial.py(), x)
-            .reshape([self.k, self.n])?
-            .into_any())
+    fn particles(&self, x: &[f64]) -> Bound<'py, PyAny> {
+        let py = self.initial.py();
+        // SAFETY: the array is new, so nothing else sees it while it is
+        // filled, and every one of its K·n values is written before it is
+        // handed out.
+        unsafe {
+            let array = PyArray2::<f64>::new(py, [self.k, self.n], false);
+            array
+                .as_slice_mut()
+                .expect("a new array is contiguous")
+                .copy_from_slice(x);
+            array.into_any()
+        }
     }
 
     /// A returned array of particles, checked: 2-D of float64-convertible
@@ -157,8 +189,13 @@ impl<'py> PythonModel<'py> {
         value: &Bound<'py, PyAny>,
         rows: usize,
     ) -> PyResult<(Vec<f64>, usize)> {
-        let (values, shape) =
-            convert::values_nd(&format!("model.{name} returned at step {t}"), value, 2)?;
+        let (values, shape) = match plain_floats(value, 2) {
+            Some(a) => (
+                a.as_slice().expect("checked contiguous").to_vec(),
+                a.shape().to_vec(),
+            ),
+            None => convert::values_nd(&format!("model.{name} returned at step {t}"), value, 2)?,
+        };
         let cols = if self.n == 0 { shape[1].max(1) } else { self.n };
         if shape != [rows, cols] {
             let expected = if self.n == 0 {
@@ -202,9 +239,8 @@ impl<'py> PythonModel<'py> {
     ) -> PyResult<()> {
         let value =
             self.log_likelihood
-                .call1((t, self.particles(particles)?, self.observation(y)))?;
-        let name = format!("model.log_likelihood returned at step {t}");
-        convert::with_slice1(&name, &value, |ll| {
+                .call1((t, self.particles(particles), self.observation(y)))?;
+        let mut check = |ll: &[f64]| {
             if ll.len() != self.k {
                 return Err(PyValueError::new_err(format!(
                     "model.log_likelihood: must return an array of shape ({},), one value a \
@@ -228,7 +264,15 @@ impl<'py> PythonModel<'py> {
             }
             out.copy_from_slice(ll);
             Ok(())
-        })
+        };
+        match plain_floats(&value, 1) {
+            Some(a) => check(a.as_slice().expect("checked contiguous")),
+            None => convert::with_slice1(
+                &format!("model.log_likelihood returned at step {t}"),
+                &value,
+                check,
+            ),
+        }
     }
 }
 
@@ -259,8 +303,8 @@ impl BatchedModel for PythonModel<'_> {
         next: &mut [f64],
     ) -> Result<()> {
         let moved = self
-            .particles(previous)
-            .and_then(|x| self.transition.call1((t, x, &self.rng)))
+            .transition
+            .call1((t, self.particles(previous), &self.rng))
             .and_then(|value| self.states("transition", t, &value, self.k));
         match moved {
             Ok((x, _)) => {
