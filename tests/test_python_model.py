@@ -166,7 +166,8 @@ def test_kalman_results_have_no_particle_record():
 
 
 @needs_particles
-def test_from_particles_stochvol_matches_particles_own_filter():
+@pytest.mark.parametrize("native_normal", [True, False])
+def test_from_particles_stochvol_matches_particles_own_filter(native_normal):
     """Same model, same algorithm (bootstrap, systematic resampling at every step,
     N = 500): the two log-likelihood estimates have the same law, so the
     difference of their means over R = 6 seeds each, over its standard error
@@ -179,9 +180,8 @@ def test_from_particles_stochvol_matches_particles_own_filter():
     _, data = sv.simulate(30)
     ys = np.array(data, dtype=float).ravel()
     seeds = range(6)
-    ours = [
-        pf.BootstrapFilter(pf.from_particles(sv), n_particles=500, seed=s).run(ys) for s in seeds
-    ]
+    model = pf.from_particles(sv, native_normal=native_normal)
+    ours = [pf.BootstrapFilter(model, n_particles=500, seed=s).run(ys) for s in seeds]
     theirs = []
     for s in seeds:
         np.random.seed(100 + s)
@@ -232,19 +232,24 @@ def test_from_particles_passes_xp_row_for_row():
 
 @needs_particles
 def test_from_particles_runs_are_a_function_of_the_filter_seed():
-    """particles draws from np.random; by default each run seeds it from the
-    filter's rng, so runs repeat whatever np.random's state was. With
-    seed_global_rng=False they depend on np.random instead."""
+    """Native normals draw from the filter's rng; particles' own rvs draw from
+    np.random, which by default each run seeds from the filter's rng. Either
+    way runs repeat whatever np.random's state was. With native_normal and
+    seed_global_rng both False, runs depend on np.random instead."""
     sv = ssms.StochVol()
     ys = [0.5, -0.2, 1.1, 0.0, -0.7]
-    f = pf.BootstrapFilter(pf.from_particles(sv), n_particles=100, seed=7)
-    np.random.seed(1)
-    a = f.run(ys)
-    np.random.seed(2)
-    b = f.run(ys)
-    assert np.array_equal(a.mean, b.mean) and a.loglik == b.loglik
-    assert f.run(ys).loglik != pf.BootstrapFilter(f.model, n_particles=100, seed=8).run(ys).loglik
-    g = pf.BootstrapFilter(pf.from_particles(sv, seed_global_rng=False), n_particles=100, seed=7)
+    for native in (True, False):
+        f = pf.BootstrapFilter(pf.from_particles(sv, native_normal=native), n_particles=100, seed=7)
+        np.random.seed(1)
+        a = f.run(ys)
+        np.random.seed(2)
+        b = f.run(ys)
+        assert np.array_equal(a.mean, b.mean) and a.loglik == b.loglik
+        other = pf.BootstrapFilter(f.model, n_particles=100, seed=8).run(ys)
+        assert a.loglik != other.loglik
+    g = pf.BootstrapFilter(
+        pf.from_particles(sv, seed_global_rng=False, native_normal=False), n_particles=100, seed=7
+    )
     np.random.seed(3)
     c = g.run(ys)
     np.random.seed(3)
@@ -252,6 +257,37 @@ def test_from_particles_runs_are_a_function_of_the_filter_seed():
     np.random.seed(4)
     e = g.run(ys)
     assert c.loglik == d.loglik and c.loglik != e.loglik
+    # Native normals never touch np.random.
+    np.random.seed(5)
+    before = np.random.get_state()
+    pf.BootstrapFilter(pf.from_particles(sv), n_particles=10, seed=1).run(ys)
+    after = np.random.get_state()
+    assert np.array_equal(after[1], before[1]) and after[2] == before[2]
+
+
+@needs_particles
+def test_native_normal_weighs_as_scipy_does():
+    """The native Normal density is scipy.stats.norm.logpdf's formula: the same
+    values to rounding, for scalar and array locations and scales."""
+    sv = ssms.StochVol()
+    x = np.random.default_rng(0).normal(-1, 1, (50, 1))
+    native, theirs = pf.from_particles(sv), pf.from_particles(sv, native_normal=False)
+    for y in (0.0, 0.4, -3.0):
+        a, b = native.log_likelihood(0, x, y), theirs.log_likelihood(0, x, y)
+        assert np.allclose(a, b, rtol=1e-13, atol=0), np.max(np.abs(a - b))
+    # A subclass of Normal is not assumed to be one: its own methods are used.
+    from particles import distributions as dists
+
+    class Shifted(dists.Normal):
+        def logpdf(self, x):
+            return super().logpdf(x) - 1.0
+
+    class Model(ssms.StochVol):
+        def PY(self, t, xp, x):
+            return Shifted(loc=0.0, scale=np.exp(0.5 * x))
+
+    shifted = pf.from_particles(Model()).log_likelihood(0, x, 0.4)
+    assert np.allclose(shifted, native.log_likelihood(0, x, 0.4) - 1.0, rtol=1e-13)
 
 
 @needs_particles
@@ -273,6 +309,8 @@ def test_from_particles_refuses_what_is_not_a_particles_model():
         pf.from_particles(object())
     with pytest.raises(TypeError, match=r"^seed_global_rng"):
         pf.from_particles(ssms.StochVol(), seed_global_rng=1)
+    with pytest.raises(TypeError, match=r"^native_normal"):
+        pf.from_particles(ssms.StochVol(), native_normal="yes")
     assert isinstance(pf.from_particles(ssms.StochVol()), pf.StateSpaceModel)
 
 
