@@ -2,12 +2,18 @@
 
     python benches/compare.py            # full run (about a minute)
     python benches/compare.py --quick    # smaller sizes and fewer repeats
+    python benches/compare.py --only python-model   # one section
 
 1. ``SharedLikelihoodFilter.run`` against a plain vectorised numpy implementation
    of the same steps (section IV: predict, sort, weigh, share, resample).
 2. ``BootstrapFilter.run`` against the bootstrap filter of ``particles``
    (N. Chopin), on the same 2-D linear-Gaussian model, resampling every step.
 3. ``resample`` against ``particles.resampling`` and ``filterpy.monte_carlo``.
+4. ``BootstrapFilter.run`` over a model written in Python: particles' ``StochVol``
+   at K = 1000, through ``from_particles`` (with and without its native
+   normals) and as a hand-written protocol model, against particles' own SMC
+   and against a plain vectorised numpy bootstrap loop of the same model (all
+   five interleaved, 100 steps, resampling every step).
 
 Each figure is the median of several repeats, single-threaded. The machine is
 shared and noisy, and its load drifts within seconds, so the two sides of a
@@ -74,6 +80,26 @@ def paired_times(ours, peer, repeats: int) -> tuple[float, float, float]:
             t_ours.append(per_call(ours, n_ours))
     ratio = statistics.median(p / o for o, p in zip(t_ours, t_peer, strict=True))
     return statistics.median(t_ours), statistics.median(t_peer), ratio
+
+
+def grouped_times(sides: dict, repeats: int) -> dict:
+    """``paired_times`` for more than two sides: every round times each side once
+    (a batch of at least 20 ms), in an order that rotates from round to round.
+    Returns, for each side, the median time per call and the list of its
+    per-round times, so that ratios can be taken within rounds."""
+    repeats |= 1
+    names = list(sides)
+    numbers = {n: calls_for(sides[n]) for n in names}
+    times = {n: [] for n in names}
+    for i in range(repeats):
+        for n in names[i % len(names) :] + names[: i % len(names)]:
+            times[n].append(per_call(sides[n], numbers[n]))
+    return {n: (statistics.median(times[n]), times[n]) for n in names}
+
+
+def round_ratio(times: dict, peer: str, ours: str) -> float:
+    """The median over rounds of peer / ours (both timed in the same round)."""
+    return statistics.median(p / o for p, o in zip(times[peer][1], times[ours][1], strict=True))
 
 
 # --- 1. the likelihood-sharing filter -------------------------------------------------
@@ -214,6 +240,139 @@ def bench_resample(sizes, repeats):
     return rows
 
 
+# --- 4. a model written in Python: StochVol ----------------------------------------------
+
+LOG_2PI = float(np.log(2 * np.pi))
+
+
+class StochVolModel:
+    """particles' StochVol, X_t = mu + rho (X_{t-1} - mu) + sigma U_t, Y_t ~ N(0, e^{X_t}),
+    written by hand for the protocol: one numpy expression a method."""
+
+    def __init__(self, mu, rho, sigma):
+        self.mu, self.rho, self.sigma = mu, rho, sigma
+        self.sig0 = sigma / np.sqrt(1 - rho**2)
+
+    def initial(self, rng, n):
+        return self.mu + self.sig0 * rng.standard_normal((n, 1))
+
+    def transition(self, t, x, rng):
+        return self.mu + self.rho * (x - self.mu) + self.sigma * rng.standard_normal(x.shape)
+
+    def log_likelihood(self, t, x, y):
+        x = x[:, 0]
+        return -0.5 * (LOG_2PI + x + y * y * np.exp(-x))
+
+
+def numpy_stochvol(ys, k, mu, rho, sigma, seed):
+    """The same bootstrap filter as a plain vectorised numpy loop: systematic
+    resampling at every step, the log-likelihood, the ESS and the weighted mean
+    and variance at each step (what ``FilterResult`` holds)."""
+    rng = np.random.default_rng(seed)
+    x = mu + sigma / np.sqrt(1 - rho**2) * rng.standard_normal(k)
+    w = np.full(k, 1.0 / k)
+    loglik, out = 0.0, np.empty((len(ys), 3))
+    positions = np.arange(k)
+    for t, y in enumerate(ys):
+        if t > 0:
+            idx = np.searchsorted(np.cumsum(w), (rng.random() + positions) / k, side="right")
+            np.minimum(idx, k - 1, out=idx)
+            x = mu + rho * (x[idx] - mu) + sigma * rng.standard_normal(k)
+        lw = -0.5 * (LOG_2PI + x + y * y * np.exp(-x))
+        top = lw.max()
+        w = np.exp(lw - top)
+        total = w.sum()
+        loglik += top + np.log(total / k)
+        w /= total
+        mean = w @ x
+        out[t] = (mean, w @ (x - mean) ** 2, 1.0 / (w @ w))
+    return loglik, out
+
+
+def bench_python_model(repeats, k=1000, steps=100):
+    try:
+        import particles
+        from particles import state_space_models as ssm
+    except ImportError:
+        print("particles is not installed: skipping the Python-model comparison")
+        return []
+    params = {"mu": -1.02, "rho": 0.9702, "sigma": 0.178}  # particles' defaults
+    sv = ssm.StochVol(**params)
+    np.random.seed(3)
+    _, data = sv.simulate(steps)
+    ys = np.array(data, dtype=float).ravel()
+    hand = pf.BootstrapFilter(StochVolModel(**params), n_particles=k, ess_threshold=1.0, seed=1)
+    wrapped = pf.BootstrapFilter(pf.from_particles(sv), n_particles=k, ess_threshold=1.0, seed=1)
+    # particles' own rvs (np.random) and logpdf (scipy.stats) for every draw and weight.
+    literal = pf.BootstrapFilter(
+        pf.from_particles(sv, native_normal=False), n_particles=k, ess_threshold=1.0, seed=1
+    )
+    fk = ssm.Bootstrap(ssm=sv, data=data)
+
+    def smc():
+        alg = particles.SMC(
+            fk=fk,
+            N=k,
+            resampling="systematic",
+            ESSrmin=1.0,
+            store_history=False,
+            collect=None,
+            verbose=False,
+        )
+        alg.run()
+        return alg.logLt
+
+    model, rng = StochVolModel(**params), np.random.default_rng(1)
+    x0 = model.initial(rng, k)
+
+    def callbacks():
+        """The hand-written model's own numpy work in a run, with no filter:
+        the floor of any filter that calls it (transition T - 1 times, the
+        log-likelihood T times)."""
+        x = x0
+        for t, y in enumerate(ys):
+            if t > 0:
+                x = model.transition(t, x, rng)
+            model.log_likelihood(t, x, y)
+
+    times = grouped_times(
+        {
+            "callbacks": callbacks,
+            "hand": lambda: hand.run(ys),
+            "wrapped": lambda: wrapped.run(ys),
+            "literal": lambda: literal.run(ys),
+            "particles": smc,
+            "numpy": lambda: numpy_stochvol(ys, k, seed=1, **params),
+        },
+        repeats,
+    )
+    floor = times["callbacks"][0]
+    print(
+        f"StochVol, K = {k}: the protocol model's callbacks alone take {fmt(floor / steps)} a "
+        f"step, {floor / times['hand'][0]:.0%} of the filter's run; a filter costing nothing "
+        f"would be {round_ratio(times, 'particles', 'callbacks'):.1f}× faster than particles "
+        f"and {round_ratio(times, 'numpy', 'callbacks'):.1f}× faster than the numpy loop"
+    )
+    rows = []
+    for ours, what in (
+        ("hand", "protocol model"),
+        ("wrapped", "from_particles"),
+        ("literal", "from_particles(native_normal=False)"),
+    ):
+        for peer in ("particles", "numpy"):
+            rows.append(
+                (
+                    f"StochVol, {what}, per step",
+                    k,
+                    peer,
+                    times[ours][0] / steps,
+                    times[peer][0] / steps,
+                    round_ratio(times, peer, ours),
+                )
+            )
+    return rows
+
+
 def fmt(seconds: float) -> str:
     for unit, scale in (("s", 1.0), ("ms", 1e-3), ("µs", 1e-6), ("ns", 1e-9)):
         if seconds >= scale:
@@ -225,6 +384,9 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--repeats", type=int, default=None)
+    parser.add_argument(
+        "--only", choices=["shared", "bootstrap", "resample", "python-model"], default=None
+    )
     args = parser.parse_args()
     repeats = args.repeats or (3 if args.quick else 7)
     shared_sizes = [500, 10_000] if args.quick else [50, 100, 500, 10_000, 1_000_000]
@@ -236,9 +398,16 @@ def main():
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cpus")
     blas = ", ".join(f"{v}={os.environ.get(v, 'unset')}" for v in _BLAS_VARS)
     print(f"BLAS threads: {blas}")
-    rows = bench_shared(shared_sizes, repeats)
-    rows += bench_bootstrap(boot_sizes, repeats)
-    rows += bench_resample(res_sizes, repeats)
+    benches = {
+        "shared": lambda: bench_shared(shared_sizes, repeats),
+        "bootstrap": lambda: bench_bootstrap(boot_sizes, repeats),
+        "resample": lambda: bench_resample(res_sizes, repeats),
+        "python-model": lambda: bench_python_model(repeats),
+    }
+    rows = []
+    for name, bench in benches.items():
+        if args.only in (None, name):
+            rows += bench()
     print()
     print("| what | K | peer | pfpendulum | peer time | speed-up |")
     print("|---|---:|---|---:|---:|---:|")
