@@ -1,6 +1,7 @@
 //! The likelihood weights of step 5, `w_k = exp(lw_k - max)`, computed with an
 //! `exp` of our own so that the loop vectorises and gives the same bits on
-//! every machine.
+//! every machine: the shared filter's ([`gaussian_weights`]) and the bootstrap
+//! filter's ([`shifted_exp`]).
 //!
 //! The C library's `exp` is a call per value that LLVM cannot vectorise, and its
 //! last bit differs between libm implementations (glibc, musl, macOS), which
@@ -118,6 +119,35 @@ fn gaussian_weights_portable(
     }
 }
 
+/// `weights[k] = exp(log_weights[k] - max)` for log-weights whose largest is
+/// `max` (so every argument is `<= 0`; NaN gives NaN, -inf gives 0): the
+/// bootstrap filter's normalisation (`weights::normalise`), vectorised as
+/// [`gaussian_weights`] is.
+pub fn shifted_exp(weights: &mut [f64], log_weights: &[f64], max: f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { shifted_exp_avx2(weights, log_weights, max) };
+            return;
+        }
+    }
+    shifted_exp_portable(weights, log_weights, max);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn shifted_exp_avx2(weights: &mut [f64], log_weights: &[f64], max: f64) {
+    shifted_exp_portable(weights, log_weights, max);
+}
+
+#[inline(always)]
+fn shifted_exp_portable(weights: &mut [f64], log_weights: &[f64], max: f64) {
+    for (w, &v) in weights.iter_mut().zip(log_weights) {
+        *w = exp_nonpositive(v - max);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,6 +175,23 @@ mod tests {
             x -= if x > -1.0 { 1e-4 } else { 7.3e-3 };
         }
         assert!(worst <= 2, "worst error {worst} ulp");
+    }
+
+    /// The vectorised loop gives `exp_nonpositive`'s bits, value for value.
+    #[test]
+    fn shifted_exp_is_exp_nonpositive_of_each_value() {
+        let lw: Vec<f64> = (0..1003)
+            .map(|i| match i % 7 {
+                0 => f64::NEG_INFINITY,
+                1 => f64::NAN,
+                _ => -(i as f64) * 0.37 + 3.0,
+            })
+            .collect();
+        let mut w = vec![0.0; lw.len()];
+        shifted_exp(&mut w, &lw, 3.0);
+        for (&wk, &v) in w.iter().zip(&lw) {
+            assert_eq!(wk.to_bits(), exp_nonpositive(v - 3.0).to_bits(), "{v}");
+        }
     }
 
     #[test]

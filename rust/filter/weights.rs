@@ -21,6 +21,10 @@ pub struct Normalisation {
     pub log_total: f64,
     /// True when every log-weight was `-inf` or NaN and the weights fell back to uniform.
     pub degenerate: bool,
+    /// The effective sample size of the normalised weights, as
+    /// [`effective_sample_size`] defines it (computed in the same pass as the
+    /// total, from `exp(lw_k - max)`, whose largest is 1). 0 for no weights.
+    pub ess: f64,
 }
 
 /// The largest log-weight, NaN counting as `-inf`.
@@ -61,6 +65,7 @@ pub fn normalise(log_weights: &[f64], weights: &mut [f64]) -> Normalisation {
         return Normalisation {
             log_total: f64::NEG_INFINITY,
             degenerate: true,
+            ess: 0.0,
         };
     }
     if max == f64::NEG_INFINITY {
@@ -68,6 +73,7 @@ pub fn normalise(log_weights: &[f64], weights: &mut [f64]) -> Normalisation {
         return Normalisation {
             log_total: f64::NEG_INFINITY,
             degenerate: true,
+            ess: n as f64,
         };
     }
     if max == f64::INFINITY {
@@ -82,14 +88,20 @@ pub fn normalise(log_weights: &[f64], weights: &mut [f64]) -> Normalisation {
         return Normalisation {
             log_total: f64::INFINITY,
             degenerate: false,
+            ess: count as f64,
         };
     }
-    let mut sum = 0.0;
-    for (w, &v) in weights.iter_mut().zip(log_weights) {
-        // NaN - max is NaN, and NaN > x is false: NaN maps to 0.
-        let e = (v - max).exp();
-        *w = if e >= 0.0 { e } else { 0.0 };
+    // One vectorised pass of exponentials (the crate's own exp: the same bits
+    // on every platform), then the sum in index order.
+    super::exp::shifted_exp(weights, log_weights, max);
+    let (mut sum, mut sum_sq) = (0.0, 0.0);
+    for w in weights.iter_mut() {
+        // The exp is >= 0 or NaN (from a NaN log-weight): NaN maps to 0.
+        if w.is_nan() {
+            *w = 0.0;
+        }
         sum += *w;
+        sum_sq += *w * *w;
     }
     // sum >= 1: the maximal entry contributes exp(0) = 1.
     let inv = 1.0 / sum;
@@ -99,6 +111,8 @@ pub fn normalise(log_weights: &[f64], weights: &mut [f64]) -> Normalisation {
     Normalisation {
         log_total: max + sum.ln(),
         degenerate: false,
+        // The ESS is scale-free: that of exp(lw - max) is that of the weights.
+        ess: sum * sum / sum_sq,
     }
 }
 
@@ -275,6 +289,31 @@ mod tests {
         assert!((effective_sample_size(&[1e-200, 1e-200]) - 2.0).abs() < 1e-12);
         assert_eq!(effective_sample_size(&[5e-324, 0.0]), 1.0);
         assert!((effective_sample_size(&[1e300, 1.0]) - 1.0).abs() < 1e-12);
+    }
+
+    /// The ESS that normalise computes on the way is that of the weights it
+    /// returns, in every case it distinguishes.
+    #[test]
+    fn normalise_reports_the_ess_of_its_weights() {
+        let cases: [&[f64]; 6] = [
+            &[0.0, -1.0, -2.5, 3.0, -700.0, -800.0],
+            &[1e300, 1e300 - 1e285, f64::NEG_INFINITY, f64::NAN],
+            &[-5.0; 7],
+            &[f64::NEG_INFINITY; 4],
+            &[f64::INFINITY, 0.0, f64::INFINITY],
+            &[],
+        ];
+        for lw in cases {
+            let mut w = vec![0.0; lw.len()];
+            let norm = normalise(lw, &mut w);
+            let direct = effective_sample_size(&w);
+            let expected = if lw.is_empty() { 0.0 } else { direct };
+            assert!(
+                (norm.ess - expected).abs() <= 1e-12 * expected,
+                "{lw:?}: {} against {expected}",
+                norm.ess
+            );
+        }
     }
 
     #[test]
