@@ -22,7 +22,7 @@
 use rand::Rng;
 
 use super::resample::{resample, Scheme};
-use super::weights::{effective_sample_size, normalise};
+use super::weights::normalise;
 use crate::model::{check_observations, BatchedModel, FilterOutput, StateSpaceModel};
 use crate::{error, Error, Result};
 
@@ -193,7 +193,7 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
             }
             model.transition(t, &x_prev, rng, &mut x)?;
         }
-        if let Some(bad) = x.iter().position(|v| !v.is_finite()) {
+        if let Some(bad) = first_non_finite(&x) {
             // An explosive model (|F| ~ 1e308) overflows its particles; say so
             // rather than return NaN moments.
             return Err(Error::invalid(
@@ -209,10 +209,7 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
             model.log_likelihood(t, y, &x, &mut loglik_t)?;
             // -inf is an impossible particle (weight 0); NaN or +inf is no
             // density, and normalise would quietly read NaN as weight 0.
-            if let Some(bad) = loglik_t
-                .iter()
-                .position(|v| v.is_nan() || *v == f64::INFINITY)
-            {
+            if let Some(bad) = first_nan_or_plus_inf(&loglik_t) {
                 return Err(Error::invalid(
                     "model",
                     format!(
@@ -229,7 +226,7 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
         let norm = normalise(&log_w, &mut w);
         // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
         out.moments.loglik += norm.log_total;
-        let ess = effective_sample_size(&w);
+        let ess = norm.ess;
         out.ess.push(ess);
         // The next step carries log W_t unless it resamples (then log_w is
         // reset to -ln K): a logarithm per particle is skipped when it would
@@ -270,6 +267,27 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
         }
     }
     Ok(out)
+}
+
+/// The index of the first non-finite value. The test is a branch-free pass
+/// (which vectorises) and the search runs only when it fails: a scan that
+/// exits early takes a branch per value.
+fn first_non_finite(values: &[f64]) -> Option<usize> {
+    if values.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        None
+    } else {
+        values.iter().position(|v| !v.is_finite())
+    }
+}
+
+/// The index of the first NaN or +inf, tested as [`first_non_finite`] is.
+fn first_nan_or_plus_inf(values: &[f64]) -> Option<usize> {
+    let bad = |v: &f64| v.is_nan() | (*v == f64::INFINITY);
+    if values.iter().fold(false, |any, v| any | bad(v)) {
+        values.iter().position(bad)
+    } else {
+        None
+    }
 }
 
 /// `dst` row i = `src` row `ancestors[i]`, rows of `n` values.

@@ -208,7 +208,12 @@ impl<'py> PythonModel<'py> {
                  dimension), got {shape:?} at step {t}"
             )));
         }
-        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        // A branch-free test first (it vectorises); the search only on failure.
+        let all_finite = values.iter().fold(true, |ok, v| ok & v.is_finite());
+        if let Some(i) = (!all_finite)
+            .then(|| values.iter().position(|v| !v.is_finite()))
+            .flatten()
+        {
             return Err(PyValueError::new_err(format!(
                 "model.{name}: returned {} for particle {}, component {} at step {t}; \
                  states must be finite",
@@ -249,7 +254,9 @@ impl<'py> PythonModel<'py> {
                     ll.len()
                 )));
             }
-            if let Some(i) = ll.iter().position(|v| v.is_nan() || *v == f64::INFINITY) {
+            let bad = |v: &f64| v.is_nan() | (*v == f64::INFINITY);
+            let any_bad = ll.iter().fold(false, |any, v| any | bad(v));
+            if let Some(i) = any_bad.then(|| ll.iter().position(bad)).flatten() {
                 return Err(PyValueError::new_err(format!(
                     "model.log_likelihood: returned {} for particle {i} at step {t}; values \
                      must be finite, or -inf for an impossible particle",
