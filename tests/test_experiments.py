@@ -50,6 +50,11 @@ def test_wilson_interval_against_hand_computed_values():
     assert lo == 0.0 and hi == pytest.approx(0.16113, abs=2e-5)
     lo, hi = ex.wilson_interval(20, 20)
     assert hi == 1.0 and lo == pytest.approx(1 - 0.16113, abs=2e-5)
+    # The interval holds the proportion itself, to the last bit.
+    for n in range(1, 41):
+        for k in range(n + 1):
+            lo, hi = ex.wilson_interval(k, n)
+            assert lo <= k / n <= hi, (k, n)
     with pytest.raises(ValueError):
         ex.wilson_interval(3, 2)
     with pytest.raises(ValueError):

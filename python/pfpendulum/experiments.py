@@ -383,15 +383,22 @@ def sweep_scenarios(
     }
 
 
+DENSITY_SWEEP_LAWS = tuple(law for law in SWEEP_LAWS if law.controller != "lqr")
+"""The density sweep's laws: the pf and eom laws. The LQR is left out: it
+drives back and forth over the same few metres, and at 22 pieces a metre and
+more its skids shove the pieces into piles that stay in the simulation (an
+episode then takes minutes, not a second)."""
+
+
 def density_scenarios(config: Config) -> dict[tuple[str, float], list[Scenario]]:
-    """Beyond the paper: each law of ``SWEEP_LAWS`` over the endless field of 5 mm
-    pieces at each density of ``sweep_densities`` (pieces a metre)."""
+    """Beyond the paper: each law of ``DENSITY_SWEEP_LAWS`` over the endless field
+    of 5 mm pieces at each density of ``sweep_densities`` (pieces a metre)."""
     g = GROUND[ENDLESS]
     return {
         (law.name, d): _law_scenarios(
             law, {**g.fields, "debris_per_metre": d, "debris_size": 0.005}, config
         )
-        for law in SWEEP_LAWS
+        for law in DENSITY_SWEEP_LAWS
         for d in config.sweep_densities
     }
 
@@ -574,7 +581,9 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     denom = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # The interval holds p; rounding could leave an end 1 ulp on the wrong
+    # side of it (10/10 gave an upper end of 1 - 1e-16).
+    return min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
 
 
 def kaplan_meier(times: Sequence[float], events: Sequence[bool]) -> tuple[np.ndarray, np.ndarray]:
@@ -728,7 +737,13 @@ def run_batches(
             progress(done - reported)
         reported = done
 
-    episodes = run_episodes([s for _, s in flat], threads=threads, progress=report)
+    # The dearest episodes first (by the cost model), so that no long one is
+    # left to run alone at the end; the results go back to their order.
+    order = sorted(range(len(flat)), key=lambda i: -flat[i][1].estimated_seconds())
+    ran = run_episodes([flat[i][1] for i in order], threads=threads, progress=report)
+    episodes = [None] * len(flat)
+    for i, e in zip(order, ran, strict=True):
+        episodes[i] = e
     for (key, s), e in zip(flat, episodes, strict=True):
         outcomes[key].append(outcome(e))
         if keep is not None and keep(key, s):

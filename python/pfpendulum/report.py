@@ -289,10 +289,14 @@ def render(res: Results, figures: list[str]) -> str:
         "",
         "## Beyond the paper: debris density, endless field of 5 mm pieces",
         "",
+        f"Each cell as above, {c.sweep_seeds} seeds. The LQR is left out here: driving back "
+        "and forth over the same metres, it shoves dense debris into piles that stay in "
+        "the simulation, and an episode then takes minutes (experiments.DENSITY_SWEEP_LAWS).",
         "",
     ]
     rows = [
-        (law.name, [res.density[(law.name, d)] for d in c.sweep_densities]) for law in ex.SWEEP_LAWS
+        (law.name, [res.density[(law.name, d)] for d in c.sweep_densities])
+        for law in ex.DENSITY_SWEEP_LAWS
     ]
     lines += _sweep_table(res, rows, [f"{d:g} / m" for d in c.sweep_densities])
     lines += ["", "## Figures", ""]

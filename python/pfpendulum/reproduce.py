@@ -223,7 +223,7 @@ def figures(res: Results, out: Path) -> list[Path]:
     densities = res.config.sweep_densities
     rates = {
         law.name: [_interval(res.density[(law.name, d)]) for d in densities]
-        for law in ex.SWEEP_LAWS
+        for law in ex.DENSITY_SWEEP_LAWS
     }
     paths.append(
         plots.survival_by_size(
