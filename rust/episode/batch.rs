@@ -29,7 +29,7 @@ pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 /// different number of threads. (`threads = None` uses rayon's global pool.)
 static POOL: Mutex<Option<(usize, Arc<ThreadPool>)>> = Mutex::new(None);
 
-fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
+pub(super) fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
     if !(1..=MAX_THREADS).contains(&threads) {
         return Err(Error::invalid(
             "threads",

@@ -10,22 +10,25 @@
 //! 5. record the force and the filter's estimates, and hold the force on the
 //!    plant for dt.
 //!
+//! The plant, the sensor, the clock and the end are a [`Simulator`]'s: this
+//! loop adds the controller and the recording, so that a loop over a
+//! simulator driven from elsewhere steps the same episode.
+//!
 //! A run is a pure function of the [`Scenario`] (seed included), bit for bit:
 //! the debris layout, the sensor noise and the filter draw from streams 0, 1 and 2
 //! of the seed. The last recorded row is the state the episode ended in; its
 //! force and estimates are NaN. A panic inside the physics engine is caught and
 //! ends the episode with [`EndReason::EnginePanic`]; it never unwinds further.
 
-use std::f64::consts::FRAC_PI_2;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::kinds::EndReason;
 use super::recorder::Episode;
+use super::sim::Simulator;
 use super::Scenario;
 use crate::control::{Controller, Observation};
-use crate::plant::{Plant, Sensor, P, PHI};
-use crate::{rng, Error, Result};
+use crate::Result;
 
 /// Runs `scenario` to its end.
 ///
@@ -36,36 +39,41 @@ pub fn run_episode(scenario: &Scenario) -> Result<Episode> {
     run_episode_cancellable(scenario, &AtomicBool::new(false))
 }
 
-/// [`run_episode`], returning [`Error::Interrupted`] soon after `cancel` is
-/// set (it is read at every control step).
+/// [`run_episode`], returning [`Error::Interrupted`](crate::Error::Interrupted)
+/// soon after `cancel` is set (it is read at every control step).
 pub fn run_episode_cancellable(scenario: &Scenario, cancel: &AtomicBool) -> Result<Episode> {
-    scenario.validate()?;
-    // Construction runs rapier too; a panic there must not unwind into the caller.
-    let (mut plant, mut controller) =
-        catch_unwind(|| Ok::<_, Error>((scenario.build_plant()?, scenario.build_controller()?)))
-            .unwrap_or_else(|_| {
-                Err(Error::invalid(
-                    "scenario",
-                    "the physics engine panicked while building the plant",
-                ))
-            })?;
-    let mut sensor = Sensor::new(scenario.sensor_noise, rng::stream(scenario.seed, 1))?;
-    let steps = scenario.steps() as usize;
+    let sim = Simulator::new(scenario)?;
+    let mut controller = scenario.build_controller()?;
+    run_with(sim, controller.as_mut(), cancel)
+}
+
+/// [`run_episode_cancellable`] with `controller` in the loop instead of the
+/// scenario's law (whose fields are then unused); `controller` is used as
+/// given, not reset. The recorded estimates are the controller's.
+///
+/// # Errors
+/// As [`run_episode_cancellable`].
+pub fn run_episode_with(
+    scenario: &Scenario,
+    controller: &mut dyn Controller,
+    cancel: &AtomicBool,
+) -> Result<Episode> {
+    run_with(Simulator::new(scenario)?, controller, cancel)
+}
+
+fn run_with(
+    mut sim: Simulator,
+    controller: &mut dyn Controller,
+    cancel: &AtomicBool,
+) -> Result<Episode> {
     let mut episode = Episode::new();
+    let pose_every = sim.scenario().pose_every;
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        closed_loop(
-            scenario,
-            steps,
-            plant.as_mut(),
-            controller.as_mut(),
-            &mut sensor,
-            &mut episode,
-            cancel,
-        )
+        closed_loop(&mut sim, pose_every, controller, &mut episode, cancel)
     }));
     let reason = match outcome {
         Ok(Ok(Some(reason))) => reason,
-        Ok(Ok(None)) => return Err(Error::Interrupted),
+        Ok(Ok(None)) => return Err(crate::Error::Interrupted),
         Ok(Err(e)) => return Err(e),
         Err(_) => EndReason::EnginePanic,
     };
@@ -75,47 +83,31 @@ pub fn run_episode_cancellable(scenario: &Scenario, cancel: &AtomicBool) -> Resu
 
 /// The loop; None when cancelled, an error when the recording cannot grow.
 fn closed_loop(
-    scenario: &Scenario,
-    steps: usize,
-    plant: &mut dyn Plant,
+    sim: &mut Simulator,
+    every: usize,
     controller: &mut dyn Controller,
-    sensor: &mut Sensor,
     rec: &mut Episode,
     cancel: &AtomicBool,
 ) -> Result<Option<EndReason>> {
-    let dt = scenario.dt;
-    let mut contacts = 0;
-    for k in 0..=steps {
+    loop {
         // One relaxed load a control step: nothing beside a step's work.
         if cancel.load(Ordering::Relaxed) {
             return Ok(None);
         }
-        let every = scenario.pose_every;
-        let frame = if every > 0 { plant.bodies() } else { 0 };
-        rec.reserve_row(frame)?;
-        let state = plant.state();
-        rec.push_state(k as f64 * dt, &state, contacts);
-        let end = if !state.iter().all(|v| v.is_finite()) {
-            Some(EndReason::NonFinite)
-        } else if state[PHI].abs() > FRAC_PI_2 {
-            Some(EndReason::Fallen)
-        } else if state[P].abs() > scenario.track_half_length {
-            Some(EndReason::OffTrack)
-        } else if k == steps {
-            Some(EndReason::Duration)
-        } else {
-            None
-        };
+        let k = sim.step_index();
+        rec.reserve_row(if every > 0 { sim.bodies() } else { 0 })?;
+        let state = sim.state();
+        rec.push_state(sim.time(), &state, sim.debris_contacts());
+        let end = sim.end_reason();
         if every > 0 && (k % every == 0 || end.is_some()) {
-            let frame = plant.poses();
-            rec.poses.extend(frame);
-            rec.pose_time.push(k as f64 * dt);
+            rec.poses.extend(sim.poses());
+            rec.pose_time.push(sim.time());
         }
         if let Some(reason) = end {
             rec.push_control(f64::NAN, f64::NAN, f64::NAN, f64::NAN);
             return Ok(Some(reason));
         }
-        let observed = sensor.read(state[PHI]);
+        let observed = sim.observe();
         let force = controller.force(&Observation {
             angle: observed,
             state,
@@ -129,8 +121,10 @@ fn closed_loop(
         if !force.is_finite() {
             return Ok(Some(EndReason::NonFinite));
         }
-        plant.step(force, dt);
-        contacts = plant.debris_contacts();
+        sim.step(force)?;
+        if sim.end_reason() == Some(EndReason::EnginePanic) {
+            // The engine's state is unknown after a panic: no row for it.
+            return Ok(Some(EndReason::EnginePanic));
+        }
     }
-    unreachable!("the loop returns at k == steps")
 }

@@ -1,0 +1,466 @@
+//! [`EnvBatch`]: many [`Simulator`]s stepped together as a reinforcement-learning
+//! environment, in one call across a thread pool: the engine of the Python
+//! package's gymnasium environments.
+//!
+//! Each sub-environment is one simulator of the same scenario with its own
+//! seed sequence: episode j of sub-environment i runs with seed
+//! [`episode_seed`]`(seed_i, j)`. A step gives each sub-environment an
+//! observation, a reward of +1 (CartPole's convention: every step taken
+//! counts, the last one included), and whether the episode terminated (the
+//! pole fell past the fall angle, the cart left the track, the state became
+//! non-finite or the engine panicked) or was truncated (the scenario's
+//! duration).
+//!
+//! With autoreset (gymnasium's "next-step" mode), the step after an episode's
+//! last one starts the next episode of that sub-environment instead: its force
+//! is ignored, and it returns the new episode's first observation, reward 0,
+//! neither terminated nor truncated. Without autoreset, stepping an ended
+//! sub-environment is an error.
+//!
+//! An observation is never NaN: when the state becomes non-finite (the episode
+//! then ends, terminated), the sub-environment's observation stays the last
+//! finite one.
+//!
+//! A sub-environment's results do not depend on the number of threads, nor on
+//! the other sub-environments: sub-environment i seeded `s` steps exactly as a
+//! batch of one seeded `s`.
+
+use rayon::prelude::*;
+
+use super::batch::pool_of;
+use super::kinds::EndReason;
+use super::sim::{episode_seed, Simulator};
+use super::Scenario;
+use crate::named::named_enum;
+use crate::plant::{BodyPose, PHI};
+use crate::{Error, Result};
+
+/// The most sub-environments a batch may hold.
+pub const MAX_ENVS: usize = 1 << 16;
+
+named_enum! {
+    /// What a sub-environment observes.
+    pub enum ObservationMode ("observation") {
+        /// The true state `[p, ṗ, φ, φ̇]`.
+        State = "state",
+        /// The sensor's φ alone (with the scenario's sensor noise): an
+        /// estimator must do the rest, the paper's setting.
+        Angle = "angle",
+    }
+}
+
+impl ObservationMode {
+    /// The number of values an observation holds.
+    pub fn dim(self) -> usize {
+        match self {
+            ObservationMode::State => 4,
+            ObservationMode::Angle => 1,
+        }
+    }
+}
+
+/// One sub-environment and its last results.
+#[derive(Debug)]
+struct Slot {
+    sim: Simulator,
+    seed: u64,
+    episode: u64,
+    obs: [f64; 4],
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+}
+
+impl Slot {
+    fn observe(&mut self, mode: ObservationMode) {
+        let s = self.sim.state();
+        let obs = match mode {
+            ObservationMode::State => s,
+            ObservationMode::Angle => {
+                // The sensor's reading of a non-finite state is not drawn.
+                let y = if s[PHI].is_finite() {
+                    self.sim.observe()
+                } else {
+                    f64::NAN
+                };
+                [y, 0.0, 0.0, 0.0]
+            }
+        };
+        if obs.iter().all(|v| v.is_finite()) {
+            self.obs = obs;
+        }
+    }
+
+    fn start(&mut self, mode: ObservationMode) -> Result<()> {
+        self.sim
+            .reset(Some(episode_seed(self.seed, self.episode)))?;
+        self.reward = 0.0;
+        self.terminated = false;
+        self.truncated = false;
+        self.observe(mode);
+        Ok(())
+    }
+
+    fn step(&mut self, force: f64, mode: ObservationMode) -> Result<()> {
+        if self.sim.done() {
+            self.episode += 1;
+            return self.start(mode);
+        }
+        self.sim.step(force)?;
+        self.reward = 1.0;
+        let end = self.sim.end_reason();
+        self.truncated = end == Some(EndReason::Duration);
+        self.terminated = end.is_some() && !self.truncated;
+        self.observe(mode);
+        Ok(())
+    }
+}
+
+/// Sub-environments of one scenario, stepped together.
+#[derive(Debug)]
+pub struct EnvBatch {
+    slots: Vec<Slot>,
+    mode: ObservationMode,
+    autoreset: bool,
+    threads: Option<usize>,
+}
+
+impl EnvBatch {
+    /// `n` sub-environments of `scenario`, the pole falling past `fall_angle`
+    /// (rad, in (0, π/2]), observing `mode`; `autoreset` as the module doc
+    /// says; `threads` worker threads for a step (None: one per core; 1:
+    /// the calling thread alone). The sub-environments start seeded with
+    /// `scenario.seed + i`; [`Self::reset`] seeds them anew.
+    ///
+    /// # Errors
+    /// For a bad scenario, fall angle or thread count, `n` outside
+    /// `[1, MAX_ENVS]`, or a scenario whose episode ends at t = 0.
+    pub fn new(
+        scenario: &Scenario,
+        n: usize,
+        fall_angle: f64,
+        mode: ObservationMode,
+        autoreset: bool,
+        threads: Option<usize>,
+    ) -> Result<Self> {
+        if !(1..=MAX_ENVS).contains(&n) {
+            return Err(Error::invalid(
+                "num_envs",
+                format!("must lie in [1, {MAX_ENVS}], got {n}"),
+            ));
+        }
+        if let Some(t) = threads {
+            pool_of(t)?;
+        }
+        let first = Simulator::with_fall_angle(scenario, fall_angle)?;
+        if let Some(reason) = first.end_reason() {
+            return Err(Error::invalid(
+                "scenario",
+                format!(
+                    "the episode ends at t = 0 ({}): initial_angle beyond the fall angle, or a duration under dt",
+                    reason.name()
+                ),
+            ));
+        }
+        let mut slots = Vec::new();
+        slots
+            .try_reserve_exact(n)
+            .map_err(|_| Error::invalid("num_envs", "more memory than can be allocated"))?;
+        let mut first = Some(first);
+        for i in 0..n {
+            let sim = match first.take() {
+                Some(sim) => sim,
+                None => Simulator::with_fall_angle(scenario, fall_angle)?,
+            };
+            slots.push(Slot {
+                sim,
+                seed: scenario.seed.wrapping_add(i as u64),
+                episode: 0,
+                obs: [0.0; 4],
+                reward: 0.0,
+                terminated: false,
+                truncated: false,
+            });
+        }
+        let mut batch = Self {
+            slots,
+            mode,
+            autoreset,
+            threads,
+        };
+        batch.each(|slot, _| slot.start(mode), &[])?;
+        Ok(batch)
+    }
+
+    /// The number of sub-environments.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Always false: a batch holds at least one sub-environment.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// What the sub-environments observe.
+    pub fn mode(&self) -> ObservationMode {
+        self.mode
+    }
+
+    /// Starts every sub-environment's episode again: with `seeds` (one a
+    /// sub-environment), episode 0 of each; with None, each one's next
+    /// episode.
+    ///
+    /// # Errors
+    /// If `seeds` has the wrong length (nothing changes then), or the engine
+    /// panics building a world.
+    pub fn reset(&mut self, seeds: Option<&[u64]>) -> Result<()> {
+        if let Some(seeds) = seeds {
+            if seeds.len() != self.len() {
+                return Err(Error::shape(
+                    "seeds",
+                    format!("expected {} seeds, got {}", self.len(), seeds.len()),
+                ));
+            }
+            for (slot, &seed) in self.slots.iter_mut().zip(seeds) {
+                slot.seed = seed;
+                slot.episode = 0;
+            }
+        } else {
+            for slot in &mut self.slots {
+                slot.episode += 1;
+            }
+        }
+        let mode = self.mode;
+        self.each(|slot, _| slot.start(mode), &[])
+    }
+
+    /// Steps every sub-environment under its force (N), in parallel.
+    ///
+    /// # Errors
+    /// Checked before anything changes: `forces` of the wrong length, a
+    /// non-finite force (named by its index), or, without autoreset, a
+    /// sub-environment whose episode has ended.
+    pub fn step(&mut self, forces: &[f64]) -> Result<()> {
+        if forces.len() != self.len() {
+            return Err(Error::shape(
+                "forces",
+                format!("expected {} forces, got {}", self.len(), forces.len()),
+            ));
+        }
+        if let Some(i) = forces.iter().position(|f| !f.is_finite()) {
+            return Err(Error::invalid(
+                format!("forces[{i}]"),
+                format!("must be finite, got {}", forces[i]),
+            ));
+        }
+        if !self.autoreset {
+            if let Some(i) = self.slots.iter().position(|s| s.sim.done()) {
+                let sim = &self.slots[i].sim;
+                return Err(Error::invalid(
+                    "step",
+                    format!(
+                        "the episode has ended ({} at t = {} s); reset() starts another",
+                        sim.end_reason().map_or("", EndReason::name),
+                        sim.time()
+                    ),
+                ));
+            }
+        }
+        let mode = self.mode;
+        self.each(|slot, f| slot.step(f, mode), forces)
+    }
+
+    /// Runs `f(slot, force_i)` on every slot, on the pool (`forces` empty:
+    /// 0 for each). The first error, by index, is returned.
+    fn each(
+        &mut self,
+        f: impl Fn(&mut Slot, f64) -> Result<()> + Sync,
+        forces: &[f64],
+    ) -> Result<()> {
+        let force = |i: usize| forces.get(i).copied().unwrap_or(0.0);
+        if self.threads == Some(1) || self.slots.len() == 1 {
+            return self
+                .slots
+                .iter_mut()
+                .enumerate()
+                .try_for_each(|(i, s)| f(s, force(i)));
+        }
+        let run = |slots: &mut [Slot]| {
+            let results: Vec<Result<()>> = slots
+                .par_iter_mut()
+                .enumerate()
+                .map(|(i, s)| f(s, force(i)))
+                .collect();
+            results.into_iter().collect::<Result<()>>()
+        };
+        match self.threads {
+            Some(t) => pool_of(t)?.install(|| run(&mut self.slots)),
+            None => run(&mut self.slots),
+        }
+    }
+
+    /// Each sub-environment's observation, concatenated (`len() · mode().dim()`
+    /// values).
+    pub fn observations(&self) -> Vec<f64> {
+        let d = self.mode.dim();
+        self.slots
+            .iter()
+            .flat_map(|s| s.obs[..d].iter().copied())
+            .collect()
+    }
+
+    /// Each sub-environment's last reward.
+    pub fn rewards(&self) -> Vec<f64> {
+        self.slots.iter().map(|s| s.reward).collect()
+    }
+
+    /// Whether each sub-environment's last step terminated its episode.
+    pub fn terminated(&self) -> Vec<bool> {
+        self.slots.iter().map(|s| s.terminated).collect()
+    }
+
+    /// Whether each sub-environment's last step truncated its episode.
+    pub fn truncated(&self) -> Vec<bool> {
+        self.slots.iter().map(|s| s.truncated).collect()
+    }
+
+    /// Sub-environment `i`'s simulator.
+    ///
+    /// # Errors
+    /// For `i` out of range.
+    pub fn simulator(&self, i: usize) -> Result<&Simulator> {
+        self.slots.get(i).map(|s| &s.sim).ok_or_else(|| {
+            Error::invalid(
+                "index",
+                format!("must be below {}, got {i}", self.slots.len()),
+            )
+        })
+    }
+
+    /// Sub-environment `i`'s bodies, for drawing a frame.
+    ///
+    /// # Errors
+    /// For `i` out of range.
+    pub fn poses(&self, i: usize) -> Result<Vec<BodyPose>> {
+        Ok(self.simulator(i)?.poses())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::{ControllerKind, PlantKind};
+
+    fn scenario(plant: PlantKind) -> Scenario {
+        Scenario {
+            plant,
+            controller: ControllerKind::None,
+            duration: 0.3,
+            sensor_noise: 0.01,
+            seed: 40,
+            ..Scenario::default()
+        }
+    }
+
+    /// Sub-environment i of a batch steps as a batch of one seeded alike,
+    /// across autoresets, whatever the threads.
+    #[test]
+    fn a_sub_environment_is_a_batch_of_one() {
+        for plant in [PlantKind::Analytic, PlantKind::World] {
+            let s = scenario(plant);
+            let forces: Vec<Vec<f64>> = (0..40)
+                .map(|t| (0..3).map(|i| ((t * 7 + i * 3) % 5) as f64 - 2.0).collect())
+                .collect();
+            let mut logs = Vec::new();
+            for threads in [None, Some(1), Some(2)] {
+                let mut b =
+                    EnvBatch::new(&s, 3, FRAC_PI_2, ObservationMode::Angle, true, threads).unwrap();
+                b.reset(Some(&[7, 8, 9])).unwrap();
+                let mut log = Vec::new();
+                for f in &forces {
+                    b.step(f).unwrap();
+                    log.push((b.observations(), b.rewards(), b.terminated(), b.truncated()));
+                }
+                logs.push(format!("{log:?}"));
+            }
+            assert_eq!(logs[0], logs[1]);
+            assert_eq!(logs[0], logs[2]);
+            for i in 0..3 {
+                let mut one =
+                    EnvBatch::new(&s, 1, FRAC_PI_2, ObservationMode::Angle, true, None).unwrap();
+                one.reset(Some(&[7 + i as u64])).unwrap();
+                let mut b =
+                    EnvBatch::new(&s, 3, FRAC_PI_2, ObservationMode::Angle, true, None).unwrap();
+                b.reset(Some(&[7, 8, 9])).unwrap();
+                let mut truncations = 0;
+                for f in &forces {
+                    one.step(&[f[i]]).unwrap();
+                    b.step(f).unwrap();
+                    assert_eq!(
+                        one.observations()[0].to_bits(),
+                        b.observations()[i].to_bits()
+                    );
+                    assert_eq!(one.truncated()[0], b.truncated()[i]);
+                    truncations += usize::from(b.truncated()[i]);
+                }
+                // 0.3 s of 0.02 s steps, 15 steps then an autoreset: 40 steps
+                // hold two whole episodes.
+                assert_eq!(truncations, 2, "{plant:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_step_after_the_end_starts_the_next_episode() {
+        let s = scenario(PlantKind::Analytic);
+        let mut b = EnvBatch::new(&s, 1, FRAC_PI_2, ObservationMode::State, true, None).unwrap();
+        let first = b.observations();
+        assert_eq!(first, s.initial_state().to_vec());
+        for _ in 0..15 {
+            b.step(&[1.0]).unwrap();
+            assert_eq!(b.rewards(), [1.0]);
+        }
+        assert_eq!((b.terminated(), b.truncated()), (vec![false], vec![true]));
+        b.step(&[1.0]).unwrap();
+        assert_eq!(b.observations(), first);
+        assert_eq!(b.rewards(), [0.0]);
+        assert_eq!((b.terminated(), b.truncated()), (vec![false], vec![false]));
+        assert_eq!(b.simulator(0).unwrap().scenario().seed, episode_seed(40, 1));
+    }
+
+    #[test]
+    fn bad_steps_are_errors_that_change_nothing() {
+        let s = scenario(PlantKind::Analytic);
+        let mut b = EnvBatch::new(&s, 2, 0.2, ObservationMode::State, false, None).unwrap();
+        let before = b.observations();
+        assert!(b
+            .step(&[1.0])
+            .unwrap_err()
+            .to_string()
+            .starts_with("forces:"));
+        let e = b.step(&[1.0, f64::NAN]).unwrap_err();
+        assert!(e.to_string().starts_with("forces[1]:"), "{e}");
+        assert_eq!(b.observations(), before);
+        while !b.terminated()[0] && !b.truncated()[0] {
+            b.step(&[0.0, 0.0]).unwrap();
+        }
+        assert!(b
+            .step(&[0.0, 0.0])
+            .unwrap_err()
+            .to_string()
+            .contains("ended"));
+        for n in [0, MAX_ENVS + 1] {
+            let e = EnvBatch::new(&s, n, 0.2, ObservationMode::State, false, None).unwrap_err();
+            assert!(e.to_string().starts_with("num_envs:"), "{e}");
+        }
+        let late = Scenario {
+            initial_angle: 0.3,
+            ..s
+        };
+        let e = EnvBatch::new(&late, 1, 0.2, ObservationMode::State, false, None).unwrap_err();
+        assert!(e.to_string().contains("t = 0"), "{e}");
+    }
+
+    use std::f64::consts::FRAC_PI_2;
+}
