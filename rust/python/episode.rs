@@ -709,8 +709,22 @@ fn run_batch(
 /// Runs one closed-loop episode of ``scenario`` in Rust, with the GIL released,
 /// and returns its ``Episode``. The same scenario (seed included) gives the same
 /// episode, bit for bit. Ctrl-C interrupts it.
+///
+/// ``controller``, if given, replaces the scenario's law (whose fields are
+/// then unused): a callable ``f(state, observed_angle) -> force`` (state a
+/// float64 array of shape (4,), the angle the sensor's reading, the force a
+/// finite float in N) or an object with such an ``act`` method, called once a
+/// control step with the GIL held. The object is used as given, not reset; if
+/// it has ``angle_estimate`` and ``force_estimate`` they are recorded. An
+/// exception raised by it reaches the caller as raised; a return that is not a
+/// finite float raises ``ValueError``/``TypeError`` naming ``controller``.
 #[pyfunction]
-fn run_episode(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Episode> {
+#[pyo3(signature = (scenario, *, controller = None))]
+fn run_episode(
+    py: Python<'_>,
+    scenario: &Bound<'_, PyAny>,
+    controller: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Episode> {
     let s = scenario
         .cast::<Scenario>()
         .map_err(|_| {
@@ -721,6 +735,10 @@ fn run_episode(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Episode>
         })?
         .get()
         .clone();
+    if let Some(c) = controller.filter(|c| !c.is_none()) {
+        let e = super::sim::run_with_python_controller(&s.inner, c)?;
+        return Episode::new(py, e, s);
+    }
     let e = run_batch(py, std::slice::from_ref(&s.inner), None, None)?
         .pop()
         .unwrap_or(Err(Error::Interrupted))

@@ -14,6 +14,7 @@ mod field;
 mod filter;
 mod model;
 mod plant;
+mod sim;
 
 /// The compiled core of pfpendulum.
 #[pymodule]
@@ -24,5 +25,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     plant::register(m)?;
     episode::register(m)?;
     control::register(m)?;
+    sim::register(m)?;
     Ok(())
 }
