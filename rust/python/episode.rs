@@ -725,16 +725,7 @@ fn run_episode(
     scenario: &Bound<'_, PyAny>,
     controller: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Episode> {
-    let s = scenario
-        .cast::<Scenario>()
-        .map_err(|_| {
-            PyTypeError::new_err(format!(
-                "scenario: must be a Scenario, got {}",
-                convert::type_name(scenario)
-            ))
-        })?
-        .get()
-        .clone();
+    let s = super::sim::scenario_arg(scenario)?;
     if let Some(c) = controller.filter(|c| !c.is_none()) {
         let e = super::sim::run_with_python_controller(&s.inner, c)?;
         return Episode::new(py, e, s);

@@ -51,7 +51,8 @@ impl<T> Cell<T> {
     }
 }
 
-fn scenario_arg(value: &Bound<'_, PyAny>) -> PyResult<episode::Scenario> {
+/// The `scenario` argument: a Scenario, or a TypeError naming it.
+pub(super) fn scenario_arg(value: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     Ok(value
         .cast::<Scenario>()
         .map_err(|_| {
@@ -61,7 +62,6 @@ fn scenario_arg(value: &Bound<'_, PyAny>) -> PyResult<episode::Scenario> {
             ))
         })?
         .get()
-        .inner
         .clone())
 }
 
@@ -122,7 +122,7 @@ impl Simulator {
     #[new]
     #[pyo3(signature = (scenario, *, fall_angle = None))]
     fn new(scenario: &Bound<'_, PyAny>, fall_angle: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-        let s = scenario_arg(scenario)?;
+        let s = scenario_arg(scenario)?.inner;
         let inner = sim::Simulator::with_fall_angle(&s, fall_angle_arg(fall_angle)?).py()?;
         Ok(Self {
             inner: Cell::new(inner),
@@ -260,7 +260,7 @@ pub struct Controller {
 impl Controller {
     #[new]
     fn new(scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let scenario = scenario_arg(scenario)?;
+        let scenario = scenario_arg(scenario)?.inner;
         let inner = scenario.build_controller().py()?;
         Ok(Self {
             scenario,
@@ -449,7 +449,7 @@ impl EnvBatch {
         autoreset: bool,
         threads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let s = scenario_arg(scenario)?;
+        let s = scenario_arg(scenario)?.inner;
         let n = convert::count("num_envs", num_envs, 1)?;
         let fall = fall_angle_arg(fall_angle)?;
         let mode = ObservationMode::parse_named("observation", observation).py()?;
