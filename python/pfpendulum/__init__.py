@@ -13,6 +13,11 @@ particles and time steps; this package re-exports it.
 - ``Scenario``, ``run_episode``, ``run_episodes`` and ``Episode``: closed-loop
   episodes of the paper's controllers (and an LQR baseline) on the analytic
   plant or the rapier2d world with debris (section V; docs/interpretation.md);
+- ``Simulator`` and ``Controller``: the step API (a scenario's plant, sensor
+  and end, and its law, as objects); ``run_episode(scenario, controller=f)``
+  puts a Python controller in the loop;
+- ``animate(episode, path)``: an episode's frames as a GIF or an MP4;
+  ``pfpendulum.envs``: gymnasium environments (optional extra ``[gym]``);
 - ``f1`` (eq 5) and ``pole_offset`` (l sin phi): the core's definitions, for
   measures and figures.
 """
@@ -31,14 +36,17 @@ from ._core import (
     WORLD_PRESETS,
     BootstrapFilter,
     CartPole,
+    Controller,
     Episode,
     FilterResult,
     LinearGaussianModel,
     Scenario,
     SharedLikelihoodFilter,
+    Simulator,
     __version__,
     debris_layout,
     effective_sample_size,
+    episode_seed,
     f1,
     kalman_filter,
     pole_offset,
@@ -46,6 +54,7 @@ from ._core import (
     run_episode,
     run_episodes,
 )
+from .animate import animate
 
 __all__ = [
     "ANGLE_INPUTS",
@@ -61,14 +70,18 @@ __all__ = [
     "WORLD_PRESETS",
     "BootstrapFilter",
     "CartPole",
+    "Controller",
     "Episode",
     "FilterResult",
     "LinearGaussianModel",
     "Scenario",
     "SharedLikelihoodFilter",
+    "Simulator",
     "__version__",
+    "animate",
     "debris_layout",
     "effective_sample_size",
+    "episode_seed",
     "f1",
     "kalman_filter",
     "pole_offset",

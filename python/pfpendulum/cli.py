@@ -4,6 +4,11 @@
 experiments 1 and 2 and the particle-count study (and the survival statistics
 beyond them), and writes the figures and report.md to DIR.
 
+``pfpendulum animate [--FIELD VALUE ...] [--fps F] OUT`` runs one episode of
+the scenario the options describe (every Scenario field is an option:
+``--plant world --controller lqr --debris-layout endless``) and writes its
+animation to OUT (``.gif``, or ``.mp4`` with imageio-ffmpeg).
+
 ``pfpendulum demo`` runs the likelihood-sharing filter of section IV on a
 synthetic swinging angle and prints how well it tracks it.
 """
@@ -11,13 +16,18 @@ synthetic swinging angle and prints how well it tracks it.
 from __future__ import annotations
 
 import argparse
+import ast
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from . import SharedLikelihoodFilter, __version__
+from . import Scenario, SharedLikelihoodFilter, __version__
+
+#: The pose_every of ``animate`` when the options give none: 25 frames a
+#: second at the default dt of 0.02 s.
+ANIMATE_POSE_EVERY = 2
 
 
 def demo(steps: int = 400, n_particles: int = 500, seed: int = 0) -> dict[str, float]:
@@ -67,6 +77,53 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _field_value(text: str) -> object:
+    """A Scenario field's value from the command line: a Python literal
+    (``0.01``, ``None``, ``(-1, 1)``), or else the text itself (a name)."""
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def _add_animate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "animate",
+        help="run one episode and write its animation (GIF, or MP4 with imageio-ffmpeg)",
+        description="Every Scenario field is an option (docs/scenario.md); pose_every "
+        f"defaults to {ANIMATE_POSE_EVERY} here.",
+    )
+    p.add_argument("out", type=Path, help="the file to write: .gif or .mp4")
+    p.add_argument("--fps", type=float, default=None, help="frames a second (default: real time)")
+    for info in Scenario.field_info():
+        p.add_argument(
+            "--" + info["name"].replace("_", "-"),
+            dest="field_" + info["name"],
+            type=_field_value,
+            default=argparse.SUPPRESS,
+            metavar=info["type"].split("[")[0].upper(),
+            help=f"{info['doc']} Default: {info['default']!r}.",
+        )
+
+
+def _animate(args: argparse.Namespace) -> int:
+    from . import run_episode
+    from .animate import animate
+
+    fields = {k[len("field_") :]: v for k, v in vars(args).items() if k.startswith("field_")}
+    fields.setdefault("pose_every", ANIMATE_POSE_EVERY)
+    try:
+        scenario = Scenario(**fields)
+        episode = run_episode(scenario)
+        path = animate(episode, args.out, fps=args.fps)
+    except (TypeError, ValueError, ImportError) as e:
+        print(f"pfpendulum animate: {e}", file=sys.stderr)
+        return 2
+    frames = 0 if episode.pose_time is None else len(episode.pose_time)
+    print(f"wrote {path}: {frames} frames, {episode.end_reason} at t = {episode.time[-1]:.2f} s")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pfpendulum", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"pfpendulum {__version__}")
@@ -88,7 +145,10 @@ def main(argv: list[str] | None = None) -> int:
     p_rep.add_argument(
         "--threads", type=_positive_int, default=None, help="worker threads (default: all cores)"
     )
+    _add_animate(sub)
     args = parser.parse_args(argv)
+    if args.command == "animate":
+        return _animate(args)
     if args.command == "reproduce":
         return _reproduce(args)
     if args.command == "demo":

@@ -1,0 +1,60 @@
+"""Gymnasium environments of the debris cart-pole (``pip install 'pfpendulum[gym]'``).
+
+Importing this module registers two ids with gymnasium (>= 1.0):
+
+- ``"pfpendulum/DebrisCartPole-v0"``: a continuous force, the action a Box of
+  shape (1,) in [-1, 1] times ``max_force`` (default 20 N);
+- ``"pfpendulum/DebrisCartPoleDiscrete-v0"``: two actions, 0 pushes with
+  -10 N and 1 with +10 N, as CartPole-v1.
+
+``gymnasium.make("pfpendulum.envs:pfpendulum/DebrisCartPole-v0")`` imports this
+module itself. Both ids have a vector entry point,
+``DebrisCartPoleVector``, which steps every sub-environment in one call into
+Rust across cores: ``gymnasium.make_vec(id, num_envs=N,
+vectorization_mode="vector_entry_point")``.
+
+Every ``Scenario`` field is a keyword of ``make`` (``plant``,
+``debris_layout``, ``world_preset``, ``sensor_noise``, ``duration``, ...; the
+scenario's ``controller`` fields are unused), besides ``observation``
+("state": ``[p, ṗ, φ, φ̇]``, or "angle": the sensor's φ alone, the paper's
+setting), ``fall_angle`` (rad; default π/2, CartPole's is 12°),
+``max_force`` and ``render_mode`` ("rgb_array"). The reward is +1 for every
+step, the last one included; an episode terminates when the pole falls past
+``fall_angle`` or the cart leaves the track (or the state becomes non-finite),
+and is truncated at the scenario's duration.
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium
+except ImportError as e:  # pragma: no cover - depends on the installation
+    raise ImportError(
+        "pfpendulum.envs needs gymnasium >= 1.0: pip install 'pfpendulum[gym]'"
+    ) from e
+
+from .cartpole import DebrisCartPole
+from .vector import DebrisCartPoleVector
+
+__all__ = ["IDS", "DebrisCartPole", "DebrisCartPoleVector"]
+
+#: The registered ids and the action type each one has.
+IDS = {
+    "pfpendulum/DebrisCartPole-v0": "continuous",
+    "pfpendulum/DebrisCartPoleDiscrete-v0": "discrete",
+}
+
+
+def _register() -> None:
+    for env_id, action_type in IDS.items():
+        if env_id in gymnasium.registry:
+            continue
+        gymnasium.register(
+            id=env_id,
+            entry_point="pfpendulum.envs.cartpole:DebrisCartPole",
+            vector_entry_point="pfpendulum.envs.vector:DebrisCartPoleVector",
+            kwargs={"action_type": action_type},
+        )
+
+
+_register()

@@ -1,0 +1,101 @@
+"""``DebrisCartPole``: one debris cart-pole as a gymnasium ``Env``.
+
+It is a batch of one of the core's ``EnvBatch`` (without autoreset), so that
+it steps exactly as each sub-environment of ``DebrisCartPoleVector`` does.
+Seeding: ``reset(seed=s)`` starts episode 0 of seed s, which runs with
+``Scenario(seed=s)``; each ``reset()`` without a seed starts the next episode
+of that sequence (seed ``episode_seed(s, j)``), and before any seed was given,
+the sequence starts from a seed drawn from the environment's ``np_random``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from .._core import EnvBatch
+from ..draw import draw_frame
+from .spaces import Options
+
+
+class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
+    """The debris cart-pole: see ``pfpendulum.envs`` for the options. Every
+    keyword other than those below is a ``Scenario`` field.
+
+    ``action_type`` "continuous" (a Box of shape (1,) in [-1, 1], the force a
+    fraction of ``max_force``, default 20 N) or "discrete" (0: -10 N, 1:
+    +10 N); ``observation`` "state" or "angle"; ``fall_angle`` in (0, π/2]
+    rad; ``render_mode`` None or "rgb_array" (``render()`` then returns an
+    image, shape (320, 640, 3), uint8)."""
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012
+
+    def __init__(
+        self,
+        *,
+        action_type: str = "continuous",
+        max_force: float | None = None,
+        observation: str = "state",
+        fall_angle: float = math.pi / 2,
+        render_mode: str | None = None,
+        **fields: Any,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+        self.options = Options.parse(action_type, max_force, observation, fall_angle, fields)
+        self.render_mode = render_mode
+        self.observation_space = self.options.observation_space()
+        self.action_space = self.options.action_space()
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
+        self._batch = EnvBatch(
+            self.options.scenario,
+            1,
+            fall_angle=fall_angle,
+            observation=observation,
+            autoreset=False,
+            threads=1,
+        )
+        self._seeded = False
+
+    @property
+    def scenario(self):
+        """The scenario the episodes run (its seed that of episode 0)."""
+        return self.options.scenario
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is not None:
+            obs = self._batch.reset([seed])
+        elif not self._seeded:
+            obs = self._batch.reset([int(self.np_random.integers(0, 2**63))])
+        else:
+            obs = self._batch.reset()
+        self._seeded = True
+        return obs[0], self._info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        forces = self.options.forces(action, None)
+        obs, reward, terminated, truncated = self._batch.step(forces)
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info()
+
+    def _info(self) -> dict[str, Any]:
+        time, end_reason, contacts, seed = self._batch.info(0)
+        info: dict[str, Any] = {"time": time, "debris_contacts": contacts, "seed": seed}
+        if end_reason is not None:
+            info["end_reason"] = end_reason
+        return info
+
+    def poses(self) -> tuple[np.ndarray, list[str]]:
+        """Every body's pose, shape (B, 5), and the bodies' kinds."""
+        return self._batch.poses(0), self._batch.body_kinds(0)
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        poses, kinds = self.poses()
+        return draw_frame(poses, kinds, label=f"t = {self._batch.info(0)[0]:.2f} s")

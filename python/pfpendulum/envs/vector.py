@@ -1,0 +1,109 @@
+"""``DebrisCartPoleVector``: N debris cart-poles as a gymnasium ``VectorEnv``,
+stepped in one call into Rust across cores (the core's ``EnvBatch``, the GIL
+released).
+
+Autoreset is gymnasium's default next-step mode
+(``metadata["autoreset_mode"]``): the step after a sub-environment's episode
+ends starts its next episode, ignores its action, and returns the new first
+observation with reward 0, neither terminated nor truncated. Sub-environment
+i of ``reset(seed=s)`` runs the episodes of seed s + i, bit for bit those of
+a ``DebrisCartPole`` reset with seed s + i and then reset without a seed at
+each end.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .._core import EnvBatch
+from ..draw import draw_frame
+from .spaces import Options
+
+
+class DebrisCartPoleVector(VectorEnv):
+    """``num_envs`` debris cart-poles; the options as ``DebrisCartPole``'s,
+    and ``threads`` (None: one per core; 1: the calling thread alone).
+    ``render_mode`` "rgb_array" renders every sub-environment."""
+
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": ["rgb_array"],
+        "render_fps": 50,
+    }
+
+    def __init__(
+        self,
+        num_envs: int,
+        *,
+        action_type: str = "continuous",
+        max_force: float | None = None,
+        observation: str = "state",
+        fall_angle: float = math.pi / 2,
+        render_mode: str | None = None,
+        threads: int | None = None,
+        **fields: Any,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+        self.options = Options.parse(action_type, max_force, observation, fall_angle, fields)
+        self._batch = EnvBatch(
+            self.options.scenario,
+            num_envs,
+            fall_angle=fall_angle,
+            observation=observation,
+            autoreset=True,
+            threads=threads,
+        )
+        self.num_envs = len(self._batch)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
+        self.single_observation_space = self.options.observation_space()
+        self.single_action_space = self.options.action_space()
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._seeded = False
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed if isinstance(seed, int) else None)
+        if seed is None and self._seeded:
+            obs = self._batch.reset()
+        else:
+            if seed is None:
+                seed = int(self.np_random.integers(0, 2**63))
+            if isinstance(seed, int):
+                seeds = [seed + i for i in range(self.num_envs)]
+            else:
+                seeds = list(seed)
+            obs = self._batch.reset(seeds)
+        self._seeded = True
+        return obs, {}
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        forces = self.options.forces(actions, self.num_envs)
+        obs, rewards, terminated, truncated = self._batch.step(forces)
+        return obs, rewards, terminated, truncated, {}
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode != "rgb_array":
+            return None
+        return tuple(
+            draw_frame(
+                self._batch.poses(i),
+                self._batch.body_kinds(i),
+                label=f"t = {self._batch.info(i)[0]:.2f} s",
+            )
+            for i in range(self.num_envs)
+        )

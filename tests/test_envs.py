@@ -1,0 +1,251 @@
+"""The gymnasium environments: check_env without a warning, the vector env
+against single envs bit for bit, autoreset, rendering, and bad actions."""
+
+import math
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import pfpendulum as pf
+import pfpendulum.envs
+from pfpendulum.envs import DebrisCartPole, DebrisCartPoleVector
+
+IDS = list(pfpendulum.envs.IDS)
+QUICK = {"duration": 0.4, "plant": "analytic", "sensor_noise": 0.01}
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {"plant": "analytic", "fall_angle": math.radians(12)},
+        {"observation": "angle", "sensor_noise": 0.02, "debris_layout": "endless"},
+        {"render_mode": "rgb_array", "world_preset": "physx3"},
+    ],
+    ids=["default", "analytic-12deg", "angle-endless", "render-physx3"],
+)
+def test_check_env_passes_without_a_single_warning(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+
+
+def test_the_ids_and_their_spaces():
+    cont = gym.make(IDS[0]).unwrapped
+    disc = gym.make(IDS[1]).unwrapped
+    assert isinstance(cont, DebrisCartPole)
+    assert cont.action_space == gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    assert disc.action_space == gym.spaces.Discrete(2)
+    assert cont.observation_space.shape == (4,)
+    assert gym.make(IDS[0], observation="angle").observation_space.shape == (1,)
+    # The module prefix imports the registering module itself (in a fresh
+    # interpreter, where nothing imported it before).
+    code = (
+        "import gymnasium as gym; "
+        f"print(type(gym.make('pfpendulum.envs:{IDS[1]}').unwrapped).__name__)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.stdout.strip() == "DebrisCartPole", r.stderr
+
+
+def run_single(seed, actions, **kwargs):
+    """A single env seeded `seed`, reset without a seed at each end (what
+    the vector env's autoreset does), returning every step's results."""
+    env = DebrisCartPole(**kwargs)
+    obs, _ = env.reset(seed=seed)
+    out, done = [], False
+    for a in actions:
+        if done:
+            obs, _ = env.reset()
+            out.append((obs, 0.0, False, False))
+            done = False
+            continue
+        obs, r, term, trunc, _ = env.step(a)
+        out.append((obs, r, term, trunc))
+        done = term or trunc
+    return out
+
+
+@pytest.mark.parametrize("plant", ["analytic", "world"])
+@pytest.mark.parametrize("observation", ["state", "angle"])
+def test_sub_env_i_seeded_seed_plus_i_is_a_single_env_bit_for_bit(plant, observation):
+    kwargs = {**QUICK, "plant": plant, "observation": observation, "action_type": "discrete"}
+    n, steps = 3, 45
+    actions = np.random.default_rng(0).integers(0, 2, size=(steps, n))
+    vec = DebrisCartPoleVector(n, **kwargs)
+    obs0, _ = vec.reset(seed=100)
+    log = [vec.step(a)[:4] for a in actions]
+    for i in range(n):
+        single = run_single(100 + i, actions[:, i], **kwargs)
+        assert np.array_equal(obs0[i], DebrisCartPole(**kwargs).reset(seed=100 + i)[0])
+        for t, (o, r, term, trunc) in enumerate(single):
+            assert o.tobytes() == log[t][0][i].tobytes(), (i, t)
+            assert (r, term, trunc) == (log[t][1][i], log[t][2][i], log[t][3][i]), (i, t)
+
+
+def test_make_vec_reaches_the_rust_batch_and_declares_next_step_autoreset():
+    vec = gym.make_vec(IDS[1], num_envs=4, vectorization_mode="vector_entry_point", **QUICK)
+    assert isinstance(vec.unwrapped, DebrisCartPoleVector)
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    obs, _ = vec.reset(seed=0)
+    assert obs.shape == (4, 4) and obs.dtype == np.float64
+    assert vec.action_space.shape == (4,)
+
+
+def test_autoreset_starts_the_next_episode_on_the_step_after_the_end():
+    # 0.4 s of 0.02 s steps: the 20th step truncates, the 21st resets.
+    vec = DebrisCartPoleVector(2, **QUICK, action_type="discrete")
+    first, _ = vec.reset(seed=5)
+    for k in range(20):
+        obs, rew, term, trunc, _ = vec.step(np.array([1, 0]))
+        assert np.all(rew == 1.0)
+        assert not np.any(term)
+        assert np.all(trunc) == (k == 19)
+    obs, rew, term, trunc, _ = vec.step(np.array([1, 1]))
+    assert np.all(rew == 0.0) and not np.any(term | trunc)
+    # The next episode starts where every episode starts.
+    assert np.array_equal(obs, first)
+    # Its sensor's seed is the next of the sequence, and it runs on.
+    obs, rew, *_ = vec.step(np.array([1, 1]))
+    assert np.all(rew == 1.0)
+
+
+def test_a_fallen_pole_terminates_and_the_threshold_option_applies():
+    env = DebrisCartPole(plant="analytic", fall_angle=math.radians(12), action_type="discrete")
+    env.reset(seed=0)
+    steps, term = 0, False
+    while not term:
+        obs, _, term, trunc, info = env.step(1)
+        steps += 1
+        assert not trunc
+    assert abs(obs[2]) > math.radians(12) and info["end_reason"] == "fallen"
+    assert steps < 100
+    with pytest.raises(ValueError, match=r"^step: the episode has ended"):
+        env.step(1)
+
+
+def test_unseeded_resets_walk_the_seed_sequence():
+    env = DebrisCartPole(**QUICK)
+    env.reset(seed=3)
+    assert env.reset()[1]["seed"] == pf.episode_seed(3, 1)
+    assert env.reset()[1]["seed"] == pf.episode_seed(3, 2)
+    assert env.reset(seed=3)[1]["seed"] == 3
+
+
+def test_rgb_frames_have_the_documented_shape_and_dtype():
+    env = gym.make(IDS[0], render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (320, 640, 3) and frame.dtype == np.uint8
+    for _ in range(10):
+        env.step(np.array([1.0], dtype=np.float32))
+    # The picture follows the pole (compared below the time label, which
+    # changes anyway).
+    assert not np.array_equal(env.render()[40:], frame[40:])
+    vec = DebrisCartPoleVector(2, render_mode="rgb_array", **QUICK)
+    vec.reset(seed=0)
+    frames = vec.render()
+    assert len(frames) == 2 and all(f.shape == (320, 640, 3) for f in frames)
+    assert gym.make(IDS[0]).unwrapped.render() is None
+
+
+BAD_CONTINUOUS = [
+    (np.array([0.5, 0.5]), ValueError),
+    (np.array([[0.5]]), ValueError),
+    (np.array([np.nan]), ValueError),
+    (np.array([np.inf]), ValueError),
+    (np.array([1.5]), ValueError),
+    ("left", TypeError),
+    (None, ValueError),
+]
+
+
+@pytest.mark.parametrize(("action", "error"), BAD_CONTINUOUS)
+def test_a_bad_continuous_action_is_refused_and_changes_nothing(action, error):
+    env = DebrisCartPole(**QUICK)
+    env.reset(seed=1)
+    with pytest.raises(error, match=r"^action: "):
+        env.step(action)
+    obs2, *_ = env.step(np.array([0.0]))
+    ref = DebrisCartPole(**QUICK)
+    ref.reset(seed=1)
+    assert obs2.tobytes() == ref.step(np.array([0.0]))[0].tobytes()
+
+
+@pytest.mark.parametrize("action", [2, -1, 0.5, True, "1", np.array([0, 1])])
+def test_a_bad_discrete_action_is_refused(action):
+    env = DebrisCartPole(**QUICK, action_type="discrete")
+    env.reset(seed=1)
+    with pytest.raises((ValueError, TypeError), match=r"^action: "):
+        env.step(action)
+
+
+def test_bad_vector_actions_are_refused_naming_actions():
+    vec = DebrisCartPoleVector(3, **QUICK)
+    vec.reset(seed=0)
+    for bad in (np.zeros((2, 1)), np.zeros(3), np.full((3, 1), np.nan), np.full((3, 1), 2.0)):
+        with pytest.raises(ValueError, match=r"^actions: "):
+            vec.step(bad)
+    obs, *_ = vec.step(np.zeros((3, 1)))
+    assert np.all(np.isfinite(obs))
+
+
+def test_bad_options_are_refused_by_name():
+    with pytest.raises(ValueError, match=r"^observation: "):
+        DebrisCartPole(observation="pixels")
+    with pytest.raises(ValueError, match=r"^action_type: "):
+        DebrisCartPole(action_type="multi")
+    with pytest.raises(ValueError, match=r"^max_force: "):
+        DebrisCartPole(max_force=-1.0)
+    with pytest.raises(ValueError, match=r"^fall_angle: "):
+        DebrisCartPole(fall_angle=3.0)
+    with pytest.raises(TypeError, match="unknown field 'bogus'"):
+        DebrisCartPole(bogus=1)
+    with pytest.raises(ValueError, match=r"^scenario: the episode ends at t = 0"):
+        DebrisCartPole(initial_angle=0.3, fall_angle=0.2)
+    with pytest.raises(ValueError, match=r"^num_envs: "):
+        DebrisCartPoleVector(0)
+    with pytest.raises(ValueError, match=r"^render_mode: "):
+        DebrisCartPole(render_mode="human")
+
+
+def test_every_scenario_field_is_a_make_keyword():
+    defaults = {f["name"]: f["default"] for f in pf.Scenario.field_info()}
+    env = gym.make(IDS[0], **defaults).unwrapped
+    assert env.scenario == pf.Scenario(**defaults)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    actions=st.lists(
+        st.floats(allow_nan=True, allow_infinity=True, width=32)
+        | st.sampled_from([-1.0, 1.0, 0.0, 1.0000001]),
+        min_size=1,
+        max_size=30,
+    )
+)
+def test_no_action_sequence_yields_a_nan_observation(actions):
+    env = DebrisCartPole(**QUICK, observation="angle")
+    obs, _ = env.reset(seed=2)
+    done = False
+    for a in actions:
+        if done:
+            obs, _ = env.reset()
+            done = False
+        try:
+            obs, _, term, trunc, _ = env.step(np.array([a], dtype=np.float32))
+        except ValueError:
+            assert not (math.isfinite(a) and abs(a) <= 1.0)
+            continue
+        done = term or trunc
+        assert np.all(np.isfinite(obs))

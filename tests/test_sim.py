@@ -1,0 +1,264 @@
+"""The step API: a Python loop over Simulator and Controller is run_episode, bit
+for bit; a Python controller in run_episode; bad input is refused by name."""
+
+import math
+import traceback
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import pfpendulum as pf
+
+ROWS = ["cart_position", "cart_velocity", "angle", "angular_velocity", "debris_contacts"]
+CONTROLS = ["observed_angle", "force", "angle_estimate", "force_estimate"]
+
+
+def scenario(**changes):
+    base = {"duration": 1.5, "n_particles": 100, "sensor_noise": 0.01, "seed": 11}
+    return pf.Scenario(**{**base, **changes})
+
+
+def python_loop(s):
+    """The issue's loop, recording what run_episode records."""
+    sim, ctrl = pf.Simulator(s), pf.Controller(s)
+    rows = {k: [] for k in ROWS + CONTROLS + ["time"]}
+    state = sim.reset()
+    while True:
+        for k, v in zip(ROWS[:4], state, strict=True):
+            rows[k].append(v)
+        rows["debris_contacts"].append(sim.debris_contacts)
+        rows["time"].append(sim.time)
+        if sim.done:
+            for k in CONTROLS:
+                rows[k].append(math.nan)
+            return sim, rows
+        y = sim.observe()
+        f = ctrl.act(state, y)
+        for k, v in zip(CONTROLS, [y, f, ctrl.angle_estimate, ctrl.force_estimate], strict=True):
+            rows[k].append(v)
+        state = sim.step(f)
+
+
+def assert_bits_equal(a, b, name):
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    assert a.shape == b.shape, name
+    assert np.array_equal(a.view(np.int64), b.view(np.int64)), name
+
+
+CASES = [
+    {"plant": plant, "controller": law}
+    for plant in ("analytic", "world")
+    for law in ("eom", "pf", "lqr", "none")
+] + [
+    {"plant": "world", "controller": "lqr", "debris_layout": "endless", "world_preset": "physx3"},
+    {"plant": "world", "controller": "pf", "debris_layout": "endless", "debris_per_metre": 30.0},
+    {"plant": "world", "controller": "eom", "world_preset": "physx2", "debris_size": 0.01},
+]
+
+
+@pytest.mark.parametrize("changes", CASES, ids=lambda c: "-".join(map(str, c.values())))
+def test_the_python_loop_is_run_episode_bit_for_bit(changes):
+    s = scenario(**changes)
+    e = pf.run_episode(s)
+    sim, rows = python_loop(s)
+    assert sim.end_reason == e.end_reason
+    for k in [*ROWS, *CONTROLS, "time"]:
+        assert_bits_equal(rows[k], getattr(e, k), k)
+
+
+def test_run_episode_with_the_scenarios_own_law_as_an_object_is_run_episode():
+    for law in ("pf", "lqr"):
+        s = scenario(controller=law, plant="world")
+        assert pf.run_episode(s, controller=pf.Controller(s)) == pf.run_episode(s)
+
+
+def test_a_python_controller_returning_zero_is_controller_none():
+    for plant in ("analytic", "world"):
+        s = scenario(plant=plant, controller="none", pose_every=5)
+        calls = []
+
+        def zero(state, angle, calls=calls):
+            calls.append((state.shape, state.dtype, type(angle)))
+            return 0.0
+
+        # The scenario's own law is pf: the controller replaces it.
+        e = pf.run_episode(s.replace(controller="pf"), controller=zero)
+        ref = pf.run_episode(s)
+        assert len(calls) == len(ref) - 1
+        assert calls[0] == ((4,), np.float64, float)
+        for k in [*ROWS, *CONTROLS, "time"]:
+            assert_bits_equal(getattr(e, k), getattr(ref, k), k)
+        assert_bits_equal(e.poses, ref.poses, "poses")
+
+
+def test_an_object_with_act_is_called_and_its_estimates_recorded():
+    class Law:
+        angle_estimate = 0.25
+        force_estimate = -1.5
+
+        def act(self, state, angle):
+            return -30.0 * state[2]
+
+    e = pf.run_episode(scenario(plant="analytic"), controller=Law())
+    assert np.all(e.angle_estimate[:-1] == 0.25)
+    assert np.all(e.force_estimate[:-1] == -1.5)
+    assert_bits_equal(e.force[:-1], -30.0 * e.angle[:-1], "force")
+
+
+def test_an_exception_raised_by_the_controller_reaches_the_caller_with_its_traceback():
+    class Boom(RuntimeError):
+        pass
+
+    def law(state, angle):
+        if state[2] > 0.11:
+            raise Boom("deliberate")
+        return -1.0
+
+    with pytest.raises(Boom, match="deliberate") as info:
+        pf.run_episode(scenario(plant="analytic"), controller=law)
+    frames = [f.name for f in traceback.extract_tb(info.value.__traceback__)]
+    assert "law" in frames
+
+
+@pytest.mark.parametrize(
+    ("value", "error"),
+    [
+        (math.nan, ValueError),
+        (math.inf, ValueError),
+        (-math.inf, ValueError),
+        ("1.0", TypeError),
+        (None, TypeError),
+        (np.array([1.0, 2.0]), TypeError),
+    ],
+)
+def test_a_controller_returning_a_bad_force_is_refused_naming_controller(value, error):
+    with pytest.raises(error, match=r"^controller: "):
+        pf.run_episode(scenario(plant="analytic"), controller=lambda s, y: value)
+
+
+def test_a_controller_that_is_not_callable_is_a_type_error():
+    with pytest.raises(TypeError, match=r"^controller: "):
+        pf.run_episode(scenario(), controller=3.0)
+    with pytest.raises(TypeError, match=r"^controller: "):
+        pf.run_episode(scenario(), controller="lqr")
+
+
+def test_bad_forces_are_refused_by_name_and_change_nothing():
+    sim = pf.Simulator(scenario(plant="analytic"))
+    s0 = sim.state.copy()
+    for bad, error in [
+        (math.nan, ValueError),
+        (math.inf, ValueError),
+        ("x", TypeError),
+        (None, TypeError),
+        (True, TypeError),
+        ([1.0], TypeError),
+        (10**400, ValueError),
+    ]:
+        with pytest.raises(error, match=r"^force: "):
+            sim.step(bad)
+        assert sim.step_index == 0
+        assert_bits_equal(sim.state, s0, "state")
+
+
+def test_stepping_after_the_end_is_a_clear_error():
+    sim = pf.Simulator(scenario(plant="analytic", controller="none", duration=0.1))
+    while not sim.done:
+        sim.step(0.0)
+    assert sim.end_reason == "duration"
+    assert sim.time == pytest.approx(0.1)
+    state = sim.state.copy()
+    with pytest.raises(ValueError, match=r"^step: the episode has ended"):
+        sim.step(0.0)
+    assert_bits_equal(sim.state, state, "state")
+    assert_bits_equal(sim.reset(), [0.0, 0.0, 0.1, 0.0], "reset")
+    assert not sim.done and sim.time == 0.0
+
+
+def test_observe_draws_once_a_step_and_reset_replays_the_episode():
+    sim = pf.Simulator(scenario(plant="world", sensor_noise=0.05))
+    sim.reset()
+    first = [sim.observe()]
+    assert sim.observe() == first[0]
+    for _ in range(5):
+        sim.step(1.0)
+        first.append(sim.observe())
+    sim.reset()
+    again = [sim.observe()]
+    for _ in range(5):
+        sim.step(1.0)
+        again.append(sim.observe())
+    assert again == first
+    sim.reset(seed=12)
+    assert sim.scenario.seed == 12
+    assert sim.observe() != first[0]
+
+
+def test_a_smaller_fall_angle_ends_sooner_and_bad_ones_are_refused():
+    s = scenario(plant="analytic", controller="none")
+    sim = pf.Simulator(s, fall_angle=math.radians(12))
+    while not sim.done:
+        sim.step(0.0)
+    assert sim.end_reason == "fallen"
+    assert abs(sim.state[2]) > math.radians(12)
+    assert sim.step_index < len(pf.run_episode(s)) - 1
+    for bad in (0.0, -0.1, 2.0, math.nan):
+        with pytest.raises(ValueError, match=r"^fall_angle: "):
+            pf.Simulator(s, fall_angle=bad)
+
+
+def test_the_controller_checks_its_arguments_by_name():
+    ctrl = pf.Controller(scenario(controller="lqr"))
+    with pytest.raises(ValueError, match=r"^state: "):
+        ctrl.act([0.0, 0.0, 0.1], 0.1)
+    with pytest.raises(ValueError, match=r"^state\[1\]: "):
+        ctrl.act([0.0, math.nan, 0.1, 0.0], 0.1)  # state[1]
+    with pytest.raises(ValueError, match=r"^observed_angle: "):
+        ctrl.act([0.0, 0.0, 0.1, 0.0], math.inf)
+    with pytest.raises(TypeError, match=r"^scenario: "):
+        pf.Controller("lqr")
+    with pytest.raises(TypeError, match=r"^scenario: "):
+        pf.Simulator(None)
+
+
+def test_a_reset_controller_starts_afresh():
+    s = scenario(controller="pf")
+    ctrl = pf.Controller(s)
+    state = np.array([0.0, 0.0, 0.1, 0.0])
+    first = [ctrl.act(state, 0.1) for _ in range(3)]
+    ctrl.reset()
+    assert [ctrl.act(state, 0.1) for _ in range(3)] == first
+
+
+def test_the_poses_are_the_episodes_frames():
+    s = scenario(plant="world", controller="lqr", pose_every=1, debris_layout="endless")
+    e = pf.run_episode(s)
+    sim = pf.Simulator(s)
+    assert sim.body_kinds == e.body_kinds
+    for k in range(4):
+        assert_bits_equal(sim.poses(), e.poses[k], f"frame {k}")
+        sim.step(e.force[k])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    force=st.floats(allow_nan=True, allow_infinity=True)
+    | st.sampled_from([1e308, -1e308, 5e-324, 0.0]),
+    plant=st.sampled_from(["analytic", "world"]),
+    steps=st.integers(0, 5),
+)
+def test_any_force_steps_or_is_refused_and_no_state_is_nan_unless_the_end_says(force, plant, steps):
+    sim = pf.Simulator(scenario(plant=plant, duration=0.1))
+    for _ in range(steps):
+        if sim.done:
+            break
+        if not math.isfinite(force):
+            with pytest.raises(ValueError, match=r"^force: "):
+                sim.step(force)
+            break
+        state = sim.step(force)
+        if not np.all(np.isfinite(state)):
+            assert sim.end_reason in ("non_finite", "engine_panic")
+    assert sim.time <= 0.1 + 1e-12
