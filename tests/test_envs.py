@@ -166,7 +166,8 @@ BAD_CONTINUOUS = [
     (np.array([np.inf]), ValueError),
     (np.array([1.5]), ValueError),
     ("left", TypeError),
-    (None, ValueError),
+    (None, TypeError),
+    (0.5, ValueError),
 ]
 
 
@@ -194,7 +195,7 @@ def test_bad_vector_actions_are_refused_naming_actions():
     vec = DebrisCartPoleVector(3, **QUICK)
     vec.reset(seed=0)
     for bad in (np.zeros((2, 1)), np.zeros(3), np.full((3, 1), np.nan), np.full((3, 1), 2.0)):
-        with pytest.raises(ValueError, match=r"^actions: "):
+        with pytest.raises(ValueError, match=r"^actions(\[\d+\])?: "):
             vec.step(bad)
     obs, *_ = vec.step(np.zeros((3, 1)))
     assert np.all(np.isfinite(obs))

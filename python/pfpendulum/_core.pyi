@@ -457,14 +457,17 @@ class EnvBatch:
         scenario: Scenario,
         num_envs: int,
         *,
+        action_type: Literal["force", "continuous", "discrete"] = "force",
+        max_force: float | None = None,
         fall_angle: float | None = None,
         observation: Literal["state", "angle"] = "state",
         autoreset: bool = True,
         threads: int | None = None,
+        single: bool = False,
     ) -> EnvBatch: ...
     def reset(self, seeds: Sequence[int] | None = None) -> NDArray[np.float64]: ...
     def step(
-        self, forces: ArrayLike
+        self, actions: ArrayLike
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]: ...
     def __len__(self) -> int: ...
     @property

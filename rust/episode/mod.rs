@@ -33,4 +33,4 @@ pub use run::{run_episode, run_episode_cancellable, run_episode_with};
 pub(crate) use scenario::scenario_fields;
 pub use scenario::{Scenario, MAX_SENSOR_NOISE, MAX_SOLVER_ITERATIONS, MAX_SUBSTEPS};
 pub use sim::{episode_seed, Simulator};
-pub use vector::{EnvBatch, ObservationMode, MAX_ENVS};
+pub use vector::{ActionKind, EnvBatch, ObservationMode, MAX_ENVS};

@@ -59,6 +59,49 @@ impl ObservationMode {
     }
 }
 
+/// How an action becomes the force on the cart.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActionKind {
+    /// The action is the force, N (any finite value).
+    Force,
+    /// An action a in [-1, 1] pushes with `a · max_force` N.
+    Continuous {
+        /// N, finite and > 0.
+        max_force: f64,
+    },
+    /// Action 0 pushes with `-force` N and action 1 with `+force` N.
+    Discrete {
+        /// N, finite and > 0.
+        force: f64,
+    },
+}
+
+impl ActionKind {
+    fn validate(self) -> Result<()> {
+        match self {
+            ActionKind::Force => Ok(()),
+            ActionKind::Continuous { max_force: f } | ActionKind::Discrete { force: f } => {
+                crate::error::check_positive("max_force", f).map(drop)
+            }
+        }
+    }
+
+    /// The force of action `a`, or why `a` is not an action.
+    fn force(self, a: f64) -> std::result::Result<f64, String> {
+        match self {
+            ActionKind::Force if a.is_finite() => Ok(a),
+            ActionKind::Force => Err(format!("must be finite, got {a}")),
+            ActionKind::Continuous { max_force } if a.abs() <= 1.0 => Ok(a * max_force),
+            ActionKind::Continuous { max_force } => Err(format!(
+                "must lie in [-1, 1] (the force as a fraction of max_force = {max_force} N), got {a}"
+            )),
+            ActionKind::Discrete { force } if a == 0.0 => Ok(-force),
+            ActionKind::Discrete { force } if a == 1.0 => Ok(force),
+            ActionKind::Discrete { .. } => Err(format!("must be 0 or 1, got {a}")),
+        }
+    }
+}
+
 /// One sub-environment and its last results.
 #[derive(Debug)]
 struct Slot {
@@ -120,6 +163,9 @@ impl Slot {
 #[derive(Debug)]
 pub struct EnvBatch {
     slots: Vec<Slot>,
+    /// The forces of the last step's actions, N (reused from step to step).
+    forces: Vec<f64>,
+    action: ActionKind,
     mode: ObservationMode,
     autoreset: bool,
     threads: Option<usize>,
@@ -127,7 +173,7 @@ pub struct EnvBatch {
 
 impl EnvBatch {
     /// `n` sub-environments of `scenario`, the pole falling past `fall_angle`
-    /// (rad, in (0, π/2]), observing `mode`; `autoreset` as the module doc
+    /// (rad, in (0, π/2]), observing `mode`, pushed by `action`s; `autoreset` as the module doc
     /// says; `threads` worker threads for a step (None: one per core; 1:
     /// the calling thread alone). The sub-environments start seeded with
     /// `scenario.seed + i`; [`Self::reset`] seeds them anew.
@@ -140,9 +186,11 @@ impl EnvBatch {
         n: usize,
         fall_angle: f64,
         mode: ObservationMode,
+        action: ActionKind,
         autoreset: bool,
         threads: Option<usize>,
     ) -> Result<Self> {
+        action.validate()?;
         if !(1..=MAX_ENVS).contains(&n) {
             return Err(Error::invalid(
                 "num_envs",
@@ -183,7 +231,9 @@ impl EnvBatch {
             });
         }
         let mut batch = Self {
+            forces: vec![0.0; n],
             slots,
+            action,
             mode,
             autoreset,
             threads,
@@ -235,24 +285,24 @@ impl EnvBatch {
         self.each(|slot, _| slot.start(mode), &[])
     }
 
-    /// Steps every sub-environment under its force (N), in parallel.
+    /// Steps every sub-environment under its action, in parallel.
     ///
     /// # Errors
-    /// Checked before anything changes: `forces` of the wrong length, a
-    /// non-finite force (named by its index), or, without autoreset, a
-    /// sub-environment whose episode has ended.
-    pub fn step(&mut self, forces: &[f64]) -> Result<()> {
-        if forces.len() != self.len() {
+    /// Checked before anything changes: `actions` of the wrong length, an
+    /// action that is not one (named by its index, `actions[i]`), or, without
+    /// autoreset, a sub-environment whose episode has ended.
+    pub fn step(&mut self, actions: &[f64]) -> Result<()> {
+        if actions.len() != self.len() {
             return Err(Error::shape(
-                "forces",
-                format!("expected {} forces, got {}", self.len(), forces.len()),
+                "actions",
+                format!("expected {} actions, got {}", self.len(), actions.len()),
             ));
         }
-        if let Some(i) = forces.iter().position(|f| !f.is_finite()) {
-            return Err(Error::invalid(
-                format!("forces[{i}]"),
-                format!("must be finite, got {}", forces[i]),
-            ));
+        for (i, (&a, f)) in actions.iter().zip(&mut self.forces).enumerate() {
+            *f = self
+                .action
+                .force(a)
+                .map_err(|reason| Error::invalid(format!("actions[{i}]"), reason))?;
         }
         if !self.autoreset {
             if let Some(i) = self.slots.iter().position(|s| s.sim.done()) {
@@ -268,7 +318,10 @@ impl EnvBatch {
             }
         }
         let mode = self.mode;
-        self.each(|slot, f| slot.step(f, mode), forces)
+        let forces = std::mem::take(&mut self.forces);
+        let r = self.each(|slot, f| slot.step(f, mode), &forces);
+        self.forces = forces;
+        r
     }
 
     /// Runs `f(slot, force_i)` on every slot, on the pool (`forces` empty:
@@ -374,8 +427,16 @@ mod tests {
                 .collect();
             let mut logs = Vec::new();
             for threads in [None, Some(1), Some(2)] {
-                let mut b =
-                    EnvBatch::new(&s, 3, FRAC_PI_2, ObservationMode::Angle, true, threads).unwrap();
+                let mut b = EnvBatch::new(
+                    &s,
+                    3,
+                    FRAC_PI_2,
+                    ObservationMode::Angle,
+                    ActionKind::Force,
+                    true,
+                    threads,
+                )
+                .unwrap();
                 b.reset(Some(&[7, 8, 9])).unwrap();
                 let mut log = Vec::new();
                 for f in &forces {
@@ -387,11 +448,27 @@ mod tests {
             assert_eq!(logs[0], logs[1]);
             assert_eq!(logs[0], logs[2]);
             for i in 0..3 {
-                let mut one =
-                    EnvBatch::new(&s, 1, FRAC_PI_2, ObservationMode::Angle, true, None).unwrap();
+                let mut one = EnvBatch::new(
+                    &s,
+                    1,
+                    FRAC_PI_2,
+                    ObservationMode::Angle,
+                    ActionKind::Force,
+                    true,
+                    None,
+                )
+                .unwrap();
                 one.reset(Some(&[7 + i as u64])).unwrap();
-                let mut b =
-                    EnvBatch::new(&s, 3, FRAC_PI_2, ObservationMode::Angle, true, None).unwrap();
+                let mut b = EnvBatch::new(
+                    &s,
+                    3,
+                    FRAC_PI_2,
+                    ObservationMode::Angle,
+                    ActionKind::Force,
+                    true,
+                    None,
+                )
+                .unwrap();
                 b.reset(Some(&[7, 8, 9])).unwrap();
                 let mut truncations = 0;
                 for f in &forces {
@@ -414,7 +491,16 @@ mod tests {
     #[test]
     fn the_step_after_the_end_starts_the_next_episode() {
         let s = scenario(PlantKind::Analytic);
-        let mut b = EnvBatch::new(&s, 1, FRAC_PI_2, ObservationMode::State, true, None).unwrap();
+        let mut b = EnvBatch::new(
+            &s,
+            1,
+            FRAC_PI_2,
+            ObservationMode::State,
+            ActionKind::Force,
+            true,
+            None,
+        )
+        .unwrap();
         let first = b.observations();
         assert_eq!(first, s.initial_state().to_vec());
         for _ in 0..15 {
@@ -432,15 +518,24 @@ mod tests {
     #[test]
     fn bad_steps_are_errors_that_change_nothing() {
         let s = scenario(PlantKind::Analytic);
-        let mut b = EnvBatch::new(&s, 2, 0.2, ObservationMode::State, false, None).unwrap();
+        let mut b = EnvBatch::new(
+            &s,
+            2,
+            0.2,
+            ObservationMode::State,
+            ActionKind::Force,
+            false,
+            None,
+        )
+        .unwrap();
         let before = b.observations();
         assert!(b
             .step(&[1.0])
             .unwrap_err()
             .to_string()
-            .starts_with("forces:"));
+            .starts_with("actions:"));
         let e = b.step(&[1.0, f64::NAN]).unwrap_err();
-        assert!(e.to_string().starts_with("forces[1]:"), "{e}");
+        assert!(e.to_string().starts_with("actions[1]:"), "{e}");
         assert_eq!(b.observations(), before);
         while !b.terminated()[0] && !b.truncated()[0] {
             b.step(&[0.0, 0.0]).unwrap();
@@ -451,15 +546,63 @@ mod tests {
             .to_string()
             .contains("ended"));
         for n in [0, MAX_ENVS + 1] {
-            let e = EnvBatch::new(&s, n, 0.2, ObservationMode::State, false, None).unwrap_err();
+            let e = EnvBatch::new(
+                &s,
+                n,
+                0.2,
+                ObservationMode::State,
+                ActionKind::Force,
+                false,
+                None,
+            )
+            .unwrap_err();
             assert!(e.to_string().starts_with("num_envs:"), "{e}");
         }
         let late = Scenario {
             initial_angle: 0.3,
             ..s
         };
-        let e = EnvBatch::new(&late, 1, 0.2, ObservationMode::State, false, None).unwrap_err();
+        let e = EnvBatch::new(
+            &late,
+            1,
+            0.2,
+            ObservationMode::State,
+            ActionKind::Force,
+            false,
+            None,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("t = 0"), "{e}");
+    }
+
+    #[test]
+    fn actions_map_to_forces_and_anything_else_is_refused_by_index() {
+        let c = ActionKind::Continuous { max_force: 20.0 };
+        assert_eq!(c.force(-0.5), Ok(-10.0));
+        assert_eq!(c.force(1.0), Ok(20.0));
+        let d = ActionKind::Discrete { force: 10.0 };
+        assert_eq!((d.force(0.0), d.force(1.0)), (Ok(-10.0), Ok(10.0)));
+        for (kind, bad) in [(c, 1.0000001), (c, f64::NAN), (d, 0.5), (d, 2.0), (d, -1.0)] {
+            assert!(kind.force(bad).is_err(), "{kind:?} {bad}");
+        }
+        let s = scenario(PlantKind::Analytic);
+        let mut b = EnvBatch::new(&s, 2, 0.2, ObservationMode::State, d, true, None).unwrap();
+        let e = b.step(&[1.0, 3.0]).unwrap_err();
+        assert!(
+            e.to_string().starts_with("actions[1]: must be 0 or 1"),
+            "{e}"
+        );
+        let e = EnvBatch::new(
+            &s,
+            2,
+            0.2,
+            ObservationMode::State,
+            ActionKind::Discrete { force: 0.0 },
+            true,
+            None,
+        )
+        .unwrap_err();
+        assert!(e.to_string().starts_with("max_force:"), "{e}");
     }
 
     use std::f64::consts::FRAC_PI_2;

@@ -15,7 +15,7 @@ use super::episode::Scenario;
 use super::error::IntoPy;
 use super::plant::state4;
 use crate::control::{self, Observation};
-use crate::episode::{self, sim, vector, EnvBatch as CoreBatch, ObservationMode};
+use crate::episode::{self, sim, vector, ActionKind, EnvBatch as CoreBatch, ObservationMode};
 use crate::error::check_finite;
 use crate::plant::BodyPose;
 
@@ -408,16 +408,28 @@ pub(super) fn run_with_python_controller(
 /// seeded ``scenario.seed + i``; episode j of a sub-environment seeded s runs
 /// with ``episode_seed(s, j)``.
 ///
+/// ``action_type`` says what an action is: "force" (N, any finite float),
+/// "continuous" (a float in [-1, 1], the force a fraction of ``max_force``
+/// N) or "discrete" (an int, 0 pushing with -``max_force`` N and 1 with
+/// +``max_force``). ``step`` takes one action per sub-environment, shape
+/// (num_envs, 1) for "continuous" and (num_envs,) otherwise; with ``single``
+/// (a batch of one for a single environment) one action, shape (1,) for
+/// "continuous" and a scalar for "discrete", its errors naming ``action``.
+///
 /// ``observation`` is "state" (``[p, ṗ, φ, φ̇]``) or "angle" (the sensor's φ).
 /// Each step gives reward 1 (0 for an autoreset step); an episode is
 /// terminated when the pole falls past ``fall_angle``, the cart leaves the
 /// track, the state becomes non-finite (the observation then stays the last
 /// finite one) or the engine panics, and truncated at the duration. With
 /// ``autoreset`` (gymnasium's next-step mode), the step after an end starts
-/// the next episode, its force ignored; without it, that step raises.
+/// the next episode, its action ignored; without it, that step raises.
 #[pyclass(module = "pfpendulum._core")]
 pub struct EnvBatch {
     inner: Cell<CoreBatch>,
+    /// The shape ``step`` expects, and the name its errors give.
+    shape: Vec<usize>,
+    integers: bool,
+    argument: &'static str,
 }
 
 impl EnvBatch {
@@ -425,6 +437,37 @@ impl EnvBatch {
         let b = self.inner.get();
         let (n, d) = (b.len(), b.mode().dim());
         b.observations().into_pyarray(py).reshape([n, d])
+    }
+
+    /// The actions as floats, checked for shape and (discrete) integer type.
+    fn actions(&self, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        let name = self.argument;
+        let array = value
+            .py()
+            .import("numpy")?
+            .call_method1("asarray", (value,))
+            .map_err(|e| PyTypeError::new_err(format!("{name}: {}", e.value(value.py()))))?;
+        let shape: Vec<usize> = array.getattr("shape")?.extract()?;
+        let kind: String = array.getattr("dtype")?.getattr("kind")?.extract()?;
+        let expected = if self.integers { "iu" } else { "iuf" };
+        if !expected.contains(kind.as_str()) {
+            let what = if self.integers {
+                "ints 0 or 1"
+            } else {
+                "floats"
+            };
+            return Err(PyTypeError::new_err(format!(
+                "{name}: must be {what}, got an array of dtype kind {kind:?} ({})",
+                convert::type_name(value)
+            )));
+        }
+        if shape != self.shape {
+            return Err(PyValueError::new_err(format!(
+                "{name}: expected shape {:?}, got {shape:?}",
+                self.shape
+            )));
+        }
+        convert::vec1(name, &array.call_method1("reshape", (-1,))?)
     }
 }
 
@@ -439,29 +482,60 @@ type StepArrays<'py> = (
 #[pymethods]
 impl EnvBatch {
     #[new]
-    #[pyo3(signature = (scenario, num_envs, *, fall_angle = None, observation = "state", autoreset = true, threads = None))]
+    #[pyo3(signature = (scenario, num_envs, *, action_type = "force", max_force = None, fall_angle = None, observation = "state", autoreset = true, threads = None, single = false))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         scenario: &Bound<'_, PyAny>,
         num_envs: &Bound<'_, PyAny>,
+        action_type: &str,
+        max_force: Option<&Bound<'_, PyAny>>,
         fall_angle: Option<&Bound<'_, PyAny>>,
         observation: &str,
         autoreset: bool,
         threads: Option<&Bound<'_, PyAny>>,
+        single: bool,
     ) -> PyResult<Self> {
         let s = scenario_arg(scenario)?.inner;
         let n = convert::count("num_envs", num_envs, 1)?;
+        if single && n != 1 {
+            return Err(PyValueError::new_err(format!(
+                "num_envs: a single environment is a batch of 1, got {n}"
+            )));
+        }
         let fall = fall_angle_arg(fall_angle)?;
         let mode = ObservationMode::parse_named("observation", observation).py()?;
+        let force = || convert::real_or("max_force", max_force, f64::NAN);
+        let (action, shape) = match action_type {
+            "force" => (ActionKind::Force, vec![n]),
+            "continuous" => (
+                ActionKind::Continuous {
+                    max_force: force()?,
+                },
+                if single { vec![1] } else { vec![n, 1] },
+            ),
+            "discrete" => (
+                ActionKind::Discrete { force: force()? },
+                if single { vec![] } else { vec![n] },
+            ),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "action_type: must be 'force', 'continuous' or 'discrete', got {other:?}"
+                )))
+            }
+        };
         let threads = threads
             .filter(|t| !t.is_none())
             .map(|t| convert::count("threads", t, 1))
             .transpose()?;
         let inner = py
-            .detach(|| CoreBatch::new(&s, n, fall, mode, autoreset, threads))
+            .detach(|| CoreBatch::new(&s, n, fall, mode, action, autoreset, threads))
             .py()?;
         Ok(Self {
             inner: Cell::new(inner),
+            shape,
+            integers: matches!(action, ActionKind::Discrete { .. }),
+            argument: if single { "action" } else { "actions" },
         })
     }
 
@@ -489,16 +563,23 @@ impl EnvBatch {
         self.arrays(py)
     }
 
-    /// Steps every sub-environment under its force (``forces``: shape
-    /// (num_envs,), N, finite). Returns ``(observations, rewards, terminated,
-    /// truncated)``. Bad forces raise ``ValueError`` and change nothing.
+    /// Steps every sub-environment under its action. Returns
+    /// ``(observations, rewards, terminated, truncated)``. A bad action raises
+    /// ``ValueError`` (``TypeError`` for a wrong type) and changes nothing.
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        forces: &Bound<'py, PyAny>,
+        actions: &Bound<'py, PyAny>,
     ) -> PyResult<StepArrays<'py>> {
+        let actions = self.actions(actions)?;
+        let single = self.argument == "action";
         let inner = self.inner.get_mut();
-        convert::with_slice1("forces", forces, |f| py.detach(|| inner.step(f)).py())?;
+        py.detach(|| inner.step(&actions))
+            .map_err(|e| match e.argument() {
+                Some(a) if single && a.starts_with("actions") => e.renamed("action"),
+                _ => e,
+            })
+            .py()?;
         let obs = self.arrays(py)?;
         let b = self.inner.get();
         Ok((

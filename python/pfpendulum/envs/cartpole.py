@@ -16,7 +16,6 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from .._core import EnvBatch
 from ..draw import draw_frame
 from .spaces import Options
 
@@ -50,14 +49,7 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         self.observation_space = self.options.observation_space()
         self.action_space = self.options.action_space()
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
-        self._batch = EnvBatch(
-            self.options.scenario,
-            1,
-            fall_angle=fall_angle,
-            observation=observation,
-            autoreset=False,
-            threads=1,
-        )
+        self._batch = self.options.batch(1, autoreset=False, threads=1, single=True)
         self._seeded = False
 
     @property
@@ -79,8 +71,7 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         return obs[0], self._info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        forces = self.options.forces(action, None)
-        obs, reward, terminated, truncated = self._batch.step(forces)
+        obs, reward, terminated, truncated = self._batch.step(action)
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info()
 
     def _info(self) -> dict[str, Any]:

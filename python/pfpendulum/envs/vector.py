@@ -21,7 +21,6 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._core import EnvBatch
 from ..draw import draw_frame
 from .spaces import Options
 
@@ -52,14 +51,7 @@ class DebrisCartPoleVector(VectorEnv):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
         self.options = Options.parse(action_type, max_force, observation, fall_angle, fields)
-        self._batch = EnvBatch(
-            self.options.scenario,
-            num_envs,
-            fall_angle=fall_angle,
-            observation=observation,
-            autoreset=True,
-            threads=threads,
-        )
+        self._batch = self.options.batch(num_envs, autoreset=True, threads=threads)
         self.num_envs = len(self._batch)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
@@ -92,8 +84,7 @@ class DebrisCartPoleVector(VectorEnv):
     def step(
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        forces = self.options.forces(actions, self.num_envs)
-        obs, rewards, terminated, truncated = self._batch.step(forces)
+        obs, rewards, terminated, truncated = self._batch.step(actions)
         return obs, rewards, terminated, truncated, {}
 
     def render(self) -> tuple[np.ndarray, ...] | None:
