@@ -13,8 +13,8 @@ figure the median over the repeats:
    same law through its Python object, ``.act`` called once a step): the
    cost of the object route.
 
-The analytic plant and 20 s episodes (1000 control steps where the pole is
-held; the uncontrolled one falls sooner, so pair 1 divides by its own steps).
+The analytic plant and 20 s episodes of 1000 control steps (pair 1 starts
+upright at rest, where no force keeps it).
 """
 
 from __future__ import annotations
@@ -47,8 +47,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=9)
     args = parser.parse_args()
-    none = pf.Scenario(plant="analytic", controller="none", duration=20.0, seed=0)
-    lqr = none.replace(controller="lqr")
+    # Upright at rest: with no force the analytic pole stays up all 1000 steps.
+    none = pf.Scenario(
+        plant="analytic", controller="none", duration=20.0, initial_angle=0.0, seed=0
+    )
+    lqr = none.replace(controller="lqr", initial_angle=0.1)
     rows = [
         (
             "none vs lambda: 0.0",

@@ -416,6 +416,12 @@ mod tests {
         }
     }
 
+    /// `n` sub-environments observing the angle, pushed by forces, autoreset.
+    fn angles(s: &Scenario, n: usize, threads: Option<usize>) -> EnvBatch {
+        let (mode, action) = (ObservationMode::Angle, ActionKind::Force);
+        EnvBatch::new(s, n, FRAC_PI_2, mode, action, true, threads).unwrap()
+    }
+
     /// Sub-environment i of a batch steps as a batch of one seeded alike,
     /// across autoresets, whatever the threads.
     #[test]
@@ -427,16 +433,7 @@ mod tests {
                 .collect();
             let mut logs = Vec::new();
             for threads in [None, Some(1), Some(2)] {
-                let mut b = EnvBatch::new(
-                    &s,
-                    3,
-                    FRAC_PI_2,
-                    ObservationMode::Angle,
-                    ActionKind::Force,
-                    true,
-                    threads,
-                )
-                .unwrap();
+                let mut b = angles(&s, 3, threads);
                 b.reset(Some(&[7, 8, 9])).unwrap();
                 let mut log = Vec::new();
                 for f in &forces {
@@ -448,27 +445,9 @@ mod tests {
             assert_eq!(logs[0], logs[1]);
             assert_eq!(logs[0], logs[2]);
             for i in 0..3 {
-                let mut one = EnvBatch::new(
-                    &s,
-                    1,
-                    FRAC_PI_2,
-                    ObservationMode::Angle,
-                    ActionKind::Force,
-                    true,
-                    None,
-                )
-                .unwrap();
+                let mut one = angles(&s, 1, None);
                 one.reset(Some(&[7 + i as u64])).unwrap();
-                let mut b = EnvBatch::new(
-                    &s,
-                    3,
-                    FRAC_PI_2,
-                    ObservationMode::Angle,
-                    ActionKind::Force,
-                    true,
-                    None,
-                )
-                .unwrap();
+                let mut b = angles(&s, 3, None);
                 b.reset(Some(&[7, 8, 9])).unwrap();
                 let mut truncations = 0;
                 for f in &forces {
