@@ -3,6 +3,8 @@ function the environments render with; bad input refused by name."""
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 import pfpendulum as pf
@@ -80,3 +82,19 @@ def test_the_cli_writes_an_animation_of_the_options_scenario(tmp_path, capsys):
     assert (
         cli.main(["animate", "--debris-spread", "(-2.0, 2.0)", "--duration", "0.1", str(out)]) == 0
     )
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    values=st.lists(
+        st.floats(allow_nan=True, allow_infinity=True)
+        | st.sampled_from([1e308, -1e308, 0.0, 1e-300, 0.5]),
+        min_size=15,
+        max_size=15,
+    ),
+    size=st.tuples(st.integers(16, 64), st.integers(16, 64)),
+)
+def test_any_poses_draw_an_image_of_the_asked_size(values, size):
+    poses = np.array(values).reshape(3, 5)
+    image = draw_frame(poses, ["cart", "pole", "debris"], width=size[0], height=size[1])
+    assert image.shape == (size[1], size[0], 3) and image.dtype == np.uint8

@@ -262,3 +262,18 @@ def test_any_force_steps_or_is_refused_and_no_state_is_nan_unless_the_end_says(f
         if not np.all(np.isfinite(state)):
             assert sim.end_reason in ("non_finite", "engine_panic")
     assert sim.time <= 0.1 + 1e-12
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    seed=st.integers(-(2**70), 2**70) | st.sampled_from([0, 2**64 - 1, 2**64, -1]),
+    episode=st.integers(-(2**70), 2**70) | st.sampled_from([0, 1, 2**64 - 1]),
+)
+def test_episode_seeds_are_seeds_or_refused_by_name(seed, episode):
+    if 0 <= seed < 2**64 and 0 <= episode < 2**64:
+        s = pf.episode_seed(seed, episode)
+        assert 0 <= s < 2**64
+        assert (s == seed) == (episode == 0) or s == seed
+    else:
+        with pytest.raises(ValueError, match=r"^(seed|episode): "):
+            pf.episode_seed(seed, episode)

@@ -12,6 +12,7 @@ matplotlib brings); no backend is involved.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,6 +25,8 @@ COLOURS = {"cart": (40, 90, 170), "pole": (200, 120, 40), "debris": (30, 30, 30)
 TEXT = (20, 20, 20)
 #: The smallest side (px) a body is drawn with.
 MIN_SIDE_PX = 2.0
+#: Bodies with a corner this far (px) from the view are left out.
+FAR_PX = 1e6
 #: Ground ticks, m apart.
 TICK_SPACING = 0.5
 
@@ -47,7 +50,7 @@ def draw_frame(
     """An RGB image, shape (height, width, 3), dtype uint8, of the bodies
     ``poses`` (shape (B, 5)) of kinds ``kinds`` (B names: "cart", "pole",
     "debris"), with ``label`` (say, the time) in the top-left corner. Bodies
-    with a non-finite pose are left out."""
+    with a non-finite pose, or far out of the view, are left out."""
     poses = np.asarray(poses, dtype=np.float64)
     if poses.ndim != 2 or poses.shape[1] != 5 or len(kinds) != poses.shape[0]:
         raise ValueError(
@@ -71,11 +74,17 @@ def draw_frame(
     image = Image.new("RGB", (width, height), SKY)
     pen = ImageDraw.Draw(image)
     pen.rectangle([0, ground_px, width, height], fill=GROUND)
+    # Ticks at multiples of TICK_SPACING, counted from the view's left edge
+    # (at most one a pixel: a pole of absurd length has none).
     view = width / scale / 2
-    first = np.ceil((centre - view) / TICK_SPACING) * TICK_SPACING
-    for x in np.arange(first, centre + view, TICK_SPACING):
-        u = (x - centre) * scale + width / 2
-        pen.line([(u, ground_px), (u, ground_px + 0.05 * height)], fill=TICK, width=1)
+    left = (centre - view) / TICK_SPACING
+    ticks = 2 * view / TICK_SPACING
+    if math.isfinite(left) and ticks < width:
+        first = math.ceil(left)
+        for j in range(int(ticks) + 1):
+            u = ((first + j) * TICK_SPACING - centre) * scale + width / 2
+            if u <= width:
+                pen.line([(u, ground_px), (u, ground_px + 0.05 * height)], fill=TICK, width=1)
     # Debris first, then the cart, then the pole over it.
     order = sorted(range(len(kinds)), key=lambda i: {"debris": 0, "cart": 1}.get(kinds[i], 2))
     for i in order:
@@ -83,7 +92,10 @@ def draw_frame(
         if not np.all(np.isfinite(body)):
             continue
         body[3:] = np.maximum(body[3:], MIN_SIDE_PX / (2 * scale))
-        pen.polygon(to_px(_corners(body)), fill=COLOURS.get(kinds[i], TEXT))
+        corners = to_px(_corners(body))
+        # Bodies far out of the view (or beyond a float's range) are not drawn.
+        if all(abs(u) < FAR_PX and abs(v) < FAR_PX for u, v in corners):
+            pen.polygon(corners, fill=COLOURS.get(kinds[i], TEXT))
     if label:
         pen.text((6, 4), label, fill=TEXT)
     return np.asarray(image, dtype=np.uint8)

@@ -8,7 +8,9 @@ Importing this module registers two ids with gymnasium (>= 1.0):
   -10 N and 1 with +10 N, as CartPole-v1.
 
 ``gymnasium.make("pfpendulum.envs:pfpendulum/DebrisCartPole-v0")`` imports this
-module itself. Both ids have a vector entry point,
+module itself. (There is no plugin entry point: gymnasium 1.x loads none; its
+``registration.py`` has no ``load_plugin_envs`` any more, and the module
+prefix above is its way of registering on demand.) Both ids have a vector entry point,
 ``DebrisCartPoleVector``, which steps every sub-environment in one call into
 Rust across cores: ``gymnasium.make_vec(id, num_envs=N,
 vectorization_mode="vector_entry_point")``.
