@@ -250,3 +250,12 @@ def test_no_action_sequence_yields_a_nan_observation(actions):
             continue
         done = term or trunc
         assert np.all(np.isfinite(obs))
+
+
+def test_a_vector_reset_takes_one_seed_per_sub_env():
+    vec = DebrisCartPoleVector(2, **QUICK, observation="angle")
+    a, _ = vec.reset(seed=[9, 4])
+    b, _ = vec.reset(seed=4)  # sub-env 0 seeded 4
+    assert a[1].tobytes() == b[0].tobytes()
+    with pytest.raises(ValueError, match=r"^seeds: "):
+        vec.reset(seed=[1, 2, 3])

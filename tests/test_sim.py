@@ -277,3 +277,25 @@ def test_episode_seeds_are_seeds_or_refused_by_name(seed, episode):
     else:
         with pytest.raises(ValueError, match=r"^(seed|episode): "):
             pf.episode_seed(seed, episode)
+
+
+extreme = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
+    [0.0, 1e308, -1e308, 5e-324, 1.5, -1.5]
+)
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    law=st.sampled_from(["eom", "pf", "lqr", "none"]),
+    state=st.lists(extreme, min_size=4, max_size=4),
+    angle=extreme,
+)
+def test_any_state_and_angle_give_a_finite_force_or_an_error_by_name(law, state, angle):
+    ctrl = pf.Controller(scenario(controller=law))
+    try:
+        force = ctrl.act(state, angle)
+    except ValueError as e:
+        assert str(e).startswith(("state", "observed_angle", "act:")), e
+        return
+    assert math.isfinite(force)
+    assert all(math.isfinite(v) for v in state) and math.isfinite(angle)
