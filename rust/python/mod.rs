@@ -15,6 +15,7 @@ mod filter;
 mod model;
 mod plant;
 mod python_model;
+mod sim;
 
 /// The compiled core of pfpendulum.
 #[pymodule]
@@ -25,5 +26,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     plant::register(m)?;
     episode::register(m)?;
     control::register(m)?;
+    sim::register(m)?;
     Ok(())
 }

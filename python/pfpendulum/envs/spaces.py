@@ -1,0 +1,84 @@
+"""What the single and the vector environment share: their options and
+spaces. (Actions become forces in the core's ``EnvBatch``, which checks them
+and never clips.)"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from gymnasium import spaces
+
+from .._core import EnvBatch, Scenario
+
+#: The continuous action's default force limit, N: twice CartPole's 10 N (the
+#: LQR baseline's largest force is 9.2 N on the analytic plant's default
+#: episode, and 33 N over the debris world's, where debris kicks the cart).
+DEFAULT_MAX_FORCE = 20.0
+#: The discrete actions' force, N, as CartPole-v1's.
+DISCRETE_FORCE = 10.0
+#: Observations are float64, as the core computes them; their bounds are the
+#: largest finite floats (gymnasium warns of infinite bounds).
+BIG = float(np.finfo(np.float64).max)
+
+ActionType = Literal["continuous", "discrete"]
+
+
+@dataclass(frozen=True)
+class Options:
+    """The environment's options beside the scenario's fields."""
+
+    scenario: Scenario
+    action_type: ActionType
+    max_force: float
+    observation: Literal["state", "angle"]
+    fall_angle: float
+
+    @classmethod
+    def parse(
+        cls,
+        action_type: str,
+        max_force: float | None,
+        observation: str,
+        fall_angle: float,
+        fields: dict[str, Any],
+    ) -> Options:
+        if action_type not in ("continuous", "discrete"):
+            raise ValueError(
+                f"action_type: must be 'continuous' or 'discrete', got {action_type!r}"
+            )
+        if observation not in ("state", "angle"):
+            raise ValueError(f"observation: must be 'state' or 'angle', got {observation!r}")
+        if max_force is None:
+            max_force = DEFAULT_MAX_FORCE if action_type == "continuous" else DISCRETE_FORCE
+        if (
+            isinstance(max_force, bool)
+            or not isinstance(max_force, int | float)
+            or not math.isfinite(max_force)
+            or max_force <= 0
+        ):
+            raise ValueError(f"max_force: must be a finite number > 0 (N), got {max_force!r}")
+        return cls(Scenario(**fields), action_type, float(max_force), observation, fall_angle)
+
+    def batch(self, num_envs: int, **kwargs: Any) -> EnvBatch:
+        """The core's batch of ``num_envs`` of these environments."""
+        return EnvBatch(
+            self.scenario,
+            num_envs,
+            action_type=self.action_type,
+            max_force=self.max_force,
+            fall_angle=self.fall_angle,
+            observation=self.observation,
+            **kwargs,
+        )
+
+    def observation_space(self) -> spaces.Box:
+        dim = 4 if self.observation == "state" else 1
+        return spaces.Box(-BIG, BIG, shape=(dim,), dtype=np.float64)
+
+    def action_space(self) -> spaces.Space[Any]:
+        if self.action_type == "discrete":
+            return spaces.Discrete(2)
+        return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
