@@ -91,14 +91,20 @@ fn hold_speed(world: &mut World, speed: f64) {
 
 /// The endless field's cost per control step does not grow with the distance
 /// travelled: 100 steps of a cart standing over the field, against 100 steps
-/// at 30 m/s after 300 m (about 3 300 pieces passed and stored). The window
-/// is stretched ahead by 2 |v| h, 0.3 m at 30 m/s, so the moving cart has a
-/// few more pieces live; the bar is 1.2× the standing cart's cost.
+/// at 30 m/s after 30 m and after 300 m (about 3 300 pieces passed and
+/// stored). The window is stretched ahead by 2 |v| h, 0.3 m at 30 m/s, so the
+/// moving cart has a few more pieces live, and it hits about five a control
+/// step, which the standing cart does not; the bar is 1.2× the standing cart's
+/// cost, and the two moving cases show what the distance itself costs.
 fn endless_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("endless_step");
     group.throughput(Throughput::Elements(STEPS));
     group.sample_size(30);
-    for (name, speed, warm_up) in [("standing", 0.0, 50), ("30_m_per_s_after_300_m", 30.0, 500)] {
+    for (name, speed, warm_up) in [
+        ("standing", 0.0, 50),
+        ("30_m_per_s_after_30_m", 30.0, 50),
+        ("30_m_per_s_after_300_m", 30.0, 500),
+    ] {
         group.bench_function(name, |b| {
             b.iter_batched(
                 || {

@@ -45,6 +45,8 @@ def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
         path = out / name
         assert path.is_file(), name
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    # One animation of the pf variant over the endless field.
+    assert (out / reproduce.GIF_NAME).read_bytes()[:6] == b"GIF89a"
     report = (out / "report.md").read_text(encoding="utf-8")
     rows = [line for line in report.splitlines() if line.startswith("| ")]
     # The verdict on the endless field is the sixth column of the claims' table.
@@ -52,6 +54,7 @@ def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
     # One row per claim: Fig. 5, Figs 6-7, 8-9, 10-11, 10 (x2), 12, 15-17, 18-20, VI-A, VII.
     assert len(claims) == 11
     assert "2 seeds per setting" in report
+    assert f"({reproduce.GIF_NAME})" in report
     for name in FIGURES:
         assert f"({name})" in report
     assert str(out / "report.md") in capsys.readouterr().out

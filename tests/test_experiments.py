@@ -196,7 +196,7 @@ def test_particle_sweep_and_ablation_counts():
     assert sorted(fig5) == [50, 100, 500]
     assert all(len(v) == 5 for v in fig5.values())
     assert [s.n_particles for s in fig5[100]] == [100] * 5
-    config = ex.Config(seeds=2, sweep_seeds=3, particle_trials=5)
+    config = ex.Config(seeds=2, side_seeds=3, particle_trials=5)
     sweep = ex.sweep_scenarios(config)
     laws = ex.SWEEP_LAWS + ex.PHYSX_SWEEP_LAWS
     assert len(sweep) == sum(len(law.sizes(config.sweep_sizes)) for law in laws)

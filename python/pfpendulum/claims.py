@@ -179,7 +179,7 @@ def sweep_survivors(res: Results, interp: str, ground: str = ex.ENDLESS) -> str:
         f"{res.sweep[(ground, eom, s)].survived}"
         for s in res.config.sweep_sizes
     ]
-    return f"up of {res.config.seeds}, pf vs eom: " + "; ".join(cells)
+    return f"up of {res.config.side_seeds}, pf vs eom: " + "; ".join(cells)
 
 
 def errors_near_zero(key: str) -> Measure:

@@ -1,6 +1,6 @@
 """The ``pfpendulum`` command.
 
-``pfpendulum reproduce [--out DIR] [--quick] [--seeds N] [--sweep-seeds N]`` runs the paper's
+``pfpendulum reproduce [--out DIR] [--quick] [--seeds N] [--side-seeds N]`` runs the paper's
 experiments 1 and 2 and the particle-count study (and the survival statistics
 beyond them), and writes the figures and report.md to DIR.
 
@@ -70,8 +70,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         return 2
     make = experiments.Config.quick if args.quick else experiments.Config.default
     kwargs = {"seeds": args.seeds} if args.seeds is not None else {}
-    if args.sweep_seeds is not None:
-        kwargs["sweep_seeds"] = args.sweep_seeds
+    if args.side_seeds is not None:
+        kwargs["side_seeds"] = args.side_seeds
     config = make(**kwargs)
     start = time.perf_counter()
     _, paths = reproduce(args.out, config, threads=args.threads)
@@ -146,10 +146,10 @@ def main(argv: list[str] | None = None) -> int:
         "--seeds", type=_positive_int, default=None, help="seeds per setting (default 20, quick 3)"
     )
     p_rep.add_argument(
-        "--sweep-seeds",
+        "--side-seeds",
         type=_positive_int,
         default=None,
-        help="seeds per cell of the size and density sweeps (default 10, quick 2)",
+        help="seeds per cell beside the verdicts: PhysX and 5 m grounds, sweeps (10; quick 2)",
     )
     p_rep.add_argument(
         "--threads", type=_positive_int, default=None, help="worker threads (default: all cores)"

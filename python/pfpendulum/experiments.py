@@ -146,7 +146,17 @@ GROUNDS: tuple[Ground, ...] = (
 
 GROUND = {g.key: g for g in GROUNDS}
 
+VERDICT_GROUNDS = (ENDLESS, PATCH)
+"""The grounds whose verdicts the report gives at ``Config.seeds`` seeds."""
+
 LQR_GROUNDS = (ENDLESS,)
+
+LQR_MOST_PIECES = 22
+"""The LQR baseline runs on the settings of at most 22 pieces (11 a metre on the
+endless field). Over experiment 2's 44 (22 a metre) the LQR, which drives back
+and forth over the same few metres, shoves the pieces into piles that stay in
+the simulation: one such episode took minutes (the default run's whole budget
+is 3), so it is left out there, as in the density sweep."""
 """Where a paper setting's LQR baseline runs (Setting.grounds)."""
 
 
@@ -155,11 +165,14 @@ class Config:
     """How big a run is. ``default()`` fits 3 minutes on two cores, ``quick()`` 30 s."""
 
     seeds: int = 20
-    """Seeds per paper setting, law and ground: what the claims stand on."""
-    sweep_seeds: int = 10
-    """Seeds per cell of the sweeps beyond the paper (size, density): their
-    cells are read as curves, not as verdicts, and a surviving episode over
-    debris costs about 0.5 s, so they take fewer seeds to fit the 3 minutes."""
+    """Seeds per paper setting and law on the grounds of ``VERDICT_GROUNDS`` (the
+    endless field, whose verdicts the report gives, and the patch beside it)."""
+    side_seeds: int = 10
+    """Seeds per cell of everything else: the paper settings on the PhysX and
+    5 m grounds, the sweeps beyond the paper (size, density) and the patch's
+    ablation. A surviving episode over debris costs about 0.5 s, and these
+    cells are read beside the verdicts, not as them, so they take fewer seeds
+    to fit the 3 minutes."""
     duration: float = 20.0
     particle_trials: int = 5
     particle_counts: tuple[int, ...] = (50, 100, 500)
@@ -170,29 +183,37 @@ class Config:
     sweep_densities: tuple[float, ...] = (0.0, 2.0, 5.0, 11.0, 22.0, 44.0)
     """Pieces a metre of the endless density sweep (5 mm pieces)."""
     figure_seed: int = 0
+    gif_every: int = 2
+    """Control steps between the frames of ``reproduce``'s GIF (2: 25 frames a
+    second, real time; quick: 5)."""
 
     @staticmethod
-    def default(seeds: int = 20, sweep_seeds: int | None = None) -> Config:
+    def default(seeds: int = 20, side_seeds: int | None = None) -> Config:
         """The full run: 20 seeds a claim, 10 a sweep cell, 20 s episodes."""
-        return Config(seeds=seeds, sweep_seeds=sweep_seeds or min(seeds, 10))
+        return Config(seeds=seeds, side_seeds=side_seeds or min(seeds, 10))
 
     @staticmethod
-    def quick(seeds: int = 3, sweep_seeds: int | None = None) -> Config:
+    def quick(seeds: int = 3, side_seeds: int | None = None) -> Config:
         """The test run: every setting and figure, fewer seeds, 5 s episodes."""
         return Config(
             seeds=seeds,
-            sweep_seeds=sweep_seeds or min(seeds, 2),
+            side_seeds=side_seeds or min(seeds, 2),
             duration=5.0,
             particle_trials=2,
             sweep_sizes=(0.0, 0.005, 0.010, 0.020),
             sweep_densities=(0.0, 11.0, 44.0),
+            gif_every=5,
         )
+
+    def seeds_on(self, ground: str) -> int:
+        """The seeds of a paper setting on ``ground``."""
+        return self.seeds if ground in VERDICT_GROUNDS else self.side_seeds
 
     def __post_init__(self) -> None:
         if self.seeds < 1:
             raise ValueError(f"seeds must be at least 1, got {self.seeds}")
-        if self.sweep_seeds < 1:
-            raise ValueError(f"sweep_seeds must be at least 1, got {self.sweep_seeds}")
+        if self.side_seeds < 1:
+            raise ValueError(f"side_seeds must be at least 1, got {self.side_seeds}")
         if not self.duration > 0:
             raise ValueError(f"duration must be positive, got {self.duration}")
         if self.more_count < 1:
@@ -230,9 +251,12 @@ class Setting:
 
     def grounds(self, interpretation: str) -> tuple[Ground, ...]:
         """The grounds it runs on under ``interpretation``: all of ``GROUNDS``, but the
-        LQR baseline on the endless field only (it holds the pole wherever it runs,
-        and a surviving run over debris is the dearest kind: ``LQR_GROUNDS``)."""
+        LQR baseline on the endless field only (``LQR_GROUNDS``: it holds the pole
+        wherever it runs, and a surviving run over debris is the dearest kind), and
+        not at all over more than ``LQR_MOST_PIECES`` pieces."""
         if interpretation == LQR_BASELINE:
+            if self.debris_count > LQR_MOST_PIECES:
+                return ()
             return tuple(g for g in GROUNDS if g.key in LQR_GROUNDS)
         return GROUNDS
 
@@ -292,7 +316,7 @@ def setting_scenarios(
         "plant": plant,
         "duration": config.duration,
     }
-    return [Scenario(seed=s, **fields) for s in range(config.seeds)]
+    return [Scenario(seed=s, **fields) for s in range(config.seeds_on(ground))]
 
 
 def particle_scenarios(config: Config, interpretation: str) -> dict[int, list[Scenario]]:
@@ -364,14 +388,14 @@ def _law_scenarios(law: SweepLaw, debris: dict[str, object], config: Config) -> 
     }
     if law.preset != "rapier":
         fields["world_preset"] = law.preset
-    return [Scenario(seed=s, **fields) for s in range(config.sweep_seeds)]
+    return [Scenario(seed=s, **fields) for s in range(config.side_seeds)]
 
 
 def sweep_scenarios(
     config: Config, ground: str = ENDLESS
 ) -> dict[tuple[str, float], list[Scenario]]:
     """Beyond the paper: each law of ``size_sweep_laws(ground)`` at every debris
-    size, ``sweep_seeds`` each: ``sweep_count`` pieces over the patch, or their
+    size, ``side_seeds`` each: ``sweep_count`` pieces over the patch, or their
     density (11 a metre at 22) over the endless field."""
     g = GROUND[ground]
     return {
@@ -420,7 +444,8 @@ def ablation_scenarios(
                 **g.fields,
                 "duration": config.duration,
             }
-            out[(setting.key, name)] = [Scenario(seed=s, **fields) for s in range(config.seeds)]
+            n = config.seeds if ground == ENDLESS else config.side_seeds
+            out[(setting.key, name)] = [Scenario(seed=s, **fields) for s in range(n)]
     return out
 
 

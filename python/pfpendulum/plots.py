@@ -150,7 +150,8 @@ def survival_by_size(
         v = np.array([c.value for c in cells])
         err = np.array([[c.value - c.low for c in cells], [c.high - c.value for c in cells]])
         ax.errorbar(x, v, yerr=err, marker="o", ms=4, capsize=2, label=law)
-    ax.set_xlabel(xlabel or f"debris side (mm), {debris_count} pieces")
+    amount = f"{debris_count} pieces" if isinstance(debris_count, int) else debris_count
+    ax.set_xlabel(xlabel or f"debris side (mm), {amount}")
     ax.set_ylabel("survival rate (Wilson 95 % CI)")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import Scenario, debris_layout, plots
+from . import Scenario, debris_layout, plots, run_episode
 from . import experiments as ex
 from . import report as rp
+from .animate import animate
 
 PAPER_PLANTS = ("world", "analytic")
 FIG5_INTERPRETATIONS = (ex.LITERAL, ex.PF_VARIANT)
@@ -186,7 +187,7 @@ def figures(res: Results, out: Path) -> list[Path]:
                 paths.append(plots.force_estimate(out / name, title, p))
 
     sizes = res.config.sweep_sizes
-    per_metre = f"{res.config.sweep_count / ex.PATCH_WIDTH:g} a metre"
+    per_metre = f"{res.config.sweep_count / ex.PATCH_WIDTH:g} pieces a metre"
     endless_laws = ex.size_sweep_laws(ex.ENDLESS)
     curves = {
         law.name: {
@@ -277,6 +278,21 @@ def debris_path_figure(res: Results, path: Path) -> Path:
     )
 
 
+GIF_NAME = "pf_variant_endless.gif"
+"""The animation ``reproduce`` writes: the pf variant over the endless field."""
+
+
+def animation(res: Results, path: Path) -> Path:
+    """One GIF of the pf variant of ``PATH_SETTING`` over the endless field at
+    the figure seed, a frame every ``Config.gif_every`` control steps, in real
+    time."""
+    setting = next(s for s in res.settings if s.key == PATH_SETTING)
+    scenario = ex.setting_scenarios(setting, setting.variant, res.config, "world", ex.ENDLESS)[
+        0
+    ].replace(seed=res.config.figure_seed, pose_every=res.config.gif_every)
+    return animate(run_episode(scenario), path, fps=1.0 / (res.config.gif_every * scenario.dt))
+
+
 def reproduce(
     out: Path, config: ex.Config, threads: int | None = None, progress: bool = True
 ) -> tuple[Results, list[Path]]:
@@ -284,7 +300,7 @@ def reproduce(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     res = run(config, threads=threads, progress=progress)
-    paths = figures(res, out)
+    paths = [*figures(res, out), animation(res, out / GIF_NAME)]
     report = out / "report.md"
     report.write_text(rp.render(res, [p.name for p in paths]), encoding="utf-8")
     return res, [*paths, report]
