@@ -161,9 +161,26 @@ def lg_model():
     return F, G, H, Q, R, np.zeros(2), np.eye(2)
 
 
+def particles_smc(fk, k: int) -> float:
+    """One run of particles' SMC on ``fk`` with K = k, systematic resampling at
+    every step, nothing stored: the peer of every bootstrap bench here."""
+    import particles
+
+    alg = particles.SMC(
+        fk=fk,
+        N=k,
+        resampling="systematic",
+        ESSrmin=1.0,
+        store_history=False,
+        collect=None,
+        verbose=False,
+    )
+    alg.run()
+    return alg.logLt
+
+
 def bench_bootstrap(sizes, repeats, steps=100):
     try:
-        import particles
         from particles import kalman
         from particles import state_space_models as ssm
     except ImportError:
@@ -180,17 +197,7 @@ def bench_bootstrap(sizes, repeats, steps=100):
         fk = ssm.Bootstrap(ssm=peer_model, data=data)
 
         def peer(fk=fk, k=k):
-            alg = particles.SMC(
-                fk=fk,
-                N=k,
-                resampling="systematic",
-                ESSrmin=1.0,
-                store_history=False,
-                collect=None,
-                verbose=False,
-            )
-            alg.run()
-            return alg.logLt
+            return particles_smc(fk, k)
 
         t_ours, t_peer, ratio = paired_times(lambda f=ours: f.run(ys), peer, repeats)
         rows.append(("bootstrap step", k, "particles", t_ours / steps, t_peer / steps, ratio))
@@ -291,7 +298,6 @@ def numpy_stochvol(ys, k, mu, rho, sigma, seed):
 
 def bench_python_model(repeats, k=1000, steps=100):
     try:
-        import particles
         from particles import state_space_models as ssm
     except ImportError:
         print("particles is not installed: skipping the Python-model comparison")
@@ -310,17 +316,7 @@ def bench_python_model(repeats, k=1000, steps=100):
     fk = ssm.Bootstrap(ssm=sv, data=data)
 
     def smc():
-        alg = particles.SMC(
-            fk=fk,
-            N=k,
-            resampling="systematic",
-            ESSrmin=1.0,
-            store_history=False,
-            collect=None,
-            verbose=False,
-        )
-        alg.run()
-        return alg.logLt
+        return particles_smc(fk, k)
 
     model, rng = StochVolModel(**params), np.random.default_rng(1)
     x0 = model.initial(rng, k)

@@ -88,6 +88,19 @@ struct Piece {
 }
 
 impl Piece {
+    /// A live body's full state.
+    fn of(b: &RigidBody) -> Self {
+        let (t, v) = (b.translation(), b.linvel());
+        Piece {
+            x: t.x,
+            y: t.y,
+            angle: b.rotation().angle(),
+            vx: v.x,
+            vy: v.y,
+            w: b.angvel(),
+        }
+    }
+
     fn at_rest(x: f64, side: f64) -> Self {
         Piece {
             x,
@@ -226,14 +239,7 @@ impl DebrisField {
                 kept.push(h);
                 continue;
             }
-            let piece = Piece {
-                x: t.x,
-                y: t.y,
-                angle: b.rotation().angle(),
-                vx: b.linvel().x,
-                vy: b.linvel().y,
-                w: b.angvel(),
-            };
+            let piece = Piece::of(b);
             if piece.x.is_finite() {
                 let k = self.config.chunk_of(piece.x);
                 self.stored.entry(k).or_default().push(piece);
@@ -323,14 +329,7 @@ impl DebrisField {
             .iter()
             .map(|&h| {
                 let b = &physics.bodies[h];
-                Piece {
-                    x: b.translation().x,
-                    y: b.translation().y,
-                    angle: b.rotation().angle(),
-                    vx: 0.0,
-                    vy: 0.0,
-                    w: 0.0,
-                }
+                Piece::of(b)
             })
             .collect();
         let chunk = self.config.chunk_length();
