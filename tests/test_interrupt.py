@@ -1,5 +1,6 @@
-"""Ctrl-C reaches a long run: run_episode and run_episodes stop soon after
-SIGINT and raise KeyboardInterrupt, instead of running to the end."""
+"""Ctrl-C reaches a long run: run_episode and run_episodes stop
+soon after SIGINT and raise KeyboardInterrupt, instead of running to the end;
+run_episodes' cancel stops a batch running on another thread."""
 
 import signal
 import subprocess
@@ -16,7 +17,10 @@ LONG = "pf.Scenario(plant='analytic', controller='lqr', substeps=1000, duration=
 
 @pytest.mark.parametrize(
     "call",
-    [f"pf.run_episode({LONG})", f"pf.run_episodes([{LONG}, {LONG}], threads=2)"],
+    [
+        f"pf.run_episode({LONG})",
+        f"pf.run_episodes([{LONG}, {LONG}], threads=2)",
+    ],
     ids=["run_episode", "run_episodes"],
 )
 def test_ctrl_c_interrupts_a_long_run(call):
@@ -46,3 +50,59 @@ def test_ctrl_c_interrupts_a_long_run(call):
     out, err = child.communicate(timeout=120)
     assert "interrupted" in out, out + err
     assert "finished" not in out
+
+
+def test_cancel_stops_a_batch_on_another_thread():
+    import threading
+    import time
+
+    import pfpendulum as pf
+
+    long = pf.Scenario(plant="analytic", controller="lqr", substeps=1000, duration=20_000.0)
+    cancel = threading.Event()
+    caught: list[BaseException] = []
+
+    def run():
+        try:
+            pf.run_episodes([long, long], threads=2, cancel=cancel)
+        except BaseException as e:
+            caught.append(e)
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    time.sleep(0.5)
+    assert thread.is_alive()
+    cancel.set()
+    thread.join(60)
+    assert not thread.is_alive()
+    assert len(caught) == 1 and isinstance(caught[0], InterruptedError)
+    assert "cancel" in str(caught[0])
+
+
+def test_cancel_argument_is_checked():
+    import threading
+
+    import pfpendulum as pf
+
+    s = [pf.Scenario(controller="eom", duration=0.1)]
+    assert len(pf.run_episodes(s, cancel=threading.Event())) == 1
+    done = threading.Event()
+    done.set()
+    with pytest.raises(InterruptedError):
+        pf.run_episodes(s, cancel=done)
+    with pytest.raises(TypeError, match="cancel"):
+        pf.run_episodes(s, cancel=3)
+
+    class Odd:
+        def is_set(self):
+            return "yes"
+
+    with pytest.raises(TypeError, match="cancel"):
+        pf.run_episodes(s, cancel=Odd())
+
+    class Raising:
+        def is_set(self):
+            raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        pf.run_episodes(s, cancel=Raising())

@@ -397,6 +397,8 @@ def run_episodes(
     threads: int | None = None,
     *,
     progress: Callable[[int], object] | None = None,
+    # An object with is_set() -> bool, such as a threading.Event.
+    cancel: Any | None = None,
 ) -> list[Episode]: ...
 
 # --- the laws' quantities (rust/python/control.rs) ---

@@ -8,9 +8,9 @@
 //! validation live in the core alone.
 
 use numpy::{IntoPyArray, PyArray1, PyArray3, PyArrayMethods};
-use pyo3::exceptions::{PyAttributeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyAttributeError, PyInterruptedError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBool, PyDict, PyList};
 use pyo3::IntoPyObjectExt;
 
 use super::convert;
@@ -667,6 +667,27 @@ impl Episode {
     }
 }
 
+/// Err(InterruptedError) once ``cancel.is_set()`` is true. An exception
+/// raised by ``is_set`` itself reaches the caller as raised; a return that is
+/// not a bool is a ``TypeError`` naming ``cancel``.
+fn check_cancel(py: Python<'_>, cancel: Option<&Py<PyAny>>) -> PyResult<()> {
+    let Some(c) = cancel else { return Ok(()) };
+    let set = c.bind(py).call_method0("is_set")?;
+    let set = set.cast::<PyBool>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "cancel: is_set() must return a bool, got {}",
+            convert::type_name(&set)
+        ))
+    })?;
+    if set.is_true() {
+        Err(PyInterruptedError::new_err(
+            "run_episodes: cancelled (cancel.is_set() returned True)",
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 /// Runs `scenarios` on the pool with the GIL released, checking for Ctrl-C
 /// (and reporting progress) from this thread between results.
 fn run_batch(
@@ -674,20 +695,25 @@ fn run_batch(
     scenarios: &[episode::Scenario],
     threads: Option<usize>,
     progress: Option<&Bound<'_, PyAny>>,
+    cancel: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<crate::Result<episode::Episode>>> {
     let progress = progress.map(|p| p.clone().unbind());
+    let cancel = cancel.map(|c| c.clone().unbind());
     let mut raised: Option<PyErr> = None;
     let mut reported = 0;
     let result = py.detach(|| {
         episode::run_episodes_polling(scenarios, threads, |done| {
             Python::attach(|py| {
-                let r = py.check_signals().and_then(|()| match &progress {
-                    Some(p) if done > reported => {
-                        reported = done;
-                        p.call1(py, (done,)).map(drop)
-                    }
-                    _ => Ok(()),
-                });
+                let r = py
+                    .check_signals()
+                    .and_then(|()| check_cancel(py, cancel.as_ref()))
+                    .and_then(|()| match &progress {
+                        Some(p) if done > reported => {
+                            reported = done;
+                            p.call1(py, (done,)).map(drop)
+                        }
+                        _ => Ok(()),
+                    });
                 match r {
                     Ok(()) => true,
                     Err(e) => {
@@ -730,7 +756,7 @@ fn run_episode(
         let e = super::sim::run_with_python_controller(&s.inner, c)?;
         return Episode::new(py, e, s);
     }
-    let e = run_batch(py, std::slice::from_ref(&s.inner), None, None)?
+    let e = run_batch(py, std::slice::from_ref(&s.inner), None, None, None)?
         .pop()
         .unwrap_or(Err(Error::Interrupted))
         .py()?;
@@ -742,14 +768,19 @@ fn run_episode(
 /// threads (None: one per core; at most 1024). Returns the episodes in order;
 /// each equals what ``run_episode`` returns for its scenario. ``progress``, if
 /// given, is called as ``progress(done)`` with the number of finished episodes
-/// as they finish. Ctrl-C interrupts the batch.
+/// as they finish. Ctrl-C interrupts the batch, on the main thread; on any
+/// thread, ``cancel`` (an object with ``is_set()``, such as a
+/// ``threading.Event``), if given, is polled at least every 50 ms, and once
+/// it is set the running episodes stop at their next control step and the
+/// call raises ``InterruptedError``.
 #[pyfunction]
-#[pyo3(signature = (scenarios, threads = None, *, progress = None))]
+#[pyo3(signature = (scenarios, threads = None, *, progress = None, cancel = None))]
 fn run_episodes<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyAny>,
     threads: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
+    cancel: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = threads
         .filter(|t| !t.is_none())
@@ -760,6 +791,15 @@ fn run_episodes<'py>(
             return Err(PyTypeError::new_err(format!(
                 "progress: must be callable, got {}",
                 convert::type_name(p)
+            )));
+        }
+    }
+    let cancel = cancel.filter(|c| !c.is_none());
+    if let Some(c) = cancel {
+        if !c.getattr("is_set").is_ok_and(|m| m.is_callable()) {
+            return Err(PyTypeError::new_err(format!(
+                "cancel: must have an is_set() method (a threading.Event), got {}",
+                convert::type_name(c)
             )));
         }
     }
@@ -781,7 +821,13 @@ fn run_episodes<'py>(
         list.push(s.get().clone());
     }
     let cores: Vec<episode::Scenario> = list.iter().map(|s| s.inner.clone()).collect();
-    let results = run_batch(py, &cores, threads, progress.filter(|p| !p.is_none()))?;
+    let results = run_batch(
+        py,
+        &cores,
+        threads,
+        progress.filter(|p| !p.is_none()),
+        cancel,
+    )?;
     let mut out = Vec::with_capacity(results.len());
     for (i, (r, s)) in results.into_iter().zip(list).enumerate() {
         let e = r.map_err(|e| PyValueError::new_err(format!("scenarios[{i}]: {e}")))?;
