@@ -1,4 +1,4 @@
-"""Ctrl-C reaches a long run: run_episode and run_episodes stop
+"""Ctrl-C reaches a long run: run_episode, run_episodes and a local sweep stop
 soon after SIGINT and raise KeyboardInterrupt, instead of running to the end;
 run_episodes' cancel stops a batch running on another thread."""
 
@@ -20,8 +20,11 @@ LONG = "pf.Scenario(plant='analytic', controller='lqr', substeps=1000, duration=
     [
         f"pf.run_episode({LONG})",
         f"pf.run_episodes([{LONG}, {LONG}], threads=2)",
+        # The local sweep's chunks run in a thread pool, out of the signal's
+        # reach: the interrupted main thread cancels them (run_episodes' cancel).
+        f"pf.sweep([{LONG}, {LONG}, {LONG}], chunk_size=1, progress=False)",
     ],
-    ids=["run_episode", "run_episodes"],
+    ids=["run_episode", "run_episodes", "sweep"],
 )
 def test_ctrl_c_interrupts_a_long_run(call):
     code = textwrap.dedent(

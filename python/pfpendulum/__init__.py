@@ -18,6 +18,9 @@ particles and time steps; this package re-exports it.
 - ``Simulator`` and ``Controller``: the step API (a scenario's plant, sensor
   and end, and its law, as objects); ``run_episode(scenario, controller=f)``
   puts a Python controller in the loop;
+- ``sweep(scenarios, executor=...)``: many episodes in chunks, on this
+  machine's cores, a Dask cluster or any ``concurrent.futures`` executor,
+  returning the same episodes (or a summary DataFrame) wherever they ran;
 - ``animate(episode, path)``: an episode's frames as a GIF or an MP4;
   ``pfpendulum.envs``: gymnasium environments (optional extra ``[gym]``);
 - ``f1`` (eq 5) and ``pole_offset`` (l sin phi): the core's definitions, for
@@ -58,6 +61,7 @@ from ._core import (
 )
 from .animate import animate
 from .models import StateSpaceModel, from_particles
+from .parallel import SweepError, sweep
 
 __all__ = [
     "ANGLE_INPUTS",
@@ -81,6 +85,7 @@ __all__ = [
     "SharedLikelihoodFilter",
     "Simulator",
     "StateSpaceModel",
+    "SweepError",
     "__version__",
     "animate",
     "debris_layout",
@@ -93,4 +98,5 @@ __all__ = [
     "resample",
     "run_episode",
     "run_episodes",
+    "sweep",
 ]

@@ -9,6 +9,15 @@ the scenario the options describe (every Scenario field is an option:
 ``--plant world --controller lqr --debris-layout endless``) and writes its
 animation to OUT (``.gif``, or ``.mp4`` with imageio-ffmpeg).
 
+``pfpendulum sweep [--law NAME ...] [--FIELD VALUE ...] [--seeds N] [--scheduler S] [--out DIR]``
+runs a grid (laws x every value of each field given x seeds) through
+``pf.sweep``, here or on a Dask cluster, and writes its table (Parquet, or
+CSV without pyarrow) and survival figures to DIR.
+
+``pfpendulum reproduce --scheduler local|ADDRESS`` runs the episodes on a
+Dask cluster instead: a LocalCluster on this machine's cores, or the
+scheduler at ADDRESS. The report is the same.
+
 ``pfpendulum demo`` runs the likelihood-sharing filter of section IV on a
 synthetic swinging angle and prints how well it tracks it.
 """
@@ -74,7 +83,24 @@ def _reproduce(args: argparse.Namespace) -> int:
         kwargs["side_seeds"] = args.side_seeds
     config = make(**kwargs)
     start = time.perf_counter()
-    _, paths = reproduce(args.out, config, threads=args.threads)
+    if args.scheduler is not None:
+        if args.threads is not None:
+            print(
+                "pfpendulum reproduce: --threads is for this machine; with --scheduler "
+                "each worker uses its own threads",
+                file=sys.stderr,
+            )
+            return 2
+        from .parallel import dask_client
+
+        try:
+            with dask_client(args.scheduler) as client:
+                _, paths = reproduce(args.out, config, executor=client)
+        except (ImportError, ValueError) as e:
+            print(f"pfpendulum reproduce: {e}", file=sys.stderr)
+            return 2
+    else:
+        _, paths = reproduce(args.out, config, threads=args.threads)
     print(f"wrote {len(paths)} files to {args.out} in {time.perf_counter() - start:.0f} s")
     print(f"  {args.out / 'report.md'}")
     return 0
@@ -127,6 +153,89 @@ def _animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    from .grid import DEFAULT_AXES, DEFAULT_LAWS, LAWS
+
+    p = sub.add_parser(
+        "sweep",
+        help="run a grid of laws x fields x seeds; write its table and survival figures",
+        description="The grid is every law x every combination of the values given "
+        "for each field x the seeds. Every Scenario field but seed is an option taking "
+        "one value or more (docs/scenario.md); a field given overrides the law's value "
+        f"of it. Without them: {DEFAULT_AXES}.",
+    )
+    p.add_argument(
+        "--law",
+        nargs="+",
+        choices=list(LAWS),
+        default=list(DEFAULT_LAWS),
+        help=f"the laws (default: {' '.join(DEFAULT_LAWS)}); pf and eom are the literal laws",
+    )
+    p.add_argument("--seeds", type=_positive_int, default=10, help="seeds 0..N-1 (default 10)")
+    p.add_argument("--out", type=Path, default=Path("sweep"), help="output directory")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="local|ADDRESS",
+        help="run on Dask: 'local' (a LocalCluster on this machine's cores) or a "
+        "scheduler's address; default: this machine's cores without Dask",
+    )
+    p.add_argument(
+        "--chunk-size", type=_positive_int, default=None, help="scenarios per task (default: auto)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    for info in Scenario.field_info():
+        if info["name"] == "seed":
+            continue
+        p.add_argument(
+            "--" + info["name"].replace("_", "-"),
+            dest="field_" + info["name"],
+            type=_field_value,
+            nargs="+",
+            default=argparse.SUPPRESS,
+            metavar=info["type"].split("[")[0].upper(),
+            help=f"{info['doc']} Default: {info['default']!r}.",
+        )
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .grid import DEFAULT_AXES, describe, run_grid
+
+    given = {k[len("field_") :]: v for k, v in vars(args).items() if k.startswith("field_")}
+    axes = {**DEFAULT_AXES, **given}
+    run = {
+        "laws": args.law,
+        "seeds": range(args.seeds),
+        "axes": axes,
+        "out": args.out,
+        "chunk_size": args.chunk_size,
+        "progress": not args.no_progress,
+    }
+    if args.out.exists() and not args.out.is_dir():
+        print(f"pfpendulum sweep: --out {args.out} is not a directory", file=sys.stderr)
+        return 2
+    start = time.perf_counter()
+    try:
+        if args.scheduler is not None:
+            from .parallel import dask_client
+
+            with dask_client(args.scheduler) as client:
+                frame, paths = run_grid(**run, executor=client)
+        else:
+            frame, paths = run_grid(**run)
+    except (TypeError, ValueError, ImportError) as e:
+        print(f"pfpendulum sweep: {e}", file=sys.stderr)
+        return 2
+    print(describe(frame, axes))
+    print(
+        f"wrote {len(frame)} rows and {len(paths) - 1} figures to {args.out} in "
+        f"{time.perf_counter() - start:.0f} s"
+    )
+    for path in paths:
+        print(f"  {path}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pfpendulum", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"pfpendulum {__version__}")
@@ -154,10 +263,20 @@ def main(argv: list[str] | None = None) -> int:
     p_rep.add_argument(
         "--threads", type=_positive_int, default=None, help="worker threads (default: all cores)"
     )
+    p_rep.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="local|ADDRESS",
+        help="run on Dask: 'local' starts a LocalCluster on this machine's cores, an "
+        "address (tcp://host:8786) connects to a running scheduler (extra [dask])",
+    )
     _add_animate(sub)
+    _add_sweep(sub)
     args = parser.parse_args(argv)
     if args.command == "animate":
         return _animate(args)
+    if args.command == "sweep":
+        return _sweep(args)
     if args.command == "reproduce":
         return _reproduce(args)
     if args.command == "demo":

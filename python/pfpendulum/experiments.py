@@ -743,9 +743,12 @@ def run_batches(
     threads: int | None = None,
     progress: Callable[[int], None] | None = None,
     keep: Callable[[object, Scenario], bool] | None = None,
+    executor: object = None,
 ) -> tuple[dict[object, list[Outcome]], dict[object, list]]:
     """Runs every batch in one Rust call (GIL released, one rayon pool over
-    every episode).
+    every episode), or, given an ``executor`` (a ``dask.distributed.Client``,
+    say), in chunks on it (``parallel.run_chunks``): each episode is then reduced
+    to its Outcome where it ran, and only the kept ones come back whole.
 
     Returns the outcomes per batch key, and the full Episodes for which
     ``keep(key, scenario)`` is true (the ones a figure draws). ``progress`` is
@@ -754,6 +757,21 @@ def run_batches(
     flat = [(key, s) for key, scenarios in batches.items() for s in scenarios]
     outcomes: dict[object, list[Outcome]] = {key: [] for key in batches}
     kept: dict[object, list] = {}
+    if executor is not None:
+        from .parallel import run_chunks
+
+        flags = [keep is not None and keep(key, s) for key, s in flat]
+        entries = run_chunks(
+            [s for _, s in flat], executor=executor, what="outcome", keep=flags, on_chunk=progress
+        )
+        for i, ((key, _), (ok, value)) in enumerate(zip(flat, entries, strict=True)):
+            if not ok:
+                raise ValueError(f"episode {i} of batch {key!r}: {value}")
+            o, episode = value
+            outcomes[key].append(o)
+            if episode is not None:
+                kept.setdefault(key, []).append(episode)
+        return outcomes, kept
     reported = 0
 
     def report(done: int) -> None:

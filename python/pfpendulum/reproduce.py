@@ -88,8 +88,12 @@ def _keep(config: ex.Config):
     return keep
 
 
-def run(config: ex.Config, threads: int | None = None, progress: bool = True) -> Results:
-    """Runs every batch and aggregates it."""
+def run(
+    config: ex.Config, threads: int | None = None, progress: bool = True, executor: object = None
+) -> Results:
+    """Runs every batch and aggregates it; on ``executor`` (a
+    ``dask.distributed.Client``, say) if given, else on this machine's
+    ``threads``. The results do not depend on which."""
     start = time.perf_counter()
     todo = batches(config)
     bar = None
@@ -98,7 +102,11 @@ def run(config: ex.Config, threads: int | None = None, progress: bool = True) ->
 
         bar = tqdm(total=ex.count(todo.values()), unit="episode", desc="reproduce")
     outcomes, kept = ex.run_batches(
-        todo, threads=threads, progress=bar.update if bar else None, keep=_keep(config)
+        todo,
+        threads=threads,
+        progress=bar.update if bar else None,
+        keep=_keep(config),
+        executor=executor,
     )
     if bar is not None:
         bar.close()
@@ -294,12 +302,17 @@ def animation(res: Results, path: Path) -> Path:
 
 
 def reproduce(
-    out: Path, config: ex.Config, threads: int | None = None, progress: bool = True
+    out: Path,
+    config: ex.Config,
+    threads: int | None = None,
+    progress: bool = True,
+    executor: object = None,
 ) -> tuple[Results, list[Path]]:
-    """Runs everything and writes the figures and report.md into ``out``."""
+    """Runs everything (on ``executor`` if given) and writes the figures and
+    report.md into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    res = run(config, threads=threads, progress=progress)
+    res = run(config, threads=threads, progress=progress, executor=executor)
     paths = [*figures(res, out), animation(res, out / GIF_NAME)]
     report = out / "report.md"
     report.write_text(rp.render(res, [p.name for p in paths]), encoding="utf-8")
