@@ -25,9 +25,12 @@ pub const MAX_THREADS: usize = 1024;
 /// The longest the calling thread waits between two calls of `poll`.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 
-/// The one pool of an explicit size: rebuilt only when a batch asks for a
-/// different number of threads. (`threads = None` uses rayon's global pool.)
-static POOL: Mutex<Option<(usize, Arc<ThreadPool>)>> = Mutex::new(None);
+/// The one pool of an explicit size, with the process that built it: rebuilt
+/// when a batch asks for a different number of threads, or runs in another
+/// process (a child forked after the pool was built inherits the slot but
+/// not the pool's threads, and would wait for them forever). `threads = None`
+/// uses rayon's global pool.
+static POOL: Mutex<Option<(usize, u32, Arc<ThreadPool>)>> = Mutex::new(None);
 
 pub(super) fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
     if !(1..=MAX_THREADS).contains(&threads) {
@@ -39,9 +42,17 @@ pub(super) fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
     // A poisoned lock only means another batch panicked while swapping pools;
     // the slot itself is always a valid Option.
     let mut slot = POOL.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some((n, pool)) = slot.as_ref() {
-        if *n == threads {
+    let pid = std::process::id();
+    if let Some((n, owner, pool)) = slot.as_ref() {
+        if *n == threads && *owner == pid {
             return Ok(Arc::clone(pool));
+        }
+    }
+    if slot.as_ref().is_some_and(|(_, owner, _)| *owner != pid) {
+        // The parent's pool: its threads do not exist here, and dropping it
+        // would wait to join them. Leak it instead (one per fork).
+        if let Some(inherited) = slot.take() {
+            std::mem::forget(inherited);
         }
     }
     let pool = Arc::new(
@@ -51,7 +62,7 @@ pub(super) fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
             .build()
             .map_err(|e| Error::invalid("threads", e.to_string()))?,
     );
-    *slot = Some((threads, Arc::clone(&pool)));
+    *slot = Some((threads, pid, Arc::clone(&pool)));
     Ok(pool)
 }
 
