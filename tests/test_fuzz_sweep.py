@@ -131,13 +131,20 @@ def test_a_mapping_with_any_field_values(fields, cheap):
     width=st.integers(min_value=1, max_value=2000),
 )
 def test_grid_sizes_are_bounded(laws, seeds, width):
-    axes = {"debris_size": [0.005] * width, "debris_per_metre": [11.0] * width}
+    # Refused at once: an unknown or repeated law, or too many points; else
+    # every point is made (a million at most), in bounded time.
+    axes = {
+        "debris_size": [0.001 * (k + 1) for k in range(width)],
+        "debris_per_metre": [float(k + 1) for k in range(width)],
+    }
     try:
         points, of_law = grid.grid(laws, range(seeds), axes)
     except ValueError as e:
-        assert "law" in str(e) or "points" in str(e)
         unknown = any(law not in grid.LAWS for law in laws)
-        assert unknown or len(laws) * seeds * width * width > grid.MAX_POINTS
+        repeated = len(set(laws)) < len(laws)
+        too_many = len(laws) * seeds * width * width > grid.MAX_POINTS
+        assert unknown or repeated or too_many, e
+        assert "law" in str(e) or "points" in str(e)
         return
     assert len(points) == len(of_law) == len(laws) * seeds * width * width
 

@@ -12,6 +12,9 @@ import math
 import os
 import re
 import signal
+import subprocess
+import sys
+import textwrap
 import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -245,7 +248,8 @@ def test_summary_rows(client, reference):
     assert frame.equals(pf.sweep(scenarios, summary=True, progress=False))
     for i, (s, e) in enumerate(zip(scenarios, episodes, strict=True)):
         row = frame.loc[i]
-        assert pf.Scenario.from_dict({f: row[f] for f in pf.Scenario.fields()}) == s
+        back = {f: (None if row[f] is pd.NA else row[f]) for f in pf.Scenario.fields()}
+        assert pf.Scenario.from_dict(back) == s
         assert row["survived"] == (e.end_reason == "duration")
         assert row["end_reason"] == e.end_reason
         assert row["end_time"] == e.time[-1]
@@ -269,14 +273,124 @@ def test_summary_rows(client, reference):
 
 
 def test_summary_of_a_non_finite_end_has_no_nan():
-    # An unbounded initial swing on the analytic plant, uncontrolled: it falls;
-    # none of the summary's numbers is NaN (a missing value is NA).
-    scenarios = [pf.Scenario(controller="none", initial_angle=1.5, seed=s) for s in range(3)]
-    frame = pf.sweep(scenarios, summary=True, progress=False)
-    numbers = frame[list(sw.SUMMARY_COLUMNS[2:])]
-    assert not any(
-        isinstance(v, float) and math.isnan(v) for v in numbers.to_numpy().ravel().tolist()
+    # No validated scenario reaches a non-finite state (the laws' forces are
+    # bounded), so the reduction is checked on a real episode whose last row
+    # is made what the core records at a non_finite end: NaN state and force.
+    from types import SimpleNamespace
+
+    e = pf.run_episode(pf.Scenario(plant="world", controller="pf", seed=1, duration=1.0))
+    arrays = {k: np.array(v) for k, v in e.to_dict().items() if isinstance(v, np.ndarray)}
+    for f in ("cart_position", "cart_velocity", "angle", "angular_velocity"):
+        arrays[f][-1] = np.nan
+    broken = SimpleNamespace(
+        **arrays,
+        scenario=e.scenario,
+        end_reason="non_finite",
+        fall_time=None,
+        distance_travelled=math.nan,
+        max_speed=math.inf,
     )
+    frame = sw._summary_frame({0: sw.summary_row(broken)})
+    row = frame.loc[0]
+    assert row["end_reason"] == "non_finite" and not row["survived"]
+    for name in ("fall_time", "rms_angle", "distance_travelled", "max_speed"):
+        assert row[name] is pd.NA, name
+    assert math.isfinite(row["mean_estimation_error"])
+    values = frame[list(sw.SUMMARY_COLUMNS[2:])].to_numpy().ravel().tolist()
+    assert not any(isinstance(v, float) and not math.isfinite(v) for v in values)
+
+
+def test_summary_optional_fields_are_na_and_round_trip(tmp_path):
+    scenarios = [
+        pf.Scenario(controller="eom", duration=0.2, seed=1),
+        pf.Scenario(controller="eom", duration=0.2, seed=2**64 - 1, force_limit=15.0),
+        pf.Scenario(
+            plant="world",
+            controller="lqr",
+            duration=0.2,
+            solver_iterations=8,
+            ground_friction=0.5,
+            **FIXED,
+        ),
+    ]
+    frame = pf.sweep(scenarios, summary=True, progress=False)
+    assert frame["force_limit"].dtype == "Float64" and frame["force_limit"][0] is pd.NA
+    assert frame["solver_iterations"].dtype == "Int64" and frame["solver_iterations"][2] == 8
+    assert frame["seed"][1] == 2**64 - 1
+    for i, s in enumerate(scenarios):
+        row = frame.loc[i]
+        back = {f: (None if row[f] is pd.NA else row[f]) for f in pf.Scenario.fields()}
+        assert pf.Scenario.from_dict(back) == s
+    # Through Parquet and back: the same frame, the tuple fields as their text.
+    from pfpendulum.grid import write_table
+
+    frame.insert(0, "law", "x")
+    path = write_table(frame, tmp_path)
+    read = pd.read_parquet(path)
+    assert read["pf_angle_range"][0] == repr(scenarios[0].pf_angle_range)
+    assert read["force_limit"][0] is pd.NA and read["force_limit"][1] == 15.0
+    assert read["seed"].tolist() == frame["seed"].tolist()
+
+
+def test_sweep_error_pickles():
+    import pickle
+
+    err = pf.SweepError({3: "boom"}, [None, 1], 4)
+    back = pickle.loads(pickle.dumps(err))
+    assert back.failures == {3: "boom"} and back.results == [None, 1] and str(back) == str(err)
+
+
+def test_cut_by_cost_balances_and_keeps_every_scenario():
+    costs = [10.0] * 125 + [0.1] * 875
+    order = sorted(range(1000), key=lambda i: -costs[i])
+    chunks = sw.cut_by_cost(order, costs, 8)
+    assert [i for c in chunks for i in c] == order
+    assert len(chunks) <= 8
+    totals = [sum(costs[i] for i in c) for c in chunks]
+    # Each chunk within one dear scenario's cost of the equal share (1337.5 / 8).
+    assert len(chunks) == 8
+    assert all(abs(t - sum(costs) / 8) <= 10.0 for t in totals), totals
+    # Few scenarios for many chunks: one each.
+    assert sw.cut_by_cost([2, 0, 1], [1.0, 1.0, 1.0], 8) == [[2], [0], [1]]
+
+
+# --- threads and processes ---
+
+
+def test_worker_threads_where_a_chunk_runs(client):
+    pid = os.getpid()
+    assert sw._worker_threads(pid) is None  # this process: rayon's pool over every core
+    assert set(client.run(sw._worker_threads, pid).values()) == {1}  # a Dask worker's nthreads
+    with ProcessPoolExecutor(1) as ex:
+        assert ex.submit(sw._worker_threads, pid).result() == 1
+
+
+def test_a_forked_process_pool_after_a_threaded_batch_does_not_hang():
+    # Regression: a child forked after run_episodes(threads=1) inherited the
+    # parent's cached Rust pool without its threads, and waited forever.
+    code = textwrap.dedent(
+        """
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+        import pfpendulum as pf
+        s = [pf.Scenario(controller="eom", duration=0.1, seed=i) for i in range(4)]
+        ref = pf.run_episodes(s, threads=1)
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("fork")) as ex:
+            got = pf.sweep(s, executor=ex, chunk_size=2, progress=False)
+        print("same" if got == ref else "different")
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "same", out.stderr
+
+
+def test_a_client_without_workers_warns_about_the_default_chunk_size():
+    with (
+        distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster,
+        distributed.Client(cluster) as empty,
+        pytest.warns(UserWarning, match="no workers"),
+    ):
+        assert sw.worker_threads_of(empty) == sw.cores()
 
 
 # --- the command line ---
@@ -378,3 +492,60 @@ def test_sweep_command_names_a_bad_grid_point(tmp_path, capsys):
     assert main(["sweep", *GRID, "--debris-size", "0.01", "-1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "grid point" in err and "debris_size" in err
+
+
+def test_sweep_command_rejects_repeats_and_a_controller(tmp_path, capsys):
+    assert main(["sweep", *GRID, "--debris-size", "0.01", "0.01", "--out", str(tmp_path)]) == 2
+    assert "given twice" in capsys.readouterr().err
+    assert main(["sweep", *GRID, "--controller", "eom", "--out", str(tmp_path)]) == 2
+    assert "controller" in capsys.readouterr().err
+
+
+def test_sweep_figures_sort_numbers_and_show_none(tmp_path, capsys):
+    args = [
+        "sweep",
+        "--plant",
+        "analytic",
+        "--law",
+        "lqr",
+        "--seeds",
+        "1",
+        "--duration",
+        "0.1",
+        "--debris-size",
+        "0.02",
+        "0.005",
+        "--force-limit",
+        "None",
+        "10.0",
+        "--no-progress",
+    ]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    for name in ("survival_by_debris_size.png", "survival_by_force_limit.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    frame = pd.read_parquet(tmp_path / "sweep.parquet")
+    assert frame["force_limit"].isna().sum() == 2
+
+
+def test_a_grid_with_failures_writes_the_rest(tmp_path):
+    from pfpendulum.grid import GridError, run_grid
+
+    axes = {"plant": ["analytic"], "duration": [0.2], "debris_size": [0.005, 0.01, 0.02]}
+    with pytest.raises(GridError) as info:
+        run_grid(
+            ["eom"],
+            range(2),
+            axes,
+            tmp_path,
+            executor=_LosingExecutor(),
+            chunk_size=2,
+            progress=False,
+        )
+    err = info.value
+    names = sorted(p.name for p in err.paths)
+    assert names == ["survival_by_debris_size.png", "sweep.parquet", "sweep_failures.csv"]
+    failures = pd.read_csv(tmp_path / "sweep_failures.csv", index_col="index")
+    table = pd.read_parquet(tmp_path / "sweep.parquet")
+    assert len(failures) == 2 and len(table) == 4
+    assert sorted([*failures.index, *table.index]) == list(range(6))
+    assert failures["error"].str.contains("worker lost").all()

@@ -96,7 +96,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         try:
             with dask_client(args.scheduler) as client:
                 _, paths = reproduce(args.out, config, executor=client)
-        except (ImportError, ValueError) as e:
+        except (ImportError, TypeError, ValueError) as e:
             print(f"pfpendulum reproduce: {e}", file=sys.stderr)
             return 2
     else:
@@ -199,7 +199,7 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .grid import DEFAULT_AXES, describe, run_grid
+    from .grid import DEFAULT_AXES, GridError, describe, run_grid
 
     given = {k[len("field_") :]: v for k, v in vars(args).items() if k.startswith("field_")}
     axes = {**DEFAULT_AXES, **given}
@@ -223,6 +223,13 @@ def _sweep(args: argparse.Namespace) -> int:
                 frame, paths = run_grid(**run, executor=client)
         else:
             frame, paths = run_grid(**run)
+    except GridError as e:
+        # Some scenarios failed in the run: the others' table is written.
+        print(f"pfpendulum sweep: {e}", file=sys.stderr)
+        print(describe(e.frame, axes))
+        for path in e.paths:
+            print(f"  {path}")
+        return 1
     except (TypeError, ValueError, ImportError) as e:
         print(f"pfpendulum sweep: {e}", file=sys.stderr)
         return 2

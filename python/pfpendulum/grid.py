@@ -11,6 +11,7 @@ figures are survival rates (Wilson 95 % intervals) against each swept field.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -59,8 +60,17 @@ def grid(
     unknown = [law for law in laws if law not in LAWS]
     if unknown:
         raise ValueError(f"law: unknown law {unknown[0]!r}; valid names are {', '.join(LAWS)}")
+    _check_unique("law", laws)
+    if not isinstance(seeds, range):  # a range never repeats
+        _check_unique("seeds", seeds)
+    if "controller" in axes:
+        raise ValueError(
+            "controller: each law sets it (its rows are labelled by law); choose the laws instead"
+        )
+    for name, values in axes.items():
+        _check_unique(name, values)
     names = list(axes)
-    count = len(laws) * len(seeds) * int(np.prod([len(v) for v in axes.values()]))
+    count = len(laws) * len(seeds) * math.prod(len(v) for v in axes.values())
     if count > MAX_POINTS:
         raise ValueError(f"the grid has {count} points, more than {MAX_POINTS}")
     points: list[dict[str, object]] = []
@@ -73,15 +83,37 @@ def grid(
     return points, of_law
 
 
-def write_table(frame: pd.DataFrame, out: Path) -> Path:
-    """``out/sweep.parquet`` when pyarrow is installed, else ``out/sweep.csv``."""
+def _check_unique(name: str, values: Sequence[object]) -> None:
+    seen: set[tuple[type, object]] = set()
+    for v in values:
+        try:
+            key = (type(v), v)
+            repeated = key in seen
+            seen.add(key)
+        except TypeError:  # unhashable: a list, say, compared by its text
+            key = (type(v), repr(v))
+            repeated = key in seen
+            seen.add(key)
+        if repeated:
+            raise ValueError(f"{name}: {v!r} is given twice (it would count its episodes twice)")
+
+
+def write_table(frame: pd.DataFrame, out: Path, name: str = "sweep") -> Path:
+    """``out/NAME.parquet`` when pyarrow is installed, else ``out/NAME.csv``.
+    The tuple fields are written as their text (``"(0.0, 1.0)"``, which
+    ``ast.literal_eval`` reads back), so that both formats read back the same
+    hashable values."""
+    frame = frame.copy()
+    for column in frame.columns:
+        if frame[column].map(lambda v: isinstance(v, tuple)).any():
+            frame[column] = frame[column].map(repr)
     try:
         import pyarrow  # noqa: F401
     except ImportError:
-        path = out / "sweep.csv"
+        path = out / f"{name}.csv"
         frame.to_csv(path, index_label="index")
         return path
-    path = out / "sweep.parquet"
+    path = out / f"{name}.parquet"
     frame.to_parquet(path)
     return path
 
@@ -117,31 +149,51 @@ MAX_LINES = 8
 this many; beyond it the other fields are pooled (and the title says so)."""
 
 
+def _label(v: object) -> object:
+    """A swept value as a figure shows it: a number stays a number; a missing
+    one (None, NA) is "None"; anything else is its text."""
+    import pandas as pd
+
+    if isinstance(v, bool | np.bool_):
+        return str(bool(v))
+    if isinstance(v, int | float | np.integer | np.floating) and not pd.isna(v):
+        return float(v)
+    if v is None or (not isinstance(v, tuple | list | np.ndarray) and pd.isna(v)):
+        return "None"
+    return str(tuple(v)) if isinstance(v, list | np.ndarray) else str(v)
+
+
 def figures(frame: pd.DataFrame, swept: Sequence[str], out: Path) -> list[Path]:
     """One figure per swept field with more than one value: the survival rate
-    against it, a line per law (and per value of the other swept fields)."""
+    against it, a line per law (and per value of the other swept fields). A
+    numeric field is drawn on its scale, in increasing order; any other (or
+    one with a None among its values) as categories in the order given."""
+    shown = frame.copy()
+    for name in swept:
+        shown[name] = [_label(v) for v in frame[name]]
     paths = []
     for axis in swept:
         others = [f for f in swept if f != axis]
         lines_by = ["law", *others]
-        pooled = frame.groupby(lines_by, dropna=False).ngroups > MAX_LINES
+        pooled = shown.groupby(lines_by).ngroups > MAX_LINES
         if pooled:
             lines_by = ["law"]
         fig = Figure(figsize=(7.5, 4.0))
         ax = fig.subplots()
-        values = list(dict.fromkeys(frame[axis].tolist()))
-        numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+        values = list(dict.fromkeys(shown[axis].tolist()))
+        numeric = all(isinstance(v, float) for v in values)
         xs = {v: (float(v) if numeric else float(i)) for i, v in enumerate(values)}
-        table = survival_table(frame, [*lines_by, axis])
-        groups = list(table.groupby(lines_by, sort=False, dropna=False))
+        table = survival_table(shown, [*lines_by, axis])
+        groups = list(table.groupby(lines_by, sort=False))
         span = (max(xs.values()) - min(xs.values())) or 1.0
-        offsets = np.linspace(-0.01, 0.01, max(len(groups), 1)) * span
+        offsets = np.linspace(-0.01, 0.01, len(groups)) * span if len(groups) > 1 else [0.0]
         for off, (key, rows) in zip(offsets, groups, strict=True):
             key = key if isinstance(key, tuple) else (key,)
             label = ", ".join(
                 f"{k}={v}" if k != "law" else str(v) for k, v in zip(lines_by, key, strict=True)
             )
-            x = np.array([xs[v] for v in rows[axis]]) + off
+            rows = rows.assign(_x=[xs[v] for v in rows[axis]]).sort_values("_x")
+            x = rows["_x"].to_numpy() + off
             v = rows["survival"].to_numpy()
             err = np.array([v - rows["low"].to_numpy(), rows["high"].to_numpy() - v])
             ax.errorbar(x, v, yerr=err, marker="o", ms=4, capsize=2, label=label)
@@ -175,9 +227,14 @@ def run_grid(
 ) -> tuple[pd.DataFrame, list[Path]]:
     """Runs the grid (``pf.sweep(summary=True)``) and writes its table and
     figures into ``out``; returns the table (a ``law`` column first) and the
-    files written."""
+    files written.
+
+    If scenarios fail in the run (``SweepError``), the table and figures of
+    every other one are still written, with ``NAME_failures.csv`` (position,
+    law, error), and a ``GridError`` holding the files is raised.
+    """
     from . import Scenario
-    from .parallel import sweep
+    from .parallel import SweepError, sweep
 
     points, of_law = grid(laws, seeds, axes)
     scenarios = []
@@ -187,14 +244,41 @@ def run_grid(
         except (TypeError, ValueError) as e:
             shown = {k: v for k, v in fields.items() if k in axes or k == "seed"}
             raise ValueError(f"grid point {i} (law={of_law[i]}, {shown}): {e}") from None
-    frame = sweep(
-        scenarios, executor=executor, chunk_size=chunk_size, summary=True, progress=progress
-    )
-    frame.insert(0, "law", of_law)
+    failed: SweepError | None = None
+    try:
+        frame = sweep(
+            scenarios, executor=executor, chunk_size=chunk_size, summary=True, progress=progress
+        )
+    except SweepError as e:
+        failed, frame = e, e.results
+    frame.insert(0, "law", [of_law[i] for i in frame.index])
     out.mkdir(parents=True, exist_ok=True)
     swept = [name for name, values in axes.items() if len(values) > 1]
     paths = [write_table(frame, out), *figures(frame, swept, out)]
+    if failed is not None:
+        import pandas as pd
+
+        failures = pd.DataFrame(
+            {
+                "law": [of_law[i] for i in failed.failures],
+                "error": list(failed.failures.values()),
+            },
+            index=pd.Index(list(failed.failures), name="index"),
+        )
+        path = out / "sweep_failures.csv"
+        failures.to_csv(path)
+        raise GridError(str(failed), frame, [*paths, path])
     return frame, paths
+
+
+class GridError(ValueError):
+    """Scenarios of a grid failed: ``frame`` holds the other rows and ``paths``
+    the files written (the table, the figures and the failures)."""
+
+    def __init__(self, message: str, frame: pd.DataFrame, paths: list[Path]) -> None:
+        super().__init__(message)
+        self.frame = frame
+        self.paths = paths
 
 
 def describe(frame: pd.DataFrame, axes: Mapping[str, Sequence[object]]) -> str:

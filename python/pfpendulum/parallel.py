@@ -75,7 +75,10 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
   ``Episode.debris_contacts``);
 - ``contacts_per_second``: ``contacts`` over the episode's length.
 
-A value that is not finite (the rows after a ``non_finite`` end) is NA, not NaN.
+A value that is not finite (the rows after a ``non_finite`` end) is NA, not NaN;
+so is an optional field's None (``force_limit``, ``solver_iterations``, ...):
+the numeric columns have pandas' nullable dtypes (Float64, Int64). The tuple
+fields (``pf_angle_range``, ``lqr_q``, ...) are tuples.
 """
 
 
@@ -96,10 +99,31 @@ class SweepError(ValueError):
         text = "; ".join(f"scenarios[{i}]: {msg}" for i, msg in shown)
         if more:
             text += f"; and {more} more (SweepError.failures)"
+        self.total = total
         super().__init__(
             f"{len(self.failures)} of {total} scenarios failed; the others ran "
             f"(SweepError.results): {text}"
         )
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.failures, self.results, self.total))
+
+
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity, which a container's
+    or a batch job's limit sets; else ``os.cpu_count()``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _is_dask_client(executor: object) -> bool:
+    try:
+        from distributed import Client
+    except ImportError:
+        return False
+    return isinstance(executor, Client)
 
 
 # --- what runs on a worker ---
@@ -125,7 +149,7 @@ def _worker_threads(client_pid: int) -> int | None:
 def summary_row(episode) -> dict[str, Any]:
     """One row of a summary (``SUMMARY_COLUMNS``) for ``episode``, after its
     scenario's fields."""
-    from .experiments import contacts_per_second, estimation_error
+    from .experiments import estimation_error
 
     s = episode.scenario
     angle = np.asarray(episode.angle)
@@ -137,18 +161,19 @@ def summary_row(episode) -> dict[str, Any]:
     def finite(x: float) -> float | None:
         return float(x) if math.isfinite(x) else None
 
+    end_time = float(episode.time[-1])
     row = s.to_dict()
     row.update(
         survived=episode.end_reason == "duration",
         end_reason=episode.end_reason,
         fall_time=episode.fall_time,
-        end_time=float(episode.time[-1]),
+        end_time=end_time,
         rms_angle=finite(float(np.sqrt(np.mean(np.square(angle))))),
         mean_estimation_error=finite(float(err.mean())) if err.size else None,
         distance_travelled=finite(episode.distance_travelled),
         max_speed=finite(episode.max_speed),
         contacts=contacts,
-        contacts_per_second=finite(contacts_per_second(episode)),
+        contacts_per_second=contacts / end_time if end_time > 0 else None,
     )
     return row
 
@@ -256,10 +281,45 @@ def worker_threads_of(executor: object) -> int:
             total = 0
         if total > 0:
             return total
+        import warnings
+
+        warnings.warn(
+            "executor: the Dask client has no workers yet, so the default chunk size "
+            "assumes this machine's cores; wait for them (client.wait_for_workers(n)) "
+            "or give chunk_size",
+            stacklevel=4,
+        )
     n = getattr(executor, "_max_workers", None)
     if isinstance(n, int) and n > 0:
         return n
-    return os.cpu_count() or 1
+    return cores()
+
+
+def cut_by_cost(order: Sequence[int], costs: Sequence[float], count: int) -> list[list[int]]:
+    """``order`` (dearest first) cut into at most ``count`` consecutive chunks of
+    about equal cost by the cost model: a chunk closes once it holds its share
+    of what is left, so the dear scenarios come in small chunks and the cheap
+    ones in large."""
+    chunks: list[list[int]] = []
+    left = float(sum(costs[i] for i in order))
+    current: list[int] = []
+    acc = 0.0
+    for pos, i in enumerate(order):
+        current.append(i)
+        acc += costs[i]
+        remaining_chunks = count - len(chunks)
+        if remaining_chunks > 1 and acc >= left / remaining_chunks:
+            chunks.append(current)
+            left -= acc
+            current, acc = [], 0.0
+        elif remaining_chunks > 1 and len(order) - pos - 1 < remaining_chunks - 1:
+            # Too few scenarios left to fill the other chunks one each: close.
+            chunks.append(current)
+            left -= acc
+            current, acc = [], 0.0
+    if current:
+        chunks.append(current)
+    return chunks
 
 
 def default_chunk_size(scenarios: Sequence[Scenario], workers: int) -> int:
@@ -321,12 +381,20 @@ def run_chunks(
     if n == 0:
         return []
     flags = list(keep) if keep is not None else [False] * n
-    size = chunk_size or default_chunk_size(scenarios, worker_threads_of(executor))
-    order = sorted(range(n), key=lambda i: -scenarios[i].estimated_seconds())
-    chunks = [order[a : a + size] for a in range(0, n, size)]
+    costs = [s.estimated_seconds() for s in scenarios]
+    order = sorted(range(n), key=lambda i: -costs[i])
+    if chunk_size is not None:
+        chunks = [order[a : a + chunk_size] for a in range(0, n, chunk_size)]
+    else:
+        size = default_chunk_size(scenarios, worker_threads_of(executor))
+        chunks = cut_by_cost(order, costs, math.ceil(n / size))
     own = executor is None
     cancel = threading.Event() if own else None
-    pool: Any = ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor
+    pool: Any = ThreadPoolExecutor(max_workers=cores()) if own else executor
+    # A Dask client would name each task by hashing its arguments (pure=True),
+    # so that two sweeps with one chunk in common shared it, and one's Ctrl-C
+    # cancelled the other's: each chunk is its own task.
+    extra = {"pure": False} if _is_dask_client(executor) else {}
     pid = os.getpid()
     out: list[tuple[bool, Any] | None] = [None] * n
     futures: list[Any] = []
@@ -340,7 +408,9 @@ def run_chunks(
                 pid,
             )
             futures.append(
-                pool.submit(run_chunk, *args, cancel) if own else pool.submit(run_chunk, *args)
+                pool.submit(run_chunk, *args, cancel)
+                if own
+                else pool.submit(run_chunk, *args, **extra)
             )
         for k, (idx, future) in enumerate(zip(chunks, futures, strict=True)):
             try:
@@ -475,14 +545,25 @@ def sweep(
 
 
 def _summary_frame(rows: dict[int, dict[str, Any]]) -> pd.DataFrame:
+    """The rows as a DataFrame whose missing values are NA: the optional
+    fields (``force_limit``, ``solver_iterations``, ...) and the measures
+    take pandas' nullable dtypes, so a None is NA, not NaN."""
     import pandas as pd
 
     columns = [*Scenario.fields(), *SUMMARY_COLUMNS]
-    frame = pd.DataFrame.from_records(
-        [rows[i] for i in sorted(rows)], index=sorted(rows), columns=columns
-    )
+    index = sorted(rows)
+    frame = pd.DataFrame.from_records([rows[i] for i in index], index=index, columns=columns)
+    for info in Scenario.field_info():
+        kind = info["type"]
+        if kind in ("float | None", "float"):
+            frame[info["name"]] = frame[info["name"]].astype("Float64")
+        elif info["name"] == "seed":  # any u64
+            frame["seed"] = frame["seed"].astype("UInt64")
+        elif kind in ("int | None", "int"):
+            frame[info["name"]] = frame[info["name"]].astype("Int64")
     for name in (
         "fall_time",
+        "end_time",
         "rms_angle",
         "mean_estimation_error",
         "distance_travelled",
@@ -490,7 +571,7 @@ def _summary_frame(rows: dict[int, dict[str, Any]]) -> pd.DataFrame:
         "contacts_per_second",
     ):
         frame[name] = frame[name].astype("Float64")
-    frame["contacts"] = frame["contacts"].astype("int64")
+    frame["contacts"] = frame["contacts"].astype("Int64")
     frame["survived"] = frame["survived"].astype(bool)
     return frame
 
@@ -501,8 +582,10 @@ def dask_client(scheduler: str, timeout: float = 10.0) -> Iterator[Any]:
     ``"local"`` starts a LocalCluster of one single-threaded worker process a
     core (closed with the client); anything else is a scheduler's address
     (``tcp://host:8786``), whose cluster is left running."""
-    if not isinstance(scheduler, str) or not scheduler:
+    if not isinstance(scheduler, str):
         raise TypeError(f"scheduler: must be 'local' or an address, got {scheduler!r}")
+    if not scheduler.strip():
+        raise ValueError("scheduler: must be 'local' or an address, got an empty string")
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -512,7 +595,7 @@ def dask_client(scheduler: str, timeout: float = 10.0) -> Iterator[Any]:
     if scheduler == "local":
         with (
             LocalCluster(
-                n_workers=os.cpu_count() or 1,
+                n_workers=cores(),
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=":0",
