@@ -97,6 +97,14 @@ def test_local_and_concurrent_futures_equal_local_run(reference):
         assert pf.sweep(scenarios, executor=ex, chunk_size=4, progress=False) == episodes
 
 
+def test_progress_bar_counts_every_chunk(reference, capsys):
+    scenarios, episodes = reference
+    assert pf.sweep(scenarios, progress=True) == episodes
+    counts = re.findall(r"(\d+)/(\d+) \[", capsys.readouterr().err)
+    done, total = counts[-1]
+    assert done == total and int(total) >= 1
+
+
 def test_mappings_are_built_like_scenarios(reference):
     scenarios, episodes = reference
     got = pf.sweep([s.to_dict() for s in scenarios], chunk_size=3, progress=False)

@@ -371,11 +371,13 @@ def run_chunks(
     keep: Sequence[bool] | None = None,
     threads: int | None = None,
     on_chunk: Callable[[int], object] | None = None,
+    on_start: Callable[[int], object] | None = None,
 ) -> list[tuple[bool, Any]]:
     """Runs ``scenarios`` in chunks on ``executor`` and returns ``run_chunk``'s
     entries in the order given. The chunks are cut from the scenarios sorted
     dearest first by the cost model, so that no dear one is left to run alone
-    at the end; ``on_chunk(n)`` is called as each chunk's ``n`` results arrive
+    at the end; ``on_start(chunks)`` is called with the number of chunks before
+    any is submitted, and ``on_chunk(n)`` as each chunk's ``n`` results arrive
     (in submission order: only ``submit`` and ``result`` are used)."""
     n = len(scenarios)
     if n == 0:
@@ -388,6 +390,8 @@ def run_chunks(
     else:
         size = default_chunk_size(scenarios, worker_threads_of(executor))
         chunks = cut_by_cost(order, costs, math.ceil(n / size))
+    if on_start is not None:
+        on_start(len(chunks))
     own = executor is None
     cancel = threading.Event() if own else None
     pool: Any = ThreadPoolExecutor(max_workers=cores()) if own else executor
@@ -513,13 +517,14 @@ def sweep(
             f"the first, scenarios[{next(iter(failures))}]: {next(iter(failures.values()))}",
             stacklevel=2,
         )
-    bar = None
-    if progress and built:
+    bar: Any = None
+
+    def start(chunks: int) -> None:
+        nonlocal bar
         from tqdm import tqdm
 
-        s = size or default_chunk_size(built, worker_threads_of(executor))
-        bar = tqdm(total=math.ceil(len(built) / s), unit="chunk", desc="sweep")
-        size = s
+        bar = tqdm(total=chunks, unit="chunk", desc="sweep")
+
     try:
         entries = run_chunks(
             built,
@@ -527,7 +532,8 @@ def sweep(
             chunk_size=size,
             what="summary" if summary else "episode",
             threads=threads,
-            on_chunk=(lambda _n: bar.update(1)) if bar is not None else None,
+            on_start=start if progress else None,
+            on_chunk=(lambda _n: bar.update(1)) if progress else None,
         )
     finally:
         if bar is not None:
