@@ -567,16 +567,9 @@ def _summary_frame(rows: dict[int, dict[str, Any]]) -> pd.DataFrame:
             frame["seed"] = frame["seed"].astype("UInt64")
         elif kind in ("int | None", "int"):
             frame[info["name"]] = frame[info["name"]].astype("Int64")
-    for name in (
-        "fall_time",
-        "end_time",
-        "rms_angle",
-        "mean_estimation_error",
-        "distance_travelled",
-        "max_speed",
-        "contacts_per_second",
-    ):
-        frame[name] = frame[name].astype("Float64")
+    for name in SUMMARY_COLUMNS:
+        if name not in ("survived", "end_reason", "contacts"):  # the measures in s or m
+            frame[name] = frame[name].astype("Float64")
     frame["contacts"] = frame["contacts"].astype("Int64")
     frame["survived"] = frame["survived"].astype(bool)
     return frame
