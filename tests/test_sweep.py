@@ -486,6 +486,15 @@ def test_sweep_command_writes_table_and_figures(tmp_path, capsys):
     assert frame.equals(other)
 
 
+def test_sweep_command_connects_to_a_scheduler_address(client, tmp_path, capsys):
+    # --scheduler ADDRESS: the running cluster's scheduler, left running after.
+    address = client.scheduler.address
+    assert main(["sweep", *GRID, "--scheduler", address, "--out", str(tmp_path)]) == 0
+    frame = pd.read_parquet(tmp_path / "sweep.parquet")
+    assert len(frame) == 8
+    assert client.run(os.getpid)  # the workers are still there
+
+
 def test_sweep_command_writes_csv_without_pyarrow(tmp_path, monkeypatch, capsys):
     import sys
 
