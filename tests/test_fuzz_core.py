@@ -51,8 +51,9 @@ def memory_limit():
 
 def call(names, f, *args, **kwargs):
     """f(*args, **kwargs), or None when it raised a clean error naming one of
-    ``names`` (an argument, possibly indexed: ``ranges[1]``, ``state0[2]``)."""
-    pattern = r"^({})(\[\d+\])*(:|\s)".format("|".join(re.escape(n) for n in names))
+    ``names`` (an argument, possibly indexed: ``ranges[1]``, ``state0[2]``,
+    ``phi[0, 3]``)."""
+    pattern = r"^({})(\[\d+(, \d+)*\])*(:|\s)".format("|".join(re.escape(n) for n in names))
     try:
         with memory_limit():
             return f(*args, **kwargs)
@@ -291,6 +292,32 @@ def test_cart_pole_is_total(params, state, forces, dt, force, integrator):
     e = call(["state"], cp.energy, state)
     if e is not None:
         assert np.isfinite(e)
+
+
+@SETTINGS
+@given(
+    phi=FLOAT_ARG | arrays_1d() | float_arrays(max_size=12).map(lambda a: a.reshape(-1, 1)),
+    pole_half_length=FLOAT_ARG | st.floats(1e-3, 10.0),
+)
+def test_f1_and_pole_offset_are_total(phi, pole_half_length):
+    """Eq (5)'s f1 and l sin(phi): a float for a scalar, an array of the
+    input's shape for an array, equal element by element to the scalar calls,
+    always finite; anything else is refused naming its argument."""
+    for name, f, args, names in [
+        ("f1", pf.f1, (phi,), ["phi"]),
+        ("pole_offset", pf.pole_offset, (phi, pole_half_length), ["phi", "pole_half_length"]),
+    ]:
+        out = call(names, f, *args)
+        if out is None:
+            continue
+        if isinstance(out, float):
+            assert np.isfinite(out), name
+            continue
+        assert isinstance(out, np.ndarray) and out.dtype == np.float64, name
+        assert out.shape == np.shape(phi) and finite(out), name
+        flat = np.asarray(phi, dtype=float).ravel()[:8]
+        for x, y in zip(flat, out.ravel()[:8], strict=True):
+            assert y == f(float(x), *args[1:]), name
 
 
 @SETTINGS
