@@ -20,8 +20,8 @@ struct RandomWalk {
     calls: [usize; 3],
     /// Fail in the transition of this step.
     fail_at: Option<usize>,
-    /// Overwrite the log-likelihood of the first `count` particles at `step`.
-    poison: Option<(usize, usize, f64)>,
+    /// Overwrite the log-likelihood of the particles in `range` at `step`.
+    poison: Vec<(usize, std::ops::Range<usize>, f64)>,
     /// The initial draw's row count and state dimension, if not (K, 1).
     initial_shape: Option<(usize, usize)>,
 }
@@ -35,7 +35,7 @@ impl RandomWalk {
             own: rng::from_seed(seed),
             calls: [0; 3],
             fail_at: None,
-            poison: None,
+            poison: Vec::new(),
             initial_shape: None,
         }
     }
@@ -100,9 +100,9 @@ impl BatchedModel for RandomWalk {
         for (o, x) in out.iter_mut().zip(particles) {
             *o = c - 0.5 * (y[0] - x).powi(2) / self.r;
         }
-        if let Some((step, count, value)) = self.poison {
-            if step == t {
-                out[..count].fill(value);
+        for (step, range, value) in &self.poison {
+            if *step == t {
+                out[range.clone()].fill(*value);
             }
         }
         Ok(())
@@ -305,27 +305,40 @@ fn bad_initial_draws_are_shape_errors() {
 
 /// -inf is an impossible particle: weight 0, so the ESS is at most the number
 /// of the others. NaN or +inf is no density: an error naming the model. -inf
-/// for every particle is an observation impossible under all of them: an
-/// error (named `ys`), never a NaN estimate.
+/// for every particle that carries weight is an observation impossible under
+/// all of them: an error (named `ys`), never a NaN estimate.
 #[test]
 fn log_likelihood_values_minus_inf_is_weight_zero_nan_is_an_error() {
     let ys = observations(6);
     let k = 400;
     let mut m = RandomWalk::new(6);
-    m.poison = Some((2, 300, f64::NEG_INFINITY));
+    m.poison = vec![(2, 0..300, f64::NEG_INFINITY)];
     let out = run_batched(&config(k, 1.0), &mut m, &ys, &mut rng::from_seed(6)).unwrap();
     assert!(out.ess[2] <= 100.0 + 1e-9, "ess {}", out.ess[2]);
     assert!(out.moments.loglik.is_finite());
     for (value, name) in [(f64::NAN, "model"), (f64::INFINITY, "model")] {
         let mut m = RandomWalk::new(6);
-        m.poison = Some((2, 1, value));
+        m.poison = vec![(2, 0..1, value)];
         let err = run_batched(&config(k, 1.0), &mut m, &ys, &mut rng::from_seed(6)).unwrap_err();
         assert_eq!(err.argument(), Some(name), "{value}: {err}");
     }
     let mut m = RandomWalk::new(6);
-    m.poison = Some((2, k, f64::NEG_INFINITY));
+    m.poison = vec![(2, 0..k, f64::NEG_INFINITY)];
     let err = run_batched(&config(k, 1.0), &mut m, &ys, &mut rng::from_seed(6)).unwrap_err();
     assert_eq!(err.argument(), Some("ys"), "{err}");
+    assert!(err.to_string().contains("impossible under all"), "{err}");
+    // Without resampling, -inf for the one particle still carrying weight
+    // leaves none, though the others are given finite values: the same
+    // error, not an "overflow".
+    let mut m = RandomWalk::new(6);
+    m.poison = vec![(0, 1..k, f64::NEG_INFINITY), (1, 0..1, f64::NEG_INFINITY)];
+    let err = run_batched(&config(k, 0.0), &mut m, &ys, &mut rng::from_seed(6)).unwrap_err();
+    assert_eq!(err.argument(), Some("ys"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("at step 1 for every particle that carries weight"),
+        "{err}"
+    );
 }
 
 /// `resampled[t]` says whether step t began with a resampling: never at t = 0,
