@@ -554,3 +554,186 @@ def test_bootstrap_over_any_python_model_is_total(d, shapes, value, n_particles,
 def test_from_particles_refuses_cleanly(thing, flag):
     with pytest.raises(TypeError, match=r"^(ssm|seed_global_rng)\b"):
         pf.from_particles(thing, seed_global_rng=flag)
+
+
+class Still:
+    """A model whose particles stay at 0 and weigh alike."""
+
+    def initial(self, rng, n):
+        return np.zeros((n, 1))
+
+    def transition(self, t, x, rng):
+        return x
+
+    def log_likelihood(self, t, x, y):
+        return np.zeros(len(x))
+
+
+def test_minus_inf_for_every_particle_still_carrying_weight_says_so():
+    """Without resampling, particles given -inf keep weight 0; when the one
+    left carrying weight is given -inf too, no density is left, though the
+    others' values are finite: the error says so (not an overflow)."""
+
+    class M:
+        def initial(self, rng, n):
+            return np.arange(n, dtype=float)[:, None]
+
+        def transition(self, t, x, rng):
+            return x
+
+        def log_likelihood(self, t, x, y):
+            ll = np.zeros(len(x))
+            if t == 0:
+                ll[1:] = -np.inf
+            else:
+                ll[0] = -np.inf
+            return ll
+
+    f = pf.BootstrapFilter(M(), n_particles=4, ess_threshold=0.0, seed=0)
+    with pytest.raises(ValueError, match=r"^ys: .*-inf at step 1 for every particle that carries"):
+        f.run(np.zeros(2))
+
+
+def test_a_model_holding_its_own_filter_is_freed():
+    """model.filter = BootstrapFilter(model) is a cycle the collector sees."""
+    import gc
+    import weakref
+
+    def make():
+        m = Still()
+        m.filter = pf.BootstrapFilter(m, n_particles=4)
+        m.filter.run(np.zeros(2))
+        return weakref.ref(m)
+
+    refs = [make() for _ in range(50)]
+    gc.collect()
+    assert sum(r() is not None for r in refs) == 0
+
+
+def test_a_model_class_or_a_raising_attribute_is_not_called_missing():
+    """The class instead of an instance is refused naming model; an exception
+    other than AttributeError while looking a method up is raised as it is."""
+
+    with pytest.raises(
+        TypeError, match=r"^model: .*the class Still: make one first, Still\(\.\.\.\)"
+    ):
+        pf.BootstrapFilter(Still)
+
+    class Broken(Still):
+        @property
+        def transition(self):
+            raise RuntimeError("broken property")
+
+    with pytest.raises(RuntimeError, match="broken property"):
+        pf.BootstrapFilter(Broken())
+
+
+MEMORY_CHILD = """
+import resource, sys, types
+import numpy as np, pfpendulum as pf
+
+still = types.SimpleNamespace(
+    initial=lambda rng, n: np.zeros((n, 1)),
+    transition=lambda t, x, rng: x,
+    log_likelihood=lambda t, x, y: np.zeros(len(x)),
+)
+f = pf.BootstrapFilter(still, n_particles=10**7, seed=0)
+with open("/proc/self/statm") as fh:
+    in_use = int(fh.read().split()[0]) * resource.getpagesize()
+resource.setrlimit(resource.RLIMIT_AS, (in_use + int(sys.argv[1]) * 2**20, resource.RLIM_INFINITY))
+try:
+    f.run(np.zeros(3))
+    print("finished")
+except (MemoryError, ValueError) as e:
+    print(type(e).__name__, e)
+"""
+
+
+@pytest.mark.parametrize("megabytes", [100, 200, 350, 500, 600, 800])
+def test_memory_running_out_in_a_python_model_run_is_an_error_not_an_abort(megabytes):
+    """10**7 particles (80 MB an array) under an address-space limit a little
+    above what the process uses: the run finishes or raises MemoryError or
+    the core's ValueError, whichever copy runs short; never an abort or a
+    PanicException."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", MEMORY_CHILD, str(megabytes)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**__import__("os").environ, "OPENBLAS_NUM_THREADS": "1"},
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = done.stdout.strip()
+    assert out == "finished" or out.startswith(("MemoryError", "ValueError n_particles")), out
+    assert "Panic" not in done.stderr, done.stderr[-2000:]
+
+
+def normal_walk(rho, scale, py):
+    """A particles model x_0 ~ N(0, 1), x_t ~ N(rho x_{t-1}, scale^2), whose
+    PY(t, xp, x) is ``py``."""
+    from particles import distributions as dists
+
+    class Walk(ssms.StateSpaceModel):
+        def PX0(self):
+            return dists.Normal()
+
+        def PX(self, t, xp):
+            return dists.Normal(loc=rho * xp, scale=scale)
+
+        def PY(self, t, xp, x):
+            return py(t, xp, x)
+
+    return Walk()
+
+
+@needs_particles
+def test_from_particles_model_runs_in_threads_as_alone():
+    """The run's state (the previous states for PY, the global seeding) is
+    kept a run a thread: one model run from two threads at once gives each
+    run the result it gives alone."""
+    import sys
+    import threading
+
+    from particles import distributions as dists
+
+    def py(t, xp, x):
+        return dists.Normal(loc=x - (0 if xp is None else 0.5 * xp), scale=1.0)
+
+    ys = np.sin(np.arange(200) / 10.0)
+    f = pf.BootstrapFilter(pf.from_particles(normal_walk(0.9, 0.5, py)), n_particles=100, seed=1)
+    alone = f.run(ys).loglik
+    out = []
+
+    def work():
+        for _ in range(5):
+            out.append(f.run(ys).loglik)
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=work) for _ in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert out == [alone] * 10
+
+
+@needs_particles
+def test_from_particles_py_that_ignores_x_broadcasts_for_one_value_rows():
+    """A PY that does not depend on x gives one log-density: 0-d for a float
+    y, shape (1,) for a row of one value; either weighs every particle alike."""
+    from particles import distributions as dists
+
+    const_y = normal_walk(1.0, 1.0, lambda t, xp, x: dists.Normal(loc=0.0, scale=1.0))
+    ys = np.linspace(-1, 1, 5)
+    flat = pf.BootstrapFilter(pf.from_particles(const_y), n_particles=50, seed=0).run(ys)
+    rows = pf.BootstrapFilter(pf.from_particles(const_y), n_particles=50, seed=0).run(ys[:, None])
+    expected = float(np.sum(-0.5 * ys**2 - 0.5 * np.log(2 * np.pi)))
+    assert flat.loglik == pytest.approx(expected, rel=1e-12)
+    assert rows.loglik == flat.loglik

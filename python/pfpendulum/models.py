@@ -26,6 +26,7 @@ Salmond & Smith 1993, as ``particles.state_space_models.Bootstrap``).
 
 from __future__ import annotations
 
+import threading
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -63,6 +64,18 @@ def _native_normal(dist: Any) -> bool:
     return cls.__name__ == "Normal" and cls.__module__ == "particles.distributions"
 
 
+class _Run:
+    """What one run of a ``ParticlesModel`` keeps between its calls: its
+    generator, the previous states ``xp`` (with the step of the transition
+    that moved them) for ``PY``, and whether it has seeded numpy's global
+    generator."""
+
+    def __init__(self, rng: np.random.Generator | None) -> None:
+        self.rng = rng
+        self.xp: tuple[int, NDArray[np.float64]] | None = None
+        self.global_seeded = False
+
+
 class ParticlesModel:
     """A ``particles`` state-space model seen through the protocol: what
     ``from_particles`` returns (see there for the options).
@@ -92,22 +105,37 @@ class ParticlesModel:
         self.ssm = ssm
         self.seed_global_rng = seed_global_rng
         self.native_normal = native_normal
+        # Whether PX0 draws arrays of shape (n,): a property of the model.
         self._univariate = False
-        self._global_seeded = False
-        self._xp: tuple[int, NDArray[np.float64]] | None = None
+        # What a run keeps between its calls, one run a thread: runs in other
+        # threads over the same model each have their own.
+        self._local = threading.local()
 
-    def _draw(
-        self, method: str, dist: Any, n: int, rng: np.random.Generator
-    ) -> NDArray[np.float64]:
+    def _run(self, rng: np.random.Generator | None) -> _Run:
+        """The run in this thread whose generator is ``rng`` (None: the one
+        that called last). Each method sets it back to its own run when it
+        returns, so that a run begun inside one of ``ssm``'s methods (a nested
+        run over this same model) leaves the outer run intact. A method
+        called outside any run (by hand, to try the model) gets a run of its
+        own."""
+        run = getattr(self._local, "run", None)
+        if run is None or (rng is not None and run.rng is not rng):
+            return _Run(rng)
+        return run
+
+    def _view(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return x[:, 0] if self._univariate else x
+
+    def _draw(self, method: str, dist: Any, n: int, run: _Run) -> NDArray[np.float64]:
         if self.native_normal and _native_normal(dist):
-            x = dist.loc + dist.scale * rng.standard_normal(n)
+            x = dist.loc + dist.scale * run.rng.standard_normal(n)
         else:
-            if self.seed_global_rng and not self._global_seeded:
+            if self.seed_global_rng and not run.global_seeded:
                 # particles draws from numpy's global RandomState: seed it
                 # from the filter's generator (once a run, before its first
                 # such draw), so that a run depends on its seed alone.
-                np.random.seed(int(rng.integers(2**32)))
-                self._global_seeded = True
+                np.random.seed(int(run.rng.integers(2**32)))
+                run.global_seeded = True
             x = dist.rvs(size=n)
         a = np.asarray(x)
         if a.dtype.names is not None:
@@ -121,27 +149,40 @@ class ParticlesModel:
         # The filter checks (n, d) and names the method.
         return x.reshape(n, 1) if x.ndim == 1 and len(x) == n else x
 
-    def _view(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        return x[:, 0] if self._univariate else x
-
     def initial(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
-        self._global_seeded = False
-        self._xp = None
-        x = self._draw("PX0().rvs", self.ssm.PX0(), n, rng)
-        self._univariate = x.ndim == 1
-        return self._states(x, n)
+        run = _Run(rng)
+        try:
+            x = self._draw("PX0().rvs", self.ssm.PX0(), n, run)
+            self._univariate = x.ndim == 1
+            return self._states(x, n)
+        finally:
+            self._local.run = run
 
     def transition(
         self, t: int, x: NDArray[np.float64], rng: np.random.Generator
     ) -> NDArray[np.float64]:
-        xp = self._view(x)
-        self._xp = (t, xp)
-        return self._states(self._draw("PX(t, xp).rvs", self.ssm.PX(t, xp), len(x), rng), len(x))
+        run = self._run(rng)
+        try:
+            xp = self._view(x)
+            run.xp = (t, xp)
+            moved = self._draw("PX(t, xp).rvs", self.ssm.PX(t, xp), len(x), run)
+            return self._states(moved, len(x))
+        finally:
+            self._local.run = run
 
     def log_likelihood(
         self, t: int, x: NDArray[np.float64], y: float | NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        xp = self._xp[1] if self._xp is not None and self._xp[0] == t else None
+        run = self._run(None)
+        try:
+            return self._log_likelihood(run, t, x, y)
+        finally:
+            self._local.run = run
+
+    def _log_likelihood(
+        self, run: _Run, t: int, x: NDArray[np.float64], y: float | NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        xp = run.xp[1] if run.xp is not None and run.xp[0] == t else None
         dist = self.ssm.PY(t, xp, self._view(x))
         if self.native_normal and _native_normal(dist):
             # scipy.stats.norm.logpdf's formula, without its per-call overhead.
@@ -149,8 +190,18 @@ class ParticlesModel:
             ll = np.asarray(-(z**2) / 2.0 - _LOG_SQRT_2PI - np.log(dist.scale))
         else:
             ll = np.asarray(dist.logpdf(y))
-        # A PY that does not depend on x gives one value for every particle.
-        return np.broadcast_to(ll, (len(x),)) if ll.ndim == 0 else ll
+        # A PY that does not depend on x gives one value for every particle:
+        # a 0-d value, or one of shape (1,) for a 1-value y (particles
+        # broadcasts either over the particles).
+        return np.broadcast_to(ll.reshape(()), (len(x),)) if ll.shape in ((), (1,)) else ll
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A thread's run in progress is not part of the model.
+        return {k: v for k, v in self.__dict__.items() if k != "_local"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._local = threading.local()
 
     def __repr__(self) -> str:
         return (

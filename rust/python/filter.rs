@@ -4,6 +4,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
+use pyo3::{PyTraverseError, PyVisit};
 
 use super::convert;
 use super::error::IntoPy;
@@ -403,6 +404,16 @@ enum FilterModel {
 
 #[pymethods]
 impl BootstrapFilter {
+    /// The Python model is visible to the garbage collector, so that a model
+    /// holding its own filter (`model.filter = BootstrapFilter(model)`) is
+    /// freed; the model's own clearing breaks such a cycle.
+    fn __traverse__(&self, visit: PyVisit<'_>) -> Result<(), PyTraverseError> {
+        if let FilterModel::Python(model) = &self.model {
+            visit.call(model)?;
+        }
+        Ok(())
+    }
+
     #[new]
     #[pyo3(signature = (model, n_particles = None, resampling = None, ess_threshold = None, seed = None))]
     fn new(

@@ -15,13 +15,16 @@
 //! is stopped with a core error, and the exception is raised again as it was,
 //! traceback and all ([`PythonModel::into_error`]).
 
+use std::ffi::c_int;
+
+use numpy::npyffi::{self, npy_intp, PY_ARRAY_API};
 use numpy::{
-    PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
+    Element, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyAttributeError, PyMemoryError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyFloat;
+use pyo3::types::{PyFloat, PyType};
 use rand::Rng;
 
 use super::convert;
@@ -32,13 +35,25 @@ use crate::{Error, Result};
 /// The protocol's methods, in the order a run calls them.
 const METHODS: [&str; 3] = ["initial", "transition", "log_likelihood"];
 
-/// A TypeError naming `model` unless it has the protocol's three methods.
+/// A TypeError naming `model` unless it has the protocol's three methods. A
+/// method is missing when looking it up raises AttributeError; any other
+/// exception (a property that raises, a Ctrl-C) is raised as it is.
 pub fn check_protocol(model: &Bound<'_, PyAny>) -> PyResult<()> {
+    let py = model.py();
+    if let Ok(class) = model.cast::<PyType>() {
+        // Its methods would be unbound: the first call would fail with
+        // Python's "missing 1 required positional argument", naming nothing.
+        let name = class.name()?;
+        return Err(PyTypeError::new_err(format!(
+            "model: must be a model object, got the class {name}: make one first, {name}(...)"
+        )));
+    }
     let mut missing = Vec::new();
     for name in METHODS {
         let callable = match model.getattr(name) {
             Ok(m) => m.is_callable(),
-            Err(_) => false,
+            Err(e) if e.is_instance_of::<PyAttributeError>(py) => false,
+            Err(e) => return Err(e),
         };
         if !callable {
             missing.push(name);
@@ -106,6 +121,51 @@ fn plain_floats<'py>(
     array.try_readonly().ok()
 }
 
+/// A fresh C-ordered float64 array of shape `dims` holding `values`, or a
+/// MemoryError naming `argument` when numpy cannot allocate it. (rust-numpy's
+/// `PyArray::new` and `from_slice` panic there instead.)
+fn new_floats<'py>(
+    py: Python<'py>,
+    argument: &str,
+    dims: &[usize],
+    values: &[f64],
+) -> PyResult<Bound<'py, PyAny>> {
+    // Each is the length of a buffer the filter holds, so at most isize::MAX.
+    let mut dims: Vec<npy_intp> = dims.iter().map(|&d| d as npy_intp).collect();
+    // SAFETY: the GIL is held; the descriptor reference is stolen by
+    // PyArray_NewFromDescr as its contract says; a NULL result has set
+    // numpy's exception, which `from_owned_ptr_or_err` takes. The array is
+    // new, so nothing else sees it while it is filled, and all of its values
+    // are written before it is handed out.
+    unsafe {
+        let ptr = PY_ARRAY_API.PyArray_NewFromDescr(
+            py,
+            npyffi::get_type_object(py, npyffi::NpyTypes::PyArray_Type),
+            f64::get_dtype(py).into_dtype_ptr(),
+            dims.len() as c_int,
+            dims.as_mut_ptr(),
+            std::ptr::null_mut(),
+            std::ptr::null_mut(),
+            0,
+            std::ptr::null_mut(),
+        );
+        let array = Bound::from_owned_ptr_or_err(py, ptr)
+            .map_err(|e| {
+                if e.is_instance_of::<PyMemoryError>(py) {
+                    PyMemoryError::new_err(format!("{argument}: {}", e.value(py)))
+                } else {
+                    e
+                }
+            })?
+            .cast_into_unchecked::<PyArrayDyn<f64>>();
+        array
+            .as_slice_mut()
+            .expect("a new array is contiguous")
+            .copy_from_slice(values);
+        Ok(array.into_any())
+    }
+}
+
 /// A Python model during one run.
 pub struct PythonModel<'py> {
     initial: Bound<'py, PyAny>,
@@ -164,20 +224,11 @@ impl<'py> PythonModel<'py> {
         )
     }
 
-    /// The particles as a fresh (K, n) float64 array (the model may write to it).
-    fn particles(&self, x: &[f64]) -> Bound<'py, PyAny> {
-        let py = self.initial.py();
-        // SAFETY: the array is new, so nothing else sees it while it is
-        // filled, and every one of its K·n values is written before it is
-        // handed out.
-        unsafe {
-            let array = PyArray2::<f64>::new(py, [self.k, self.n], false);
-            array
-                .as_slice_mut()
-                .expect("a new array is contiguous")
-                .copy_from_slice(x);
-            array.into_any()
-        }
+    /// The particles as a fresh (K, n) float64 array (the model may write to
+    /// it), or numpy's MemoryError when it cannot be allocated.
+    fn particles(&self, name: &str, x: &[f64]) -> PyResult<Bound<'py, PyAny>> {
+        let argument = format!("model.{name}: the particles to hand it");
+        new_floats(self.initial.py(), &argument, &[self.k, self.n], x)
     }
 
     /// A returned array of particles, checked: 2-D of float64-convertible
@@ -189,13 +240,33 @@ impl<'py> PythonModel<'py> {
         value: &Bound<'py, PyAny>,
         rows: usize,
     ) -> PyResult<(Vec<f64>, usize)> {
-        let (values, shape) = match plain_floats(value, 2) {
-            Some(a) => (
-                a.as_slice().expect("checked contiguous").to_vec(),
-                a.shape().to_vec(),
-            ),
-            None => convert::values_nd(&format!("model.{name} returned at step {t}"), value, 2)?,
-        };
+        match plain_floats(value, 2) {
+            Some(a) => {
+                let slice = a.as_slice().expect("checked contiguous");
+                let cols = self.check_states(name, t, slice, a.shape(), rows)?;
+                let mut values = convert::try_with_capacity(&format!("model.{name}"), slice.len())?;
+                values.extend_from_slice(slice);
+                Ok((values, cols))
+            }
+            None => {
+                let argument = format!("model.{name} returned at step {t}");
+                let (values, shape) = convert::values_nd(&argument, value, 2)?;
+                let cols = self.check_states(name, t, &values, &shape, rows)?;
+                Ok((values, cols))
+            }
+        }
+    }
+
+    /// Checks a returned array of particles (see [`Self::states`]) and gives
+    /// its column count.
+    fn check_states(
+        &self,
+        name: &str,
+        t: usize,
+        values: &[f64],
+        shape: &[usize],
+        rows: usize,
+    ) -> PyResult<usize> {
         let cols = if self.n == 0 { shape[1].max(1) } else { self.n };
         if shape != [rows, cols] {
             let expected = if self.n == 0 {
@@ -222,16 +293,30 @@ impl<'py> PythonModel<'py> {
                 i % cols
             )));
         }
-        Ok((values, cols))
+        Ok(cols)
+    }
+
+    /// `transition`'s return value, checked, into `next`: read in place when
+    /// it is a plain float64 array (no copy in between).
+    fn moved(&self, t: usize, value: &Bound<'py, PyAny>, next: &mut [f64]) -> PyResult<()> {
+        match plain_floats(value, 2) {
+            Some(a) => {
+                let slice = a.as_slice().expect("checked contiguous");
+                self.check_states("transition", t, slice, a.shape(), self.k)?;
+                next.copy_from_slice(slice);
+            }
+            None => next.copy_from_slice(&self.states("transition", t, value, self.k)?.0),
+        }
+        Ok(())
     }
 
     /// The observation `y_t` as the model sees it.
-    fn observation(&self, y: &[f64]) -> Bound<'py, PyAny> {
+    fn observation(&self, y: &[f64]) -> PyResult<Bound<'py, PyAny>> {
         let py = self.initial.py();
         if self.flat {
-            PyFloat::new(py, y[0]).into_any()
+            Ok(PyFloat::new(py, y[0]).into_any())
         } else {
-            PyArray1::from_slice(py, y).into_any()
+            new_floats(py, "model.log_likelihood: the observation", &[y.len()], y)
         }
     }
 
@@ -242,9 +327,11 @@ impl<'py> PythonModel<'py> {
         particles: &[f64],
         out: &mut [f64],
     ) -> PyResult<()> {
-        let value =
-            self.log_likelihood
-                .call1((t, self.particles(particles), self.observation(y)))?;
+        let value = self.log_likelihood.call1((
+            t,
+            self.particles("log_likelihood", particles)?,
+            self.observation(y)?,
+        ))?;
         let mut check = |ll: &[f64]| {
             if ll.len() != self.k {
                 return Err(PyValueError::new_err(format!(
@@ -310,16 +397,10 @@ impl BatchedModel for PythonModel<'_> {
         next: &mut [f64],
     ) -> Result<()> {
         let moved = self
-            .transition
-            .call1((t, self.particles(previous), &self.rng))
-            .and_then(|value| self.states("transition", t, &value, self.k));
-        match moved {
-            Ok((x, _)) => {
-                next.copy_from_slice(&x);
-                Ok(())
-            }
-            Err(e) => Err(self.fail(e)),
-        }
+            .particles("transition", previous)
+            .and_then(|x| self.transition.call1((t, x, &self.rng)))
+            .and_then(|value| self.moved(t, &value, next));
+        moved.map_err(|e| self.fail(e))
     }
 
     fn log_likelihood(
