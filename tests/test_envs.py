@@ -259,3 +259,57 @@ def test_a_vector_reset_takes_one_seed_per_sub_env():
     assert a[1].tobytes() == b[0].tobytes()
     with pytest.raises(ValueError, match=r"^seeds: "):
         vec.reset(seed=[1, 2, 3])
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_gymnasiums_own_vector_envs_carry_seeds_beyond_int64(mode):
+    """info["seed"] is a uint64: gymnasium's sync and async vector envs stack
+    infos into arrays, and half of all episode seeds exceed int64."""
+    vec = gym.make_vec("pfpendulum/DebrisCartPole-v0", num_envs=2, vectorization_mode=mode, **QUICK)
+    try:
+        _, info = vec.reset(seed=2**63 + 7)
+        assert info["seed"].dtype == np.uint64
+        assert info["seed"].tolist() == [2**63 + 7, 2**63 + 8]
+        seen = set()
+        for _ in range(3 * int(QUICK["duration"] / 0.02)):
+            _, _, _, _, info = vec.step(np.zeros((2, 1)))
+            seen.update(info["seed"].tolist())
+        # Autoresets went on to the next seeds of each sequence.
+        assert pf.episode_seed(2**63 + 7, 1) in seen
+    finally:
+        vec.close()
+
+
+def test_the_seed_keyword_seeds_the_first_reset_without_a_seed():
+    a, info = DebrisCartPole(**QUICK, seed=5).reset()
+    b, _ = DebrisCartPole(**QUICK).reset(seed=5)
+    assert info["seed"] == 5 and a.tobytes() == b.tobytes()
+    va, _ = DebrisCartPoleVector(2, **QUICK, seed=5).reset()
+    vb, _ = DebrisCartPoleVector(2, **QUICK).reset(seed=5)
+    assert va.tobytes() == vb.tobytes()
+    # Without it, the first seed is drawn: two environments differ.
+    assert DebrisCartPole(**QUICK).reset()[1]["seed"] != DebrisCartPole(**QUICK).reset()[1]["seed"]
+
+
+def test_reset_seeds_are_checked_before_anything_is_reseeded():
+    env = DebrisCartPole(**QUICK)
+    env.reset(seed=1)
+    for bad, error in [(2**64, ValueError), (-1, ValueError), (True, TypeError), (1.0, TypeError)]:
+        with pytest.raises(error, match=r"^seed: "):
+            env.reset(seed=bad)
+        assert env.np_random_seed == 1
+    assert env.reset(seed=np.uint64(2**64 - 1))[1]["seed"] == 2**64 - 1
+    vec = DebrisCartPoleVector(2, **QUICK)
+    obs, _ = vec.reset(seed=np.int64(5))
+    assert obs.tobytes() == vec.reset(seed=5)[0].tobytes()
+    # seed + i wraps as the core's sub-environment seeds do.
+    last, _ = vec.reset(seed=2**64 - 1)
+    assert last[1].tobytes() == vec.reset(seed=[2**64 - 1, 0])[0][1].tobytes()
+    for bad, error, name in [
+        (2**64, ValueError, "seed"),
+        (True, TypeError, "seed"),
+        ("5", TypeError, "seed"),
+        ([1, -1], ValueError, r"seed\[1\]"),
+    ]:
+        with pytest.raises(error, match=rf"^{name}: "):
+            vec.reset(seed=bad)

@@ -5,7 +5,8 @@ it steps exactly as each sub-environment of ``DebrisCartPoleVector`` does.
 Seeding: ``reset(seed=s)`` starts episode 0 of seed s, which runs with
 ``Scenario(seed=s)``; each ``reset()`` without a seed starts the next episode
 of that sequence (seed ``episode_seed(s, j)``), and before any seed was given,
-the sequence starts from a seed drawn from the environment's ``np_random``.
+the sequence starts from the ``seed`` keyword when it was given, else from a
+seed drawn from the environment's ``np_random``.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import gymnasium
 import numpy as np
 
 from ..draw import draw_frame
-from .spaces import Options
+from .spaces import Options, check_seed
 
 
 class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
@@ -50,6 +51,8 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         self.action_space = self.options.action_space()
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
         self._batch = self.options.batch(1, autoreset=False, threads=1, single=True)
+        # The first reset() without a seed starts from the seed keyword, if given.
+        self._first_seed = self.options.scenario.seed if "seed" in fields else None
         self._seeded = False
 
     @property
@@ -60,11 +63,16 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            seed = check_seed(seed)
         super().reset(seed=seed)
         if seed is not None:
             obs = self._batch.reset([seed])
         elif not self._seeded:
-            obs = self._batch.reset([int(self.np_random.integers(0, 2**63))])
+            first = self._first_seed
+            if first is None:
+                first = int(self.np_random.integers(0, 2**63))
+            obs = self._batch.reset([first])
         else:
             obs = self._batch.reset()
         self._seeded = True
@@ -76,7 +84,9 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
 
     def _info(self) -> dict[str, Any]:
         time, end_reason, contacts, seed = self._batch.info(0)
-        info: dict[str, Any] = {"time": time, "debris_contacts": contacts, "seed": seed}
+        # A numpy uint64: half of all seeds exceed int64, which gymnasium's
+        # sync and async vector envs store a Python int's info in.
+        info: dict[str, Any] = {"time": time, "debris_contacts": contacts, "seed": np.uint64(seed)}
         if end_reason is not None:
             info["end_reason"] = end_reason
         return info

@@ -5,6 +5,7 @@ and never clips.)"""
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -24,6 +25,19 @@ DISCRETE_FORCE = 10.0
 BIG = float(np.finfo(np.float64).max)
 
 ActionType = Literal["continuous", "discrete"]
+
+#: Seeds are the core's u64.
+SEEDS = 2**64
+
+
+def check_seed(seed: Any, argument: str = "seed") -> int:
+    """``seed`` as an int in [0, 2**64), or an error naming ``argument``
+    (before anything is reseeded)."""
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+        raise TypeError(f"{argument}: must be an int in [0, 2**64), got {type(seed).__name__}")
+    if not 0 <= seed < SEEDS:
+        raise ValueError(f"{argument}: must be an int in [0, 2**64), got {seed}")
+    return int(seed)
 
 
 @dataclass(frozen=True)

@@ -6,14 +6,17 @@ Autoreset is gymnasium's default next-step mode
 (``metadata["autoreset_mode"]``): the step after a sub-environment's episode
 ends starts its next episode, ignores its action, and returns the new first
 observation with reward 0, neither terminated nor truncated. Sub-environment
-i of ``reset(seed=s)`` runs the episodes of seed s + i, bit for bit those of
-a ``DebrisCartPole`` reset with seed s + i and then reset without a seed at
-each end.
+i of ``reset(seed=s)`` runs the episodes of seed s + i (mod 2**64), bit for
+bit those of a ``DebrisCartPole`` reset with seed s + i and then reset without
+a seed at each end. The first ``reset()`` without a seed starts from the
+``seed`` keyword when it was given, else from a seed drawn from
+``np_random``.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from typing import Any
 
@@ -22,7 +25,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..draw import draw_frame
-from .spaces import Options
+from .spaces import SEEDS, Options, check_seed
 
 
 class DebrisCartPoleVector(VectorEnv):
@@ -59,6 +62,7 @@ class DebrisCartPoleVector(VectorEnv):
         self.single_action_space = self.options.action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._first_seed = self.options.scenario.seed if "seed" in fields else None
         self._seeded = False
 
     def reset(
@@ -67,16 +71,26 @@ class DebrisCartPoleVector(VectorEnv):
         seed: int | Sequence[int] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed if isinstance(seed, int) else None)
-        if seed is None and self._seeded:
+        if seed is None or isinstance(seed, bool | numbers.Integral):
+            seed = None if seed is None else check_seed(seed)
+            seeds = None
+        elif isinstance(seed, Sequence) and not isinstance(seed, str | bytes):
+            seeds = [check_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
+            seed = None
+        else:
+            raise TypeError(
+                f"seed: must be an int or a sequence of ints, got {type(seed).__name__}"
+            )
+        super().reset(seed=seed)
+        if seed is None and seeds is None and self._seeded:
             obs = self._batch.reset()
         else:
-            if seed is None:
-                seed = int(self.np_random.integers(0, 2**63))
-            if isinstance(seed, int):
-                seeds = [seed + i for i in range(self.num_envs)]
-            else:
-                seeds = list(seed)
+            if seeds is None:
+                if seed is None:
+                    seed = self._first_seed
+                if seed is None:
+                    seed = int(self.np_random.integers(0, 2**63))
+                seeds = [(seed + i) % SEEDS for i in range(self.num_envs)]
             obs = self._batch.reset(seeds)
         self._seeded = True
         return obs, {}
