@@ -152,20 +152,20 @@ def test_physics_blow_up_ends_the_episode_with_the_reason_its_last_state_shows()
         e = pf.run_episode(s)
         assert len(e) < 50
         states = np.column_stack([e.cart_position, e.cart_velocity, e.angle, e.angular_velocity])
-        # Every state before the last passed the loop's checks, and so did its force...
-        assert np.all(np.isfinite(states[:-1])) and np.all(np.isfinite(e.force[:-1]))
+        # No state is non-finite (a diverging plant ends the episode on its
+        # last finite state); every state before the last passed the loop's
+        # checks, and so did its force...
+        assert np.all(np.isfinite(states)) and np.all(np.isfinite(e.force[:-1]))
         assert np.all(np.abs(e.angle[:-1]) <= math.pi / 2)
         assert np.all(np.abs(e.cart_position[:-1]) <= s.track_half_length)
         # ...and the last one shows why the episode ended (not a panic, not the duration).
         p, _, phi, _ = states[-1]
-        if not np.all(np.isfinite(states[-1])):
-            shown = "non_finite"
-        elif abs(phi) > math.pi / 2:
+        if abs(phi) > math.pi / 2:
             shown = "fallen"
         elif abs(p) > s.track_half_length:
             shown = "off_track"
         else:
-            shown = "non_finite"  # a valid state whose force was not finite
+            shown = "non_finite"  # its force was not finite, or diverged the plant
         assert e.end_reason == shown, plant
 
 

@@ -52,11 +52,12 @@ def check_episode(e: pf.Episode):
     n = len(e)
     assert n >= 1 and e.end_reason in pf.END_REASONS
     states = np.stack([getattr(e, a) for a in ARRAYS])
-    assert np.all(np.isfinite(states[:, :-1])), "a state before the last row is not finite"
-    if e.end_reason != "non_finite":
-        assert np.all(np.isfinite(states[:, -1]))
-    assert np.all(np.isfinite(e.force[:-1])) or e.end_reason == "non_finite"
-    assert math.isnan(e.force[-1])
+    # A diverging plant ends the episode on its last finite state.
+    assert np.all(np.isfinite(states)), "a recorded state is not finite"
+    assert np.all(np.isfinite(e.force[:-1]))
+    # The last row has no control, unless its force ended the episode: a
+    # non-finite force, or one that diverged the plant.
+    assert math.isnan(e.force[-1]) or e.end_reason == "non_finite"
     assert np.all(e.debris_contacts >= 0)
 
 

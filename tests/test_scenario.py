@@ -227,8 +227,9 @@ def test_a_recording_that_outgrows_memory_is_an_error_not_an_abort():
 
 
 def test_an_episode_that_ends_non_finite_with_frames_equals_its_pickle():
-    """Frames recorded at a non-finite end hold NaN; equality is bit for bit."""
+    """An episode whose plant diverges ends on its last finite state: its
+    frames hold no NaN; equality is bit for bit."""
     s = pf.Scenario(plant="analytic", controller="eom", force_scale=1e300, pose_every=1)
     e = pf.run_episode(s)
-    assert e.end_reason == "non_finite" and np.isnan(e.poses[-1]).any()
+    assert e.end_reason == "non_finite" and np.all(np.isfinite(e.poses))
     assert pickle.loads(pickle.dumps(e)) == e

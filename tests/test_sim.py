@@ -259,8 +259,9 @@ def test_any_force_steps_or_is_refused_and_no_state_is_nan_unless_the_end_says(f
                 sim.step(force)
             break
         state = sim.step(force)
-        if not np.all(np.isfinite(state)):
-            assert sim.end_reason in ("non_finite", "engine_panic")
+        # A force that diverges the plant ends the episode on the last finite state.
+        assert np.all(np.isfinite(state)) and np.all(np.isfinite(sim.state))
+        assert np.isfinite(sim.observe()) or sim.done
     assert sim.time <= 0.1 + 1e-12
 
 
@@ -299,3 +300,20 @@ def test_any_state_and_angle_give_a_finite_force_or_an_error_by_name(law, state,
         return
     assert math.isfinite(force)
     assert all(math.isfinite(v) for v in state) and math.isfinite(angle)
+
+
+def test_a_force_that_diverges_the_plant_ends_on_the_last_finite_state():
+    """1e7 N blows up the analytic plant's integrator in one step: the step
+    returns the state it started from, the episode ends as non_finite, and
+    nothing returned or recorded is NaN or infinite."""
+    sim = pf.Simulator(pf.Scenario(plant="analytic"))
+    start = sim.reset(0)
+    state = sim.step(1e7)
+    assert sim.done and sim.end_reason == "non_finite" and sim.time == 0.0
+    assert state.tobytes() == start.tobytes() == sim.state.tobytes()
+    with pytest.raises(ValueError, match=r"^step: the episode has ended \(non_finite"):
+        sim.step(0.0)
+    e = pf.run_episode(pf.Scenario(plant="analytic"), controller=lambda *_: 1e7)
+    assert e.end_reason == "non_finite" and len(e) == 1 and e.force[-1] == 1e7
+    arrays = [e.cart_position, e.cart_velocity, e.angle, e.angular_velocity, e.observed_angle]
+    assert all(np.all(np.isfinite(a)) for a in arrays)

@@ -37,7 +37,8 @@ named_enum! {
         Fallen = "fallen",
         /// |p| exceeded the track's half-length.
         OffTrack = "off_track",
-        /// The state (or the controller's force) became non-finite.
+        /// The controller's force was non-finite, or the plant diverged under
+        /// a finite one (the episode then ends on the last finite state).
         NonFinite = "non_finite",
         /// The physics engine panicked; the episode stopped where it was.
         EnginePanic = "engine_panic",

@@ -122,9 +122,11 @@ fn closed_loop(
             return Ok(Some(EndReason::NonFinite));
         }
         sim.step(force)?;
-        if sim.end_reason() == Some(EndReason::EnginePanic) {
-            // The engine's state is unknown after a panic: no row for it.
-            return Ok(Some(EndReason::EnginePanic));
+        if let Some(reason @ (EndReason::EnginePanic | EndReason::NonFinite)) = sim.end_reason() {
+            // The engine's state is unknown after a panic, and not finite
+            // after a divergence: no row for it (the last row is the last
+            // finite state, with the force that ended the episode).
+            return Ok(Some(reason));
         }
     }
 }

@@ -28,7 +28,9 @@
 //! A panic inside the physics engine (building the world, or a step) is
 //! caught: building fails with an error naming `scenario`, and a step ends
 //! the episode with [`EndReason::EnginePanic`], the state left at the last one
-//! read before it.
+//! read before it. A step whose force diverges the plant (a state that is not
+//! finite) ends the episode with [`EndReason::NonFinite`] the same way: no
+//! state, observation or recording holds a NaN or an infinity.
 
 use std::f64::consts::FRAC_PI_2;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -236,8 +238,17 @@ impl Simulator {
             self.end = Some(EndReason::EnginePanic);
             return Ok(self.state);
         }
+        let next = self.plant.state();
+        if !next.iter().all(|v| v.is_finite()) {
+            // The plant diverged under this force (an absurd force blows up
+            // the integrator or the engine): the episode ends on the last
+            // finite state, which is what the step returns, so that no
+            // state, observation or recording holds a NaN or an infinity.
+            self.end = Some(EndReason::NonFinite);
+            return Ok(self.state);
+        }
         self.k += 1;
-        self.state = self.plant.state();
+        self.state = next;
         self.contacts = self.plant.debris_contacts();
         self.reading = None;
         self.end = self.end_here();
@@ -247,9 +258,7 @@ impl Simulator {
     /// The end at the current step, if it is one.
     fn end_here(&self) -> Option<EndReason> {
         let s = &self.state;
-        if !s.iter().all(|v| v.is_finite()) {
-            Some(EndReason::NonFinite)
-        } else if s[PHI].abs() > self.fall_angle {
+        if s[PHI].abs() > self.fall_angle {
             Some(EndReason::Fallen)
         } else if s[P].abs() > self.scenario.track_half_length {
             Some(EndReason::OffTrack)

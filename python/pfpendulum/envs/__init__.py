@@ -22,8 +22,9 @@ scenario's ``controller`` fields are unused), besides ``observation``
 setting), ``fall_angle`` (rad; default π/2, CartPole's is 12°),
 ``max_force`` and ``render_mode`` ("rgb_array"). The reward is +1 for every
 step, the last one included; an episode terminates when the pole falls past
-``fall_angle`` or the cart leaves the track (or the state becomes non-finite),
-and is truncated at the scenario's duration.
+``fall_angle`` or the cart leaves the track (or an absurd force diverges the
+plant: the episode then ends on its last finite state, which is the
+observation), and is truncated at the scenario's duration.
 """
 
 from __future__ import annotations
