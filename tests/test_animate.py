@@ -58,11 +58,19 @@ def test_an_episode_without_frames_or_a_bad_path_is_refused(tmp_path):
     e = falling()
     with pytest.raises(ValueError, match=r"^path: "):
         pf.animate(e, tmp_path / "x.png")
-    for fps in (0, -1.0, float("nan"), float("inf"), "25", True):
+    for fps in (0, -1.0, float("nan"), float("inf"), 200, 1e-3):
         with pytest.raises(ValueError, match=r"^fps: "):
             pf.animate(e, tmp_path / "x.gif", fps=fps)
-    with pytest.raises(ValueError, match=r"^fps: "):
-        pf.animate(e, tmp_path / "x.gif", fps=200)
+    for fps in ("25", True, [25]):
+        with pytest.raises(TypeError, match=r"^fps: "):
+            pf.animate(e, tmp_path / "x.gif", fps=fps)
+    bad_widths = [(10**6, ValueError), (8, ValueError), (640.0, TypeError), (True, TypeError)]
+    for width, error in bad_widths:
+        with pytest.raises(error, match=r"^width: "):
+            pf.animate(e, tmp_path / "x.gif", width=width)
+    assert not (tmp_path / "x.gif").exists()
+    # numpy numbers are numbers.
+    assert pf.animate(e, tmp_path / "y.gif", fps=np.float32(10), width=np.int64(64)).exists()
     with pytest.raises(TypeError, match=r"^episode: "):
         frames("not an episode")
     with pytest.raises(ValueError, match=r"^poses: "):

@@ -208,6 +208,9 @@ def test_bad_options_are_refused_by_name():
         DebrisCartPole(action_type="multi")
     with pytest.raises(ValueError, match=r"^max_force: "):
         DebrisCartPole(max_force=-1.0)
+    with pytest.raises(TypeError, match=r"^max_force: "):
+        DebrisCartPole(max_force="5")
+    assert DebrisCartPole(max_force=np.float32(5.0)).options.max_force == 5.0
     with pytest.raises(ValueError, match=r"^fall_angle: "):
         DebrisCartPole(fall_angle=3.0)
     with pytest.raises(TypeError, match="unknown field 'bogus'"):

@@ -14,16 +14,21 @@ imageio-ffmpeg (``pip install 'pfpendulum[video]'``).
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from ._core import Episode
-from .draw import draw_frame
+from .draw import check_size, draw_frame
 
 #: The frame rate of a real-time animation at most; a faster recording plays
 #: slower than real time by default.
 DEFAULT_MAX_FPS = 50.0
+#: A GIF stores a frame's duration in hundredths of a second, in 16 bits:
+#: it plays between 100 and 1 / 655.35 frames a second.
+GIF_FPS = (1.0 / 655.35, 100.0)
 
 
 def _check(episode: Episode) -> None:
@@ -39,11 +44,14 @@ def frames(episode: Episode, *, width: int = 640, height: int = 320) -> list[np.
     """Every recorded frame of ``episode`` drawn: RGB arrays of shape
     (height, width, 3), dtype uint8, one per entry of ``episode.pose_time``."""
     _check(episode)
+    return list(_frames(episode, *check_size(width, height)))
+
+
+def _frames(episode: Episode, width: int, height: int) -> Iterator[np.ndarray]:
+    """The frames one at a time, so that a long episode is never held drawn."""
     kinds = episode.body_kinds
-    return [
-        draw_frame(p, kinds, width=width, height=height, label=f"t = {t:.2f} s")
-        for p, t in zip(episode.poses, episode.pose_time, strict=True)
-    ]
+    for p, t in zip(episode.poses, episode.pose_time, strict=True):
+        yield draw_frame(p, kinds, width=width, height=height, label=f"t = {t:.2f} s")
 
 
 def animate(
@@ -67,12 +75,14 @@ def animate(
     scenario = episode.scenario
     if fps is None:
         fps = min(1.0 / (scenario.pose_every * scenario.dt), DEFAULT_MAX_FPS)
-    if isinstance(fps, bool) or not isinstance(fps, int | float) or not math.isfinite(fps):
+    if isinstance(fps, bool) or not isinstance(fps, numbers.Real):
+        raise TypeError(f"fps: must be a number (frames a second), got {type(fps).__name__}")
+    fps = float(fps)
+    if not math.isfinite(fps) or fps <= 0:
         raise ValueError(f"fps: must be a finite number > 0, got {fps!r}")
-    if fps <= 0:
-        raise ValueError(f"fps: must be > 0, got {fps!r}")
-    if suffix == ".gif" and fps > 100:
-        raise ValueError(f"fps: a GIF plays at most 100 frames a second, got {fps!r}")
+    if suffix == ".gif" and not GIF_FPS[0] <= fps <= GIF_FPS[1]:
+        raise ValueError(f"fps: a GIF plays between 1/655.35 and 100 frames a second, got {fps!r}")
+    width, height = check_size(width, height)
     if suffix == ".mp4" and (width % 2 or height % 2):
         raise ValueError(f"width, height: an MP4 needs even sides, got {width} x {height}")
     if suffix == ".mp4":
@@ -83,15 +93,17 @@ def animate(
                 "animate: an MP4 needs the package imageio-ffmpeg "
                 "(pip install 'pfpendulum[video]'); a .gif path needs nothing more"
             ) from None
-    images = frames(episode, width=width, height=height)
+    images = _frames(episode, width, height)
     if suffix == ".gif":
         from PIL import Image
 
-        first, *rest = (Image.fromarray(f) for f in images)
+        # Pillow draws the rest from the iterator as it writes.
+        pictures = (Image.fromarray(f) for f in images)
+        first = next(pictures)
         first.save(
             path,
             save_all=True,
-            append_images=rest,
+            append_images=pictures,
             duration=round(1000.0 / fps),
             loop=0,
         )

@@ -13,6 +13,7 @@ matplotlib brings); no backend is involved.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -39,6 +40,21 @@ def _corners(body: np.ndarray) -> np.ndarray:
     return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
+#: The sides a frame may have, px: a 4096 x 4096 frame is 48 MiB.
+MIN_SIDE, MAX_SIDE = 16, 4096
+
+
+def check_size(width: object, height: object) -> tuple[int, int]:
+    """``width`` and ``height`` as ints in [MIN_SIDE, MAX_SIDE], or an error
+    naming them."""
+    for name, side in (("width", width), ("height", height)):
+        if isinstance(side, bool) or not isinstance(side, numbers.Integral):
+            raise TypeError(f"{name}: must be an int (px), got {type(side).__name__}")
+        if not MIN_SIDE <= side <= MAX_SIDE:
+            raise ValueError(f"{name}: must lie in [{MIN_SIDE}, {MAX_SIDE}] px, got {side}")
+    return int(width), int(height)  # type: ignore[call-overload]
+
+
 def draw_frame(
     poses: np.ndarray,
     kinds: Sequence[str],
@@ -56,8 +72,7 @@ def draw_frame(
         raise ValueError(
             f"poses: expected shape (len(kinds), 5) = ({len(kinds)}, 5), got {poses.shape}"
         )
-    if width < 16 or height < 16:
-        raise ValueError(f"width, height: must be at least 16 px, got {width} x {height}")
+    width, height = check_size(width, height)
     kinds = list(kinds)
     cart = poses[kinds.index("cart")] if "cart" in kinds else np.zeros(5)
     pole = poses[kinds.index("pole")] if "pole" in kinds else np.array([0, 0, 0, 0, 0.5])

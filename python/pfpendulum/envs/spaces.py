@@ -67,12 +67,9 @@ class Options:
             raise ValueError(f"observation: must be 'state' or 'angle', got {observation!r}")
         if max_force is None:
             max_force = DEFAULT_MAX_FORCE if action_type == "continuous" else DISCRETE_FORCE
-        if (
-            isinstance(max_force, bool)
-            or not isinstance(max_force, int | float)
-            or not math.isfinite(max_force)
-            or max_force <= 0
-        ):
+        if isinstance(max_force, bool) or not isinstance(max_force, numbers.Real):
+            raise TypeError(f"max_force: must be a number (N), got {type(max_force).__name__}")
+        if not math.isfinite(max_force) or max_force <= 0:
             raise ValueError(f"max_force: must be a finite number > 0 (N), got {max_force!r}")
         return cls(Scenario(**fields), action_type, float(max_force), observation, fall_angle)
 
