@@ -131,6 +131,8 @@ def test_an_exception_raised_by_the_controller_reaches_the_caller_with_its_trace
         ("1.0", TypeError),
         (None, TypeError),
         (np.array([1.0, 2.0]), TypeError),
+        (np.array([1.0]), TypeError),
+        (10**400, ValueError),
     ],
 )
 def test_a_controller_returning_a_bad_force_is_refused_naming_controller(value, error):
@@ -155,6 +157,7 @@ def test_bad_forces_are_refused_by_name_and_change_nothing():
         (None, TypeError),
         (True, TypeError),
         ([1.0], TypeError),
+        (np.array([1.0]), TypeError),
         (10**400, ValueError),
     ]:
         with pytest.raises(error, match=r"^force: "):

@@ -340,11 +340,20 @@ pub fn text(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<String> {
 }
 
 /// A float argument: a Python or numpy float, or an int (numpy's too);
-/// booleans are refused. An int beyond a float's range (`10**400`) is a
-/// ValueError that says so, not a type error.
+/// booleans are refused, and so are arrays of one or more dimensions (numpy
+/// deprecates reading a size-1 array as a number). An int beyond a float's
+/// range (`10**400`) is a ValueError that says so, not a type error.
 pub fn real(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     if is_bool(value)? {
         return Err(refuse_bool(argument, "a float"));
+    }
+    if let Ok(array) = value.cast::<PyUntypedArray>() {
+        if array.ndim() > 0 {
+            return Err(PyTypeError::new_err(format!(
+                "{argument}: must be a float, got an array of shape {:?}",
+                array.shape()
+            )));
+        }
     }
     value.extract::<f64>().map_err(|e| {
         if e.is_instance_of::<PyOverflowError>(value.py()) {

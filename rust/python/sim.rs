@@ -324,12 +324,9 @@ impl PyLaw<'_> {
         py.check_signals()?;
         let state = o.state.to_vec().into_pyarray(py);
         let out = self.act.call1((state, o.angle))?;
-        let force = convert::real("controller", &out).map_err(|_| {
-            PyTypeError::new_err(format!(
-                "controller: must return a float force, got {}",
-                convert::type_name(&out)
-            ))
-        })?;
+        // convert's errors name the controller and say what was wrong: a
+        // type, an array, or an int beyond a float's range.
+        let force = convert::real("controller: the force it returned", &out)?;
         if !force.is_finite() {
             return Err(PyValueError::new_err(format!(
                 "controller: returned a non-finite force ({force})"
