@@ -25,12 +25,20 @@ pub const MAX_THREADS: usize = 1024;
 /// The longest the calling thread waits between two calls of `poll`.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 
-/// The one pool of an explicit size, with the process that built it: rebuilt
-/// when a batch asks for a different number of threads, or runs in another
-/// process (a child forked after the pool was built inherits the slot but
-/// not the pool's threads, and would wait for them forever). `threads = None`
-/// uses rayon's global pool.
-static POOL: Mutex<Option<(usize, u32, Arc<ThreadPool>)>> = Mutex::new(None);
+/// How many pools of explicit sizes are kept at once: two vector envs with
+/// different `threads` each keep theirs (one pool alternately rebuilt made
+/// their steps 15× slower), and a pool not used for the longest is dropped
+/// past this many.
+const MAX_POOLS: usize = 4;
+
+/// The pools of explicit sizes, least recently used first, with the process
+/// that built them: a child forked after a pool was built inherits the slot
+/// but not the pools' threads, and would wait for them forever, so it builds
+/// its own. `threads = None` uses rayon's global pool.
+static POOLS: Mutex<Option<(u32, Vec<SizedPool>)>> = Mutex::new(None);
+
+/// A pool and its number of threads.
+type SizedPool = (usize, Arc<ThreadPool>);
 
 pub(super) fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
     if !(1..=MAX_THREADS).contains(&threads) {
@@ -41,19 +49,21 @@ pub(super) fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
     }
     // A poisoned lock only means another batch panicked while swapping pools;
     // the slot itself is always a valid Option.
-    let mut slot = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut slot = POOLS.lock().unwrap_or_else(|e| e.into_inner());
     let pid = std::process::id();
-    if let Some((n, owner, pool)) = slot.as_ref() {
-        if *n == threads && *owner == pid {
-            return Ok(Arc::clone(pool));
-        }
-    }
-    if slot.as_ref().is_some_and(|(_, owner, _)| *owner != pid) {
-        // The parent's pool: its threads do not exist here, and dropping it
-        // would wait to join them. Leak it instead (one per fork).
+    if slot.as_ref().is_some_and(|(owner, _)| *owner != pid) {
+        // The parent's pools: their threads do not exist here, and dropping
+        // them would wait to join them. Leak them instead (once per fork).
         if let Some(inherited) = slot.take() {
             std::mem::forget(inherited);
         }
+    }
+    let (_, pools) = slot.get_or_insert_with(|| (pid, Vec::new()));
+    if let Some(i) = pools.iter().position(|(n, _)| *n == threads) {
+        let entry = pools.remove(i);
+        let pool = Arc::clone(&entry.1);
+        pools.push(entry);
+        return Ok(pool);
     }
     let pool = Arc::new(
         ThreadPoolBuilder::new()
@@ -62,7 +72,10 @@ pub(super) fn pool_of(threads: usize) -> Result<Arc<ThreadPool>> {
             .build()
             .map_err(|e| Error::invalid("threads", e.to_string()))?,
     );
-    *slot = Some((threads, pid, Arc::clone(&pool)));
+    if pools.len() == MAX_POOLS {
+        pools.remove(0);
+    }
+    pools.push((threads, Arc::clone(&pool)));
     Ok(pool)
 }
 
@@ -147,6 +160,22 @@ fn spawn_and_wait<'s>(
 mod tests {
     use super::*;
     use crate::episode::{run_episode, ControllerKind, PlantKind};
+
+    /// Two sizes used in turn keep their pools; past MAX_POOLS sizes, the
+    /// one used longest ago is rebuilt.
+    #[test]
+    fn pools_of_a_few_sizes_are_kept() {
+        let (a, b) = (pool_of(3).unwrap(), pool_of(5).unwrap());
+        for _ in 0..3 {
+            assert!(Arc::ptr_eq(&a, &pool_of(3).unwrap()));
+            assert!(Arc::ptr_eq(&b, &pool_of(5).unwrap()));
+        }
+        assert_eq!(a.current_num_threads(), 3);
+        // Other tests may use other sizes meanwhile: fill the cache with ours.
+        let kept: Vec<_> = (6..6 + MAX_POOLS).map(|n| pool_of(n).unwrap()).collect();
+        assert!(!Arc::ptr_eq(&a, &pool_of(3).unwrap()));
+        assert_eq!(kept.len(), MAX_POOLS);
+    }
 
     fn quick(seed: u64) -> Scenario {
         Scenario {
