@@ -224,17 +224,6 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
             }
         }
         let norm = normalise(&log_w, &mut w);
-        if norm.degenerate {
-            // Every particle still carrying weight was given -inf (those
-            // given a finite value had weight 0 already): no density is left.
-            return Err(Error::invalid(
-                "ys",
-                format!(
-                    "the log-likelihood is -inf at step {t} for every particle that carries \
-                     weight: observation {y:?} is impossible under all of them"
-                ),
-            ));
-        }
         // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
         out.moments.loglik += norm.log_total;
         let ess = norm.ess;
@@ -264,6 +253,19 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
                 format!(
                     "the particles' mean or covariance overflowed at step {t}: \
                      the model's states are too large for a float"
+                ),
+            ));
+        }
+        if norm.degenerate {
+            // Every particle still carrying weight was given -inf (those
+            // given a finite value had weight 0 already), or a density that
+            // underflows: no weight is left.
+            return Err(Error::invalid(
+                "ys",
+                format!(
+                    "the log-likelihood is -inf at step {t} for every particle that carries \
+                     weight: observation {y:?} is impossible under all of them, or too far \
+                     from them for a float"
                 ),
             ));
         }
