@@ -121,12 +121,14 @@ fn plain_floats<'py>(
     array.try_readonly().ok()
 }
 
-/// A fresh C-ordered float64 array of shape `dims` holding `values`, or a
-/// MemoryError naming `argument` when numpy cannot allocate it. (rust-numpy's
-/// `PyArray::new` and `from_slice` panic there instead.)
+/// A fresh C-ordered float64 array of shape `dims` holding `values` (`what`
+/// to hand the callback `model.{method}`), or a MemoryError naming them when
+/// numpy cannot allocate it. (rust-numpy's `PyArray::new` and `from_slice`
+/// panic there instead.)
 fn new_floats<'py>(
     py: Python<'py>,
-    argument: &str,
+    method: &str,
+    what: &str,
     dims: &[usize],
     values: &[f64],
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -152,7 +154,7 @@ fn new_floats<'py>(
         let array = Bound::from_owned_ptr_or_err(py, ptr)
             .map_err(|e| {
                 if e.is_instance_of::<PyMemoryError>(py) {
-                    PyMemoryError::new_err(format!("{argument}: {}", e.value(py)))
+                    PyMemoryError::new_err(format!("model.{method}: {what}: {}", e.value(py)))
                 } else {
                     e
                 }
@@ -227,8 +229,8 @@ impl<'py> PythonModel<'py> {
     /// The particles as a fresh (K, n) float64 array (the model may write to
     /// it), or numpy's MemoryError when it cannot be allocated.
     fn particles(&self, name: &str, x: &[f64]) -> PyResult<Bound<'py, PyAny>> {
-        let argument = format!("model.{name}: the particles to hand it");
-        new_floats(self.initial.py(), &argument, &[self.k, self.n], x)
+        let what = "the particles to hand it";
+        new_floats(self.initial.py(), name, what, &[self.k, self.n], x)
     }
 
     /// A returned array of particles, checked: 2-D of float64-convertible
@@ -316,7 +318,7 @@ impl<'py> PythonModel<'py> {
         if self.flat {
             Ok(PyFloat::new(py, y[0]).into_any())
         } else {
-            new_floats(py, "model.log_likelihood: the observation", &[y.len()], y)
+            new_floats(py, "log_likelihood", "the observation", &[y.len()], y)
         }
     }
 
