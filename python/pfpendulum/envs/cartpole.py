@@ -51,8 +51,6 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         self.action_space = self.options.action_space()
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
         self._batch = self.options.batch(1, autoreset=False, threads=1, single=True)
-        # The first reset() without a seed starts from the seed keyword, if given.
-        self._first_seed = self.options.scenario.seed if "seed" in fields else None
         self._seeded = False
 
     @property
@@ -69,10 +67,7 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         if seed is not None:
             obs = self._batch.reset([seed])
         elif not self._seeded:
-            first = self._first_seed
-            if first is None:
-                first = int(self.np_random.integers(0, 2**63))
-            obs = self._batch.reset([first])
+            obs = self._batch.reset([self.options.starting_seed(self.np_random)])
         else:
             obs = self._batch.reset()
         self._seeded = True

@@ -49,6 +49,9 @@ class Options:
     max_force: float
     observation: Literal["state", "angle"]
     fall_angle: float
+    #: The seed keyword, if one was given: the first reset() without a seed
+    #: starts from it.
+    first_seed: int | None = None
 
     @classmethod
     def parse(
@@ -71,7 +74,16 @@ class Options:
             raise TypeError(f"max_force: must be a number (N), got {type(max_force).__name__}")
         if not math.isfinite(max_force) or max_force <= 0:
             raise ValueError(f"max_force: must be a finite number > 0 (N), got {max_force!r}")
-        return cls(Scenario(**fields), action_type, float(max_force), observation, fall_angle)
+        scenario = Scenario(**fields)
+        first_seed = scenario.seed if "seed" in fields else None
+        return cls(scenario, action_type, float(max_force), observation, fall_angle, first_seed)
+
+    def starting_seed(self, np_random: np.random.Generator) -> int:
+        """The seed of a first reset() without one: the seed keyword, else a
+        draw from the environment's ``np_random``."""
+        if self.first_seed is not None:
+            return self.first_seed
+        return int(np_random.integers(0, 2**63))
 
     def batch(self, num_envs: int, **kwargs: Any) -> EnvBatch:
         """The core's batch of ``num_envs`` of these environments."""

@@ -62,7 +62,6 @@ class DebrisCartPoleVector(VectorEnv):
         self.single_action_space = self.options.action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._first_seed = self.options.scenario.seed if "seed" in fields else None
         self._seeded = False
 
     def reset(
@@ -87,9 +86,7 @@ class DebrisCartPoleVector(VectorEnv):
         else:
             if seeds is None:
                 if seed is None:
-                    seed = self._first_seed
-                if seed is None:
-                    seed = int(self.np_random.integers(0, 2**63))
+                    seed = self.options.starting_seed(self.np_random)
                 seeds = [(seed + i) % SEEDS for i in range(self.num_envs)]
             obs = self._batch.reset(seeds)
         self._seeded = True
