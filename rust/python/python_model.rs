@@ -234,29 +234,29 @@ impl<'py> PythonModel<'py> {
     }
 
     /// A returned array of particles, checked: 2-D of float64-convertible
-    /// values, `rows` rows (and `n` columns once known), every value finite.
-    fn states(
+    /// values, `rows` rows (and `n` columns once known), every value finite;
+    /// its values are handed to `take` (in place when it is a plain float64
+    /// array), with its column count.
+    fn states<T>(
         &self,
         name: &str,
         t: usize,
         value: &Bound<'py, PyAny>,
         rows: usize,
-    ) -> PyResult<(Vec<f64>, usize)> {
-        match plain_floats(value, 2) {
-            Some(a) => {
-                let slice = a.as_slice().expect("checked contiguous");
-                let cols = self.check_states(name, t, slice, a.shape(), rows)?;
-                let mut values = convert::try_with_capacity(&format!("model.{name}"), slice.len())?;
-                values.extend_from_slice(slice);
-                Ok((values, cols))
-            }
+        take: impl FnOnce(&[f64]) -> PyResult<T>,
+    ) -> PyResult<(T, usize)> {
+        let plain = plain_floats(value, 2);
+        let converted;
+        let (values, shape): (&[f64], &[usize]) = match &plain {
+            Some(a) => (a.as_slice().expect("checked contiguous"), a.shape()),
             None => {
                 let argument = format!("model.{name} returned at step {t}");
-                let (values, shape) = convert::values_nd(&argument, value, 2)?;
-                let cols = self.check_states(name, t, &values, &shape, rows)?;
-                Ok((values, cols))
+                converted = convert::values_nd(&argument, value, 2)?;
+                (&converted.0, &converted.1)
             }
-        }
+        };
+        let cols = self.check_states(name, t, values, shape, rows)?;
+        Ok((take(values)?, cols))
     }
 
     /// Checks a returned array of particles (see [`Self::states`]) and gives
@@ -298,18 +298,13 @@ impl<'py> PythonModel<'py> {
         Ok(cols)
     }
 
-    /// `transition`'s return value, checked, into `next`: read in place when
-    /// it is a plain float64 array (no copy in between).
+    /// `transition`'s return value, checked, into `next`.
     fn moved(&self, t: usize, value: &Bound<'py, PyAny>, next: &mut [f64]) -> PyResult<()> {
-        match plain_floats(value, 2) {
-            Some(a) => {
-                let slice = a.as_slice().expect("checked contiguous");
-                self.check_states("transition", t, slice, a.shape(), self.k)?;
-                next.copy_from_slice(slice);
-            }
-            None => next.copy_from_slice(&self.states("transition", t, value, self.k)?.0),
-        }
-        Ok(())
+        self.states("transition", t, value, self.k, |x| {
+            next.copy_from_slice(x);
+            Ok(())
+        })
+        .map(|_| ())
     }
 
     /// The observation `y_t` as the model sees it.
@@ -378,10 +373,13 @@ impl BatchedModel for PythonModel<'_> {
     }
 
     fn initial<R: Rng + ?Sized>(&mut self, k: usize, _rng: &mut R) -> Result<(Vec<f64>, usize)> {
-        let drawn = self
-            .initial
-            .call1((&self.rng, k))
-            .and_then(|value| self.states("initial", 0, &value, k));
+        let drawn = self.initial.call1((&self.rng, k)).and_then(|value| {
+            self.states("initial", 0, &value, k, |x| {
+                let mut owned = convert::try_with_capacity("model.initial", x.len())?;
+                owned.extend_from_slice(x);
+                Ok(owned)
+            })
+        });
         match drawn {
             Ok((x, n)) => {
                 (self.k, self.n) = (k, n);
