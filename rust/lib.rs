@@ -11,6 +11,7 @@
 //! * [`plant`]: the cart-pole of eqs (3)-(4) and its rapier2d world with debris;
 //! * [`control`]: the laws of eqs (5)-(6) and (7)-(9), and an LQR baseline;
 //! * [`episode`]: closed-loop episodes on either plant;
+//! * [`check`]: the rules a configuration's values obey, each stated once;
 //! * [`rng`]: the seeded streams every random draw comes from;
 //! * [`named`]: the enums of named values (schemes, plants, laws, ...).
 //!
@@ -20,6 +21,7 @@
 
 #![warn(missing_docs)]
 
+pub mod check;
 pub mod control;
 pub mod episode;
 pub mod error;

@@ -240,14 +240,14 @@ fn bad_settings_name_the_field() {
             },
         ),
         (
-            "ranges[0]",
+            "ranges[0][0]",
             SharedConfig {
                 ranges: vec![(f64::NAN, 1.0), (0.0, 1.0)],
                 ..base.clone()
             },
         ),
         (
-            "ranges[0]",
+            "ranges[0][1]",
             SharedConfig {
                 ranges: vec![(0.0, f64::INFINITY), (0.0, 1.0)],
                 ..base.clone()

@@ -18,10 +18,11 @@ pub use eom::EomController;
 pub use lqr::LqrController;
 pub use pf::{PfConfig, PfController};
 
-use crate::error::{check_finite, check_positive};
+use crate::check::Check;
+use crate::error::check_positive;
 use crate::named::named_enum;
 use crate::plant::{CartPoleParams, State, P, PHI};
-use crate::{Error, Result};
+use crate::Result;
 
 /// What a controller is given at each control step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,14 +143,16 @@ impl Default for LawOptions {
 }
 
 impl LawOptions {
+    /// The rule of the factor on eq (6)'s output.
+    pub const FORCE_SCALE: Check = Check::Finite;
+    /// The rule of a force limit, N (an infinite limit is none).
+    pub const FORCE_LIMIT: Check = Check::Positive;
+
     /// Validates the numeric fields.
     pub fn validate(&self) -> Result<()> {
-        check_finite("force_scale", self.force_scale)?;
-        if self.force_limit.is_nan() || self.force_limit <= 0.0 {
-            return Err(Error::invalid(
-                "force_limit",
-                format!("must be > 0 (or infinite), got {}", self.force_limit),
-            ));
+        Self::FORCE_SCALE.float("force_scale", self.force_scale)?;
+        if self.force_limit != f64::INFINITY {
+            Self::FORCE_LIMIT.float("force_limit", self.force_limit)?;
         }
         Ok(())
     }

@@ -22,9 +22,9 @@
 //! A run that is long but accepted can still be interrupted: the loop polls a
 //! cancel flag ([`super::run_episode_cancellable`]).
 
-use super::field::Short;
 use super::kinds::{ControllerKind, PlantKind};
 use super::Scenario;
+use crate::check::Short;
 use crate::plant::debris::DebrisLayout;
 use crate::plant::{endless, BodyPose};
 use crate::{Error, Result};

@@ -8,111 +8,9 @@
 use std::fmt;
 use std::hash::{Hash, Hasher};
 
+pub use crate::check::Check;
 use crate::named::NamedEnum;
-use crate::{Error, Result};
-
-/// The rule a field's values must obey. Checked by
-/// [`Scenario::validate`](super::Scenario::validate) and printed in the field
-/// table of the docs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Check {
-    /// Every value of the type.
-    Any,
-    /// A finite float (each element, for a tuple).
-    Finite,
-    /// A finite float > 0 (the inner value, for an optional field).
-    Positive,
-    /// A finite float >= 0 (each element, for a tuple).
-    NonNegative,
-    /// A finite float with |x| < the bound.
-    AbsBelow(f64),
-    /// A finite float in `[low, high]`.
-    Within(f64, f64),
-    /// An integer in `[low, high]`.
-    Count(usize, usize),
-    /// A `(low, high)` pair of finite floats with `low <= high`.
-    Ordered,
-    /// A `(low, high)` pair with `low <= high`, both within `±bound`.
-    OrderedWithin(f64),
-}
-
-impl fmt::Display for Check {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Check::Any => f.write_str("any"),
-            Check::Finite => f.write_str("finite"),
-            Check::Positive => f.write_str("> 0"),
-            Check::NonNegative => f.write_str(">= 0"),
-            Check::AbsBelow(b) => write!(f, "|x| < {b}"),
-            Check::Within(a, b) => write!(f, "[{}, {}]", Short(a), Short(b)),
-            Check::Count(a, b) if b == usize::MAX => write!(f, ">= {a}"),
-            Check::Count(a, b) => write!(f, "[{a}, {b}]"),
-            Check::Ordered => f.write_str("finite, low <= high"),
-            Check::OrderedWithin(b) => {
-                write!(f, "low <= high, both in [{}, {}]", Short(-b), Short(b))
-            }
-        }
-    }
-}
-
-/// A number as the docs and messages print it: in full, or in scientific
-/// notation when very large or small (1e308 in full is 309 digits).
-pub(crate) struct Short(pub(crate) f64);
-
-impl fmt::Display for Short {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let x = self.0;
-        if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
-            write!(f, "{x:e}")
-        } else {
-            write!(f, "{x}")
-        }
-    }
-}
-
-fn mismatch(argument: &str, check: Check) -> Error {
-    // A declaration that pairs a rule with a type it does not apply to is a
-    // bug of ours; the tests validate every default, so it cannot ship.
-    Error::invalid(
-        argument,
-        format!("internal: the rule {check:?} does not apply"),
-    )
-}
-
-/// The rule of a type whose every value is valid (seeds, names).
-fn any_only(argument: &str, check: Check) -> Result<()> {
-    match check {
-        Check::Any => Ok(()),
-        c => Err(mismatch(argument, c)),
-    }
-}
-
-fn check_float(argument: &str, value: f64, check: Check) -> Result<()> {
-    let ok = value.is_finite()
-        && match check {
-            Check::Finite => true,
-            Check::Positive => value > 0.0,
-            Check::NonNegative => value >= 0.0,
-            Check::AbsBelow(b) => value.abs() < b,
-            Check::Within(a, b) => (a..=b).contains(&value),
-            Check::Any => return Ok(()),
-            _ => return Err(mismatch(argument, check)),
-        };
-    if ok {
-        Ok(())
-    } else {
-        let rule = match check {
-            Check::Finite => "finite".to_string(),
-            Check::AbsBelow(b) => format!("finite with |x| < {b}"),
-            Check::Within(a, b) => format!("in [{a}, {b}]"),
-            c => format!("finite and {c}"),
-        };
-        Err(Error::invalid(
-            argument,
-            format!("must be {rule}, got {value}"),
-        ))
-    }
-}
+use crate::Result;
 
 /// The type of a [`Scenario`](super::Scenario) field's value.
 pub trait Field: Clone + PartialEq + fmt::Debug {
@@ -142,7 +40,7 @@ impl Field for f64 {
         literal
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        check_float(argument, *self, check)
+        check.float(argument, *self)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         hash_f64(*self, state);
@@ -155,19 +53,7 @@ impl Field for usize {
         literal
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        match check {
-            Check::Any => Ok(()),
-            Check::Count(a, b) if (a..=b).contains(self) => Ok(()),
-            Check::Count(a, b) if b == usize::MAX => Err(Error::invalid(
-                argument,
-                format!("must be at least {a}, got {self}"),
-            )),
-            Check::Count(a, b) => Err(Error::invalid(
-                argument,
-                format!("must lie in [{a}, {b}], got {self}"),
-            )),
-            c => Err(mismatch(argument, c)),
-        }
+        check.count(argument, *self)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         self.hash(state);
@@ -180,7 +66,7 @@ impl Field for u64 {
         literal
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        any_only(argument, check)
+        check.any(argument)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         self.hash(state);
@@ -193,10 +79,7 @@ impl Field for Option<f64> {
         literal
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        match self {
-            None => Ok(()),
-            Some(v) => check_float(argument, *v, check),
-        }
+        check.optional(argument, *self)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         self.is_some().hash(state);
@@ -228,29 +111,7 @@ impl Field for (f64, f64) {
         literal
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        let (low, high) = *self;
-        match check {
-            Check::Ordered | Check::OrderedWithin(_) => {
-                let each = match check {
-                    Check::OrderedWithin(b) => Check::Within(-b, b),
-                    _ => Check::Finite,
-                };
-                check_float(&format!("{argument}[0]"), low, each)?;
-                check_float(&format!("{argument}[1]"), high, each)?;
-                if low <= high {
-                    Ok(())
-                } else {
-                    Err(Error::invalid(
-                        argument,
-                        format!("must be (low, high) with low <= high, got ({low}, {high})"),
-                    ))
-                }
-            }
-            c => {
-                check_float(&format!("{argument}[0]"), low, c)?;
-                check_float(&format!("{argument}[1]"), high, c)
-            }
-        }
+        check.pair(argument, *self)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         hash_f64(self.0, state);
@@ -264,11 +125,7 @@ impl Field for (f64, f64, f64, f64) {
         literal
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        let v = [self.0, self.1, self.2, self.3];
-        for (i, x) in v.into_iter().enumerate() {
-            check_float(&format!("{argument}[{i}]"), x, check)?;
-        }
-        Ok(())
+        check.each(argument, &[self.0, self.1, self.2, self.3])
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         for x in [self.0, self.1, self.2, self.3] {
@@ -288,7 +145,7 @@ impl<T: NamedEnum + std::hash::Hash> Field for T {
         }
     }
     fn check(&self, argument: &str, check: Check) -> Result<()> {
-        any_only(argument, check)
+        check.any(argument)
     }
     fn hash_into<H: Hasher>(&self, state: &mut H) {
         self.hash(state);

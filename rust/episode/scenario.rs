@@ -25,11 +25,10 @@ use crate::control::{
     AngleInput, Controller, EomController, ForceSign, LawOptions, LqrController, PfController,
     PositionSignal, Zero,
 };
-use crate::filter::shared::MAX_MAGNITUDE;
 use crate::filter::{Scheme, SharedConfig};
 use crate::plant::{
     skid_keep_out, CartPole, CartPoleParams, DebrisConfig, DebrisLayout, Integrator, Plant, State,
-    WorldBuilder, WorldPreset, MAX_DEBRIS,
+    WorldBuilder, WorldPreset,
 };
 use crate::{rng, Error, Result};
 
@@ -64,17 +63,17 @@ macro_rules! scenario_fields {
             /// (full-state baseline) or "none".
             controller: ControllerKind = "pf", unit "", check Check::Any;
             /// K, particles per set of the pf law's filter (section V-D).
-            n_particles: usize = 500, unit "", check Check::Count(1, u32::MAX as usize);
+            n_particles: usize = 500, unit "", check SharedConfig::N_PARTICLES;
             /// Where the debris lies (world only): "patch" (debris_count pieces over
             /// debris_spread) or "endless" (debris_per_metre along the whole track).
             debris_layout: DebrisLayout = "patch", unit "", check Check::Any;
             /// Pieces of debris in the patch (the analytic plant has none).
-            debris_count: usize = 22, unit "", check Check::Count(0, MAX_DEBRIS);
+            debris_count: usize = 22, unit "", check DebrisConfig::COUNT;
             /// Pieces per metre of the endless field (11: the patch's 22 over 2 m); at
             /// most 1 / (3 debris_size).
-            debris_per_metre: f64 = 11.0, unit "1/m", check Check::NonNegative;
+            debris_per_metre: f64 = 11.0, unit "1/m", check DebrisConfig::PER_METRE;
             /// Side of each square debris piece (the paper's 5 mm and 10 mm).
-            debris_size: f64 = 0.005, unit "m", check Check::Positive;
+            debris_size: f64 = 0.005, unit "m", check DebrisConfig::SIDE;
             /// Control period: one sensor reading and one force per dt.
             dt: f64 = 0.02, unit "s", check Check::Positive;
             /// Episode length; it may end earlier (fallen, off the track, non-finite).
@@ -98,22 +97,22 @@ macro_rules! scenario_fields {
             /// The paper's f against our force: "as_written" (literal) or "flipped".
             force_sign: ForceSign = "as_written", unit "", check Check::Any;
             /// A factor on eq (6)'s output: the unit of f1 in newtons.
-            force_scale: f64 = 1.0, unit "N", check Check::Finite;
+            force_scale: f64 = 1.0, unit "N", check LawOptions::FORCE_SCALE;
             /// The largest |force| the actuator gives; larger forces are clipped.
             /// None: no limit (the paper states none).
-            force_limit: Option<f64> = None, unit "N", check Check::Positive;
+            force_limit: Option<f64> = None, unit "N", check LawOptions::FORCE_LIMIT;
             /// r of eq (9), newtons per unit of f̂.
             pf_gain: f64 = 5.0, unit "N", check Check::Positive;
             /// The initial range of φ̂, eq (7).
-            pf_angle_range: (f64, f64) = (0.0, 0.5), unit "rad", check Check::OrderedWithin(MAX_MAGNITUDE);
+            pf_angle_range: (f64, f64) = (0.0, 0.5), unit "rad", check SharedConfig::RANGE;
             /// The initial range of f̂, eq (8), in the paper's force units.
-            pf_force_range: (f64, f64) = (0.0, 10.0), unit "", check Check::OrderedWithin(MAX_MAGNITUDE);
+            pf_force_range: (f64, f64) = (0.0, 10.0), unit "", check SharedConfig::RANGE;
             /// The random-walk standard deviations of φ̂ and f̂ per step (step 2); the
             /// paper gives none.
-            pf_process_std: (f64, f64) = (0.01, 0.2), unit "rad, f̂ units", check Check::Within(0.0, MAX_MAGNITUDE);
+            pf_process_std: (f64, f64) = (0.01, 0.2), unit "rad, f̂ units", check SharedConfig::PROCESS_STD;
             /// The standard deviation of the Gaussian likelihood of step 5; the paper
             /// gives none.
-            pf_observation_std: f64 = 0.02, unit "rad", check Check::Within(1.0 / MAX_MAGNITUDE, MAX_MAGNITUDE);
+            pf_observation_std: f64 = 0.02, unit "rad", check SharedConfig::OBSERVATION_STD;
             /// The resampling scheme of step 7.
             pf_resampling: Scheme = "systematic", unit "", check Check::Any;
             /// The diagonal of the LQR's state weight Q for [p, ṗ, φ, φ̇].
@@ -121,18 +120,18 @@ macro_rules! scenario_fields {
             /// The LQR's force weight R.
             lqr_r: f64 = 0.1, unit "1/N²", check Check::Positive;
             /// l, the pivot to the pole's centre of mass (half the rod).
-            pole_half_length: f64 = 0.5, unit "m", check Check::Positive;
+            pole_half_length: f64 = 0.5, unit "m", check CartPoleParams::POLE_HALF_LENGTH;
             /// m, the pole's mass.
-            pole_mass: f64 = 0.3, unit "kg", check Check::Positive;
+            pole_mass: f64 = 0.3, unit "kg", check CartPoleParams::POLE_MASS;
             /// m_c, the cart's mass.
-            cart_mass: f64 = 3.0, unit "kg", check Check::Positive;
+            cart_mass: f64 = 3.0, unit "kg", check CartPoleParams::CART_MASS;
             /// g, the acceleration of gravity.
-            gravity: f64 = 9.8, unit "m/s²", check Check::Positive;
+            gravity: f64 = 9.8, unit "m/s²", check CartPoleParams::GRAVITY;
             /// Viscous damping torque of the hinge (torque -b_h φ̇ on the pole); eqs
             /// (3)-(4) have none.
-            hinge_damping: f64 = 0.0, unit "N·m·s/rad", check Check::NonNegative;
+            hinge_damping: f64 = 0.0, unit "N·m·s/rad", check CartPoleParams::HINGE_DAMPING;
             /// Viscous damping force on the cart (force -b_c ṗ).
-            cart_damping: f64 = 0.0, unit "N·s/m", check Check::NonNegative;
+            cart_damping: f64 = 0.0, unit "N·s/m", check CartPoleParams::CART_DAMPING;
             /// The analytic plant's integrator: "euler", "semi-implicit" or "rk4" (the
             /// world ignores it).
             integrator: Integrator = "rk4", unit "", check Check::Any;
@@ -142,18 +141,18 @@ macro_rules! scenario_fields {
             /// under "rapier", 4 under "physx2" and "physx3").
             solver_iterations: Option<usize> = None, unit "", check Check::Count(1, MAX_SOLVER_ITERATIONS);
             /// Friction coefficient of the cart's skids (world only).
-            cart_friction: f64 = 0.0, unit "", check Check::NonNegative;
+            cart_friction: f64 = 0.0, unit "", check WorldBuilder::CART_FRICTION;
             /// Friction coefficient of the ground (world only); None: the preset's
             /// (0.8 under "rapier", 0.5 under the PhysX presets).
-            ground_friction: Option<f64> = None, unit "", check Check::NonNegative;
+            ground_friction: Option<f64> = None, unit "", check WorldBuilder::GROUND_FRICTION;
             /// The interval of x the patch of debris lies in (world only).
-            debris_spread: (f64, f64) = (-1.0, 1.0), unit "m", check Check::Ordered;
+            debris_spread: (f64, f64) = (-1.0, 1.0), unit "m", check DebrisConfig::SPREAD;
             /// Areal density of the debris (rapier2d's bodies are 2-D): a 5 mm piece
             /// weighs 25 g at the default.
-            debris_density: f64 = 1000.0, unit "kg/m²", check Check::Positive;
+            debris_density: f64 = 1000.0, unit "kg/m²", check DebrisConfig::DENSITY;
             /// Friction coefficient of the debris with the ground and the cart; None:
             /// the preset's (0.8 under "rapier", 0.5 under the PhysX presets).
-            debris_friction: Option<f64> = None, unit "", check Check::NonNegative;
+            debris_friction: Option<f64> = None, unit "", check DebrisConfig::FRICTION;
             /// The track's half-length: |p| beyond it ends the episode.
             track_half_length: f64 = 5.0, unit "m", check Check::Positive;
             /// Record every body's pose every this many control steps (and at the last
@@ -407,8 +406,8 @@ fn rename_pf_error(e: Error) -> Error {
         return e;
     };
     let renamed = match name.as_str() {
-        "ranges[0]" => "pf_angle_range".into(),
-        "ranges[1]" => "pf_force_range".into(),
+        n if n.starts_with("ranges[0]") => n.replacen("ranges[0]", "pf_angle_range", 1),
+        n if n.starts_with("ranges[1]") => n.replacen("ranges[1]", "pf_force_range", 1),
         n if n.starts_with("process_std") => format!("pf_{n}"),
         "observation_std" => "pf_observation_std".into(),
         n => n.into(),
@@ -419,6 +418,7 @@ fn rename_pf_error(e: Error) -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plant::MAX_DEBRIS;
 
     #[test]
     fn every_default_is_valid() {

@@ -49,6 +49,7 @@ use rand_distr::{Distribution, StandardNormal, Uniform};
 use super::exp::gaussian_weights;
 use super::resample::{resample_with_total, Scheme};
 use super::sort::{self, SortScratch};
+use crate::check::Check;
 use crate::rng::{self, Rng};
 use crate::{error, Error, Result};
 
@@ -98,21 +99,18 @@ impl Default for SharedConfig {
 }
 
 impl SharedConfig {
+    /// K's rule: at least one particle, and ancestor indices are 32-bit.
+    pub const N_PARTICLES: Check = Check::Count(1, u32::MAX as usize);
+    /// Each initial range's rule.
+    pub const RANGE: Check = Check::OrderedWithin(MAX_MAGNITUDE);
+    /// Each set's process noise's rule.
+    pub const PROCESS_STD: Check = Check::Within(0.0, MAX_MAGNITUDE);
+    /// σ_y's rule.
+    pub const OBSERVATION_STD: Check = Check::Within(1.0 / MAX_MAGNITUDE, MAX_MAGNITUDE);
+
     /// Validates every field, naming the one at fault.
     pub fn validate(&self) -> Result<()> {
-        if self.n_particles == 0 {
-            return Err(Error::invalid("n_particles", "must be at least 1, got 0"));
-        }
-        if self.n_particles > u32::MAX as usize {
-            return Err(Error::invalid(
-                "n_particles",
-                format!(
-                    "must be at most {} (ancestor indices are 32-bit), got {}",
-                    u32::MAX,
-                    self.n_particles
-                ),
-            ));
-        }
+        Self::N_PARTICLES.count("n_particles", self.n_particles)?;
         if self.ranges.len() < 2 {
             return Err(Error::shape(
                 "ranges",
@@ -122,26 +120,8 @@ impl SharedConfig {
                 ),
             ));
         }
-        for (i, &(low, high)) in self.ranges.iter().enumerate() {
-            let name = format!("ranges[{i}]");
-            if !(low.is_finite() && high.is_finite()) {
-                return Err(Error::invalid(
-                    name,
-                    format!("bounds must be finite, got ({low}, {high})"),
-                ));
-            }
-            if low.abs() > MAX_MAGNITUDE || high.abs() > MAX_MAGNITUDE {
-                return Err(Error::invalid(
-                    name,
-                    format!("bounds must lie within ±{MAX_MAGNITUDE:e}, got ({low:e}, {high:e})"),
-                ));
-            }
-            if low > high {
-                return Err(Error::invalid(
-                    name,
-                    format!("low must not exceed high, got ({low}, {high})"),
-                ));
-            }
+        for (i, &range) in self.ranges.iter().enumerate() {
+            Self::RANGE.pair(&format!("ranges[{i}]"), range)?;
         }
         if self.process_std.len() != self.ranges.len() {
             return Err(Error::shape(
@@ -153,26 +133,8 @@ impl SharedConfig {
                 ),
             ));
         }
-        for (i, &s) in self.process_std.iter().enumerate() {
-            let name = format!("process_std[{i}]");
-            error::check_non_negative(&name, s)?;
-            if s > MAX_MAGNITUDE {
-                return Err(Error::invalid(
-                    name,
-                    format!("must not exceed {MAX_MAGNITUDE:e}, got {s:e}"),
-                ));
-            }
-        }
-        let sigma = error::check_positive("observation_std", self.observation_std)?;
-        if !(1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&sigma) {
-            return Err(Error::invalid(
-                "observation_std",
-                format!(
-                    "must lie in [{:e}, {MAX_MAGNITUDE:e}], got {sigma:e}",
-                    1.0 / MAX_MAGNITUDE
-                ),
-            ));
-        }
+        Self::PROCESS_STD.each("process_std", &self.process_std)?;
+        Self::OBSERVATION_STD.float("observation_std", self.observation_std)?;
         error::checked_size("n_particles", self.n_particles, self.ranges.len() * 16)?;
         Ok(())
     }

@@ -23,7 +23,8 @@
 use rand::Rng as _;
 use rand_distr::{Distribution, Poisson, Uniform};
 
-use crate::error::{check_finite, check_non_negative, check_positive};
+use crate::check::{Check, Short};
+use crate::error::check_finite;
 use crate::named::named_enum;
 use crate::rng::{self, Rng};
 use crate::{Error, Result};
@@ -104,18 +105,28 @@ impl Default for DebrisConfig {
 }
 
 impl DebrisConfig {
+    /// The patch's count's rule.
+    pub const COUNT: Check = Check::Count(0, MAX_DEBRIS);
+    /// The side's rule, m.
+    pub const SIDE: Check = Check::Positive;
+    /// The patch's interval's rule, m.
+    pub const SPREAD: Check = Check::Ordered;
+    /// The endless field's density's rule, pieces per metre.
+    pub const PER_METRE: Check = Check::NonNegative;
+    /// The areal density's rule, kg/m².
+    pub const DENSITY: Check = Check::Positive;
+    /// The friction coefficient's rule (None: the preset's).
+    pub const FRICTION: Check = Check::NonNegative;
+
     /// Validates every field, naming the one at fault. The rules between
     /// fields are the chosen layout's: a patch's count must fit its spread, an
     /// endless field's density its piece size.
     pub fn validate(&self) -> Result<()> {
-        check_positive("debris_size", self.side)?;
+        Self::SIDE.float("debris_size", self.side)?;
         self.check_patch_fields()?;
-        check_finite("debris_per_metre", self.per_metre)?;
-        check_non_negative("debris_per_metre", self.per_metre)?;
-        check_positive("debris_density", self.density)?;
-        if let Some(mu) = self.friction {
-            check_non_negative("debris_friction", mu)?;
-        }
+        Self::PER_METRE.float("debris_per_metre", self.per_metre)?;
+        Self::DENSITY.float("debris_density", self.density)?;
+        Self::FRICTION.optional("debris_friction", self.friction)?;
         match self.layout {
             DebrisLayout::Patch => self.check_patch_fits(),
             DebrisLayout::Endless => self.check_endless_fits(),
@@ -124,14 +135,8 @@ impl DebrisConfig {
 
     /// The patch's own fields (checked whichever the layout).
     fn check_patch_fields(&self) -> Result<()> {
-        if self.count > MAX_DEBRIS {
-            return Err(Error::invalid(
-                "debris_count",
-                format!("must be at most {MAX_DEBRIS}, got {}", self.count),
-            ));
-        }
-        check_finite("debris_spread[0]", self.spread.0)?;
-        check_finite("debris_spread[1]", self.spread.1)?;
+        Self::COUNT.count("debris_count", self.count)?;
+        Self::SPREAD.pair("debris_spread", self.spread)?;
         // Regression: (-1e308, 1e308) passed, and its infinite width failed
         // deep inside the layout's uniform draw instead of here, by name.
         check_finite("debris_spread", self.spread.1 - self.spread.0).map_err(|_| {
@@ -188,7 +193,7 @@ impl DebrisConfig {
                      overlapping: at most {} a metre fit at that size (half the densest packing)",
                     self.per_metre,
                     self.side,
-                    crate::episode::field::Short(most)
+                    Short(most)
                 ),
             ));
         }

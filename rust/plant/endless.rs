@@ -19,7 +19,7 @@
 //!   it passes the horizontal (|φ| > π/2), so no smaller piece can meet it.
 //!
 //! The window does not grow with the distance travelled, only with the speed
-//! (2 |v| h: 15 cm at 30 m/s and h = 5 ms), which is what keeps the cost of a
+//! (2 |v| h: 0.3 m at 30 m/s and h = 5 ms), which is what keeps the cost of a
 //! step flat however far the cart drives. A piece leaves the simulation when
 //! its centre is more than [`HYSTERESIS`] outside the window (so that a piece
 //! at the edge is not added and removed on alternate steps) and it is at rest
@@ -33,8 +33,8 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use rapier2d_f64::prelude::*;
 
+use super::body::{BodyPose, Piece, PieceBody, CART_HALF_WIDTH, POLE_HALF_WIDTH};
 use super::debris::{overlaps, DebrisConfig, ENDLESS_EXTENT};
-use super::world::{BodyKind, BodyPose, CART_HALF_WIDTH, POLE_HALF_WIDTH};
 
 /// The least piece side (m) that the window widens for the pole's reach.
 pub const POLE_CLEARANCE: f64 = 0.1;
@@ -74,59 +74,6 @@ pub fn reach(side: f64, prediction: f64, pole_length: f64) -> f64 {
 
 /// How far from the cart (m) a frame looks for its pieces.
 const SEARCH: f64 = 1e4;
-
-/// One stored piece: its centre (m), rotation (rad), velocity (m/s) and
-/// angular velocity (rad/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Piece {
-    x: f64,
-    y: f64,
-    angle: f64,
-    vx: f64,
-    vy: f64,
-    w: f64,
-}
-
-impl Piece {
-    /// A live body's full state.
-    fn of(b: &RigidBody) -> Self {
-        let (t, v) = (b.translation(), b.linvel());
-        Piece {
-            x: t.x,
-            y: t.y,
-            angle: b.rotation().angle(),
-            vx: v.x,
-            vy: v.y,
-            w: b.angvel(),
-        }
-    }
-
-    fn at_rest(x: f64, side: f64) -> Self {
-        Piece {
-            x,
-            y: 0.5 * side,
-            angle: 0.0,
-            vx: 0.0,
-            vy: 0.0,
-            w: 0.0,
-        }
-    }
-}
-
-/// How a live piece's body is built.
-#[derive(Debug, Clone, Copy)]
-pub struct PieceBody {
-    /// Areal density, kg/m².
-    pub density: f64,
-    /// Friction coefficient.
-    pub friction: f64,
-    /// Linear damping, 1/s.
-    pub linear_damping: f64,
-    /// Angular damping, 1/s.
-    pub angular_damping: f64,
-    /// The collider's user data (the world's debris tag).
-    pub tag: u128,
-}
 
 /// The endless field's bookkeeping: what is live, stored or still to generate.
 #[derive(Debug)]
@@ -268,33 +215,11 @@ impl DebrisField {
                 self.stored.remove(&k);
             }
             for p in entering {
-                let h = self.insert(physics, &p);
+                let h = self.body.insert(physics, &p, 0);
                 self.live.push(h);
             }
         }
         self.most_live = self.most_live.max(self.live.len());
-    }
-
-    fn insert(&self, physics: &mut PhysicsWorld, p: &Piece) -> RigidBodyHandle {
-        let half = 0.5 * self.config.side;
-        let b = &self.body;
-        let h = physics.insert_body(
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(p.x, p.y))
-                .rotation(p.angle)
-                .linvel(Vector::new(p.vx, p.vy))
-                .angvel(p.w)
-                .linear_damping(b.linear_damping)
-                .angular_damping(b.angular_damping),
-        );
-        physics.insert_collider(
-            ColliderBuilder::cuboid(half, half)
-                .density(b.density)
-                .friction(b.friction)
-                .user_data(b.tag),
-            Some(h),
-        );
-        h
     }
 
     /// Every live piece's handle.
@@ -307,15 +232,7 @@ impl DebrisField {
     /// will start), in increasing x. Does not change the field.
     pub fn poses(&self, physics: &PhysicsWorld, x: f64) -> Vec<BodyPose> {
         let n = self.frame_pieces();
-        let half = 0.5 * self.config.side;
-        let pose = |p: &Piece| BodyPose {
-            kind: BodyKind::Debris,
-            x: p.x,
-            y: p.y,
-            angle: p.angle,
-            half_width: half,
-            half_height: half,
-        };
+        let side = self.config.side;
         if n == 0 {
             return Vec::new();
         }
@@ -359,7 +276,7 @@ impl DebrisField {
                 }
                 found.truncate(n);
                 found.sort_by(|a, b| a.x.total_cmp(&b.x));
-                return found.iter().map(pose).collect();
+                return found.iter().map(|p| p.pose(side)).collect();
             }
             r *= 2.0;
         }

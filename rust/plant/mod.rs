@@ -11,6 +11,7 @@
 //! pivot-to-centre-of-mass distance, half the rod.
 
 pub mod analytic;
+pub mod body;
 pub mod debris;
 pub mod endless;
 pub mod preset;
@@ -18,12 +19,13 @@ pub mod sensor;
 pub mod world;
 
 pub use analytic::{CartPole, Integrator};
+pub use body::{BodyKind, BodyPose};
 pub use debris::{DebrisConfig, DebrisLayout, MAX_DEBRIS};
 pub use preset::WorldPreset;
 pub use sensor::Sensor;
-pub use world::{skid_keep_out, BodyKind, BodyPose, World, WorldBuilder};
+pub use world::{skid_keep_out, World, WorldBuilder};
 
-use crate::error::{check_non_negative, check_positive};
+use crate::check::Check;
 use crate::Result;
 
 /// The plant state `[p, ṗ, φ, φ̇]` in m, m/s, rad, rad/s.
@@ -69,22 +71,22 @@ pub trait Plant {
     fn poses(&self) -> Vec<BodyPose> {
         let s = self.state();
         let l = self.params().pole_half_length;
-        let pivot_y = world::CART_REST_HEIGHT + world::CART_HALF_HEIGHT;
+        let pivot_y = body::CART_REST_HEIGHT + body::CART_HALF_HEIGHT;
         vec![
             BodyPose {
                 kind: BodyKind::Cart,
                 x: s[P],
-                y: world::CART_REST_HEIGHT,
+                y: body::CART_REST_HEIGHT,
                 angle: 0.0,
-                half_width: world::CART_HALF_WIDTH,
-                half_height: world::CART_HALF_HEIGHT,
+                half_width: body::CART_HALF_WIDTH,
+                half_height: body::CART_HALF_HEIGHT,
             },
             BodyPose {
                 kind: BodyKind::Pole,
                 x: s[P] + l * s[PHI].sin(),
                 y: pivot_y + l * s[PHI].cos(),
                 angle: -s[PHI],
-                half_width: world::POLE_HALF_WIDTH,
+                half_width: body::POLE_HALF_WIDTH,
                 half_height: l,
             },
         ]
@@ -123,14 +125,27 @@ impl Default for CartPoleParams {
 }
 
 impl CartPoleParams {
-    /// Validates every field, naming the one at fault.
+    /// l's rule.
+    pub const POLE_HALF_LENGTH: Check = Check::Positive;
+    /// m's rule.
+    pub const POLE_MASS: Check = Check::Positive;
+    /// m_c's rule.
+    pub const CART_MASS: Check = Check::Positive;
+    /// g's rule.
+    pub const GRAVITY: Check = Check::Positive;
+    /// b_h's rule.
+    pub const HINGE_DAMPING: Check = Check::NonNegative;
+    /// b_c's rule.
+    pub const CART_DAMPING: Check = Check::NonNegative;
+
+    /// Validates every field by its rule, naming the one at fault.
     pub fn validate(&self) -> Result<()> {
-        check_positive("pole_half_length", self.pole_half_length)?;
-        check_positive("pole_mass", self.pole_mass)?;
-        check_positive("cart_mass", self.cart_mass)?;
-        check_positive("gravity", self.gravity)?;
-        check_non_negative("hinge_damping", self.hinge_damping)?;
-        check_non_negative("cart_damping", self.cart_damping)?;
+        Self::POLE_HALF_LENGTH.float("pole_half_length", self.pole_half_length)?;
+        Self::POLE_MASS.float("pole_mass", self.pole_mass)?;
+        Self::CART_MASS.float("cart_mass", self.cart_mass)?;
+        Self::GRAVITY.float("gravity", self.gravity)?;
+        Self::HINGE_DAMPING.float("hinge_damping", self.hinge_damping)?;
+        Self::CART_DAMPING.float("cart_damping", self.cart_damping)?;
         Ok(())
     }
 

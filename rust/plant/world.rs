@@ -63,57 +63,18 @@
 
 use rapier2d_f64::prelude::*;
 
+pub use super::body::{
+    BodyKind, BodyPose, CART_HALF_HEIGHT, CART_HALF_WIDTH, CART_REST_HEIGHT, POLE_HALF_WIDTH,
+    SKID_OFFSET, SKID_RADIUS,
+};
+use super::body::{Piece, PieceBody, TAG_CART, TAG_DEBRIS};
 use super::debris::{DebrisConfig, DebrisLayout};
-use super::endless::{DebrisField, PieceBody};
+use super::endless::DebrisField;
 use super::preset::{PresetSettings, WorldPreset};
 use super::{CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
-use crate::named::named_enum;
+use crate::check::Check;
 use crate::plant::analytic::check_state;
 use crate::{rng, Error, Result};
-
-/// Half-width of the cart's body, m.
-pub const CART_HALF_WIDTH: f64 = 0.2;
-/// Half-height of the cart's body, m.
-pub const CART_HALF_HEIGHT: f64 = 0.075;
-/// Radius of the cart's two skids, m.
-pub const SKID_RADIUS: f64 = 0.05;
-/// Horizontal distance of each skid's centre from the cart's centre, m.
-pub const SKID_OFFSET: f64 = 0.15;
-/// Half-width of the pole's collider (it is drawn and collides as a 2 cm wide
-/// rod; its inertia is a thin rod's), m.
-pub const POLE_HALF_WIDTH: f64 = 0.01;
-/// Height of the cart's centre of mass above the ground at rest, m.
-pub const CART_REST_HEIGHT: f64 = CART_HALF_HEIGHT + SKID_RADIUS;
-
-named_enum! {
-    /// Which body a [`BodyPose`] is.
-    pub enum BodyKind ("body kind") {
-        /// The cart (a box; its skids hang below it).
-        Cart = "cart",
-        /// The pole.
-        Pole = "pole",
-        /// A debris piece.
-        Debris = "debris",
-    }
-}
-
-/// Where a body is, for drawing a frame: its centre (m), its counter-clockwise
-/// rotation (rad, rapier's convention) and the half-extents of its box (m).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyPose {
-    /// The body.
-    pub kind: BodyKind,
-    /// Centre x, m.
-    pub x: f64,
-    /// Centre y, m (the ground's top is y = 0).
-    pub y: f64,
-    /// Counter-clockwise rotation, rad.
-    pub angle: f64,
-    /// Half-width of the body's box, m.
-    pub half_width: f64,
-    /// Half-height of the body's box, m.
-    pub half_height: f64,
-}
 
 /// Builds a [`World`]. Every setter states its unit and default; [`Self::build`]
 /// validates everything at once.
@@ -145,6 +106,11 @@ impl Default for WorldBuilder {
 }
 
 impl WorldBuilder {
+    /// The cart's friction coefficient's rule.
+    pub const CART_FRICTION: Check = Check::NonNegative;
+    /// The ground's friction coefficient's rule (None: the preset's).
+    pub const GROUND_FRICTION: Check = Check::NonNegative;
+
     /// The paper's cart-pole (section V-A), no debris, upright and at rest.
     pub fn new() -> Self {
         Self {
@@ -304,10 +270,8 @@ impl WorldBuilder {
     pub fn build(self) -> Result<World> {
         self.params.validate()?;
         self.debris.validate()?;
-        crate::error::check_non_negative("cart_friction", self.cart_friction)?;
-        if let Some(mu) = self.ground_friction {
-            crate::error::check_non_negative("ground_friction", mu)?;
-        }
+        Self::CART_FRICTION.float("cart_friction", self.cart_friction)?;
+        Self::GROUND_FRICTION.optional("ground_friction", self.ground_friction)?;
         if self.substeps == 0 {
             return Err(Error::invalid("substeps", "must be at least 1, got 0"));
         }
@@ -327,9 +291,6 @@ impl WorldBuilder {
         World::new(self)
     }
 }
-
-const TAG_CART: u128 = 1;
-const TAG_DEBRIS: u128 = 3;
 
 /// Where the skids rest at the start with the cart at `x0`: the x intervals
 /// that no piece of side `side` may start in (a skid touches a piece whose
@@ -371,166 +332,29 @@ impl std::fmt::Debug for World {
 }
 
 impl World {
+    /// Builds the world in the order rapier's handles (and so every bit of a
+    /// run) depend on: the ground, the cart, the pole and its hinge, the debris.
     fn new(b: WorldBuilder) -> Result<Self> {
-        let p = b.params;
-        let l = p.pole_half_length;
-        let [x0, v0, phi0, w0] = b.initial_state;
-        let preset: PresetSettings = b.preset.settings();
-        let mut physics = PhysicsWorld::new();
-        physics.gravity = Vector::new(0.0, -p.gravity);
-        let ip = &mut physics.integration_parameters;
-        ip.num_solver_iterations = b.solver_iterations.unwrap_or(preset.solver_iterations);
-        ip.num_internal_stabilization_iterations = preset.stabilization_iterations;
-        ip.length_unit = 1.0;
-        ip.normalized_allowed_linear_error = preset.allowed_penetration;
-        ip.normalized_prediction_distance = preset.prediction_distance;
-
-        // Ground: the half-space y <= 0.
-        physics.insert(
-            RigidBodyBuilder::fixed(),
-            ColliderBuilder::halfspace(rapier2d_f64::na::Unit::new_unchecked(Vector::new(
-                0.0, 1.0,
-            )))
-            .friction(b.ground_friction.unwrap_or(preset.ground_friction)),
+        let preset = b.preset.settings();
+        let mut physics = engine(&b, &preset);
+        ground(
+            &mut physics,
+            b.ground_friction.unwrap_or(preset.ground_friction),
         );
-        let damped = |body: RigidBodyBuilder| {
-            body.linear_damping(preset.linear_damping)
-                .angular_damping(preset.angular_damping)
-        };
-
-        // Cart: the colliders carry no mass; its mass properties are exact.
-        let cart_inertia = p.cart_mass
-            * ((2.0 * CART_HALF_WIDTH).powi(2) + (2.0 * CART_HALF_HEIGHT).powi(2))
-            / 12.0;
-        let cart = physics.insert_body(damped(
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(x0, CART_REST_HEIGHT))
-                .linvel(Vector::new(v0, 0.0))
-                .additional_mass_properties(MassProperties::new(
-                    Vector::ZERO,
-                    p.cart_mass,
-                    cart_inertia,
-                ))
-                .soft_ccd_prediction(b.soft_ccd)
-                .can_sleep(false),
-        ));
-        let cart_collider = |builder: ColliderBuilder| {
-            builder
-                .density(0.0)
-                .friction(b.cart_friction)
-                .friction_combine_rule(CoefficientCombineRule::Min)
-                .user_data(TAG_CART)
-        };
-        let body = physics.insert_collider(
-            cart_collider(ColliderBuilder::cuboid(CART_HALF_WIDTH, CART_HALF_HEIGHT)),
-            Some(cart),
-        );
-        let mut skids = [body; 2];
-        for (skid, side) in skids.iter_mut().zip([-1.0, 1.0]) {
-            *skid = physics.insert_collider(
-                cart_collider(
-                    ColliderBuilder::ball(SKID_RADIUS)
-                        .translation(Vector::new(side * SKID_OFFSET, -CART_HALF_HEIGHT)),
-                ),
-                Some(cart),
-            );
-        }
-
-        // Pole: centre of mass l from the pivot along the rod.
-        let (s, c) = phi0.sin_cos();
-        let pivot = Vector::new(x0, CART_REST_HEIGHT + CART_HALF_HEIGHT);
-        let pole = physics.insert_body(damped(
-            RigidBodyBuilder::dynamic()
-                .translation(pivot + Vector::new(l * s, l * c))
-                .rotation(-phi0)
-                .linvel(Vector::new(v0 + l * w0 * c, -l * w0 * s))
-                .angvel(-w0)
-                .additional_mass_properties(MassProperties::new(
-                    Vector::ZERO,
-                    p.pole_mass,
-                    p.pole_mass * l * l / 3.0,
-                ))
-                .can_sleep(false),
-        ));
-        physics.insert_collider(
-            ColliderBuilder::cuboid(POLE_HALF_WIDTH, l)
-                .density(0.0)
-                .friction(0.5),
-            Some(pole),
-        );
-        let mut hinge = RevoluteJointBuilder::new()
-            .local_anchor1(Vector::new(0.0, CART_HALF_HEIGHT))
-            .local_anchor2(Vector::new(0.0, -l))
-            .contacts_enabled(false);
-        if p.hinge_damping > 0.0 {
-            hinge = hinge
-                .motor_model(MotorModel::ForceBased)
-                .motor_velocity(0.0, p.hinge_damping);
-        }
-        physics.insert_impulse_joint(cart, pole, hinge);
-
-        // Debris, clear of the skids' resting footprint.
-        let d = b.debris;
-        let keep_out = skid_keep_out(d.side, x0);
-        let friction = d.friction.unwrap_or(preset.debris_friction);
-        let half = 0.5 * d.side;
-        let (xs, field) = match d.layout {
-            DebrisLayout::Patch => (d.layout(&keep_out, &mut rng::stream(b.seed, 0))?, None),
-            DebrisLayout::Endless => {
-                let body = PieceBody {
-                    density: d.density,
-                    friction,
-                    linear_damping: preset.linear_damping,
-                    angular_damping: preset.angular_damping,
-                    tag: TAG_DEBRIS,
-                };
-                let mut field = DebrisField::new(
-                    d,
-                    b.seed,
-                    keep_out,
-                    body,
-                    preset.prediction_distance,
-                    2.0 * l,
-                );
-                // The pieces around the start are bodies from the first step.
-                field.update(&mut physics, x0, v0, 0.0);
-                (Vec::new(), Some(field))
-            }
-        };
-        let debris = xs
-            .iter()
-            .enumerate()
-            .map(|(i, &x)| {
-                let h = physics.insert_body(damped(
-                    RigidBodyBuilder::dynamic()
-                        .translation(Vector::new(x, half))
-                        // Not `.sleeping(true)`: a sleeping piece is woken one
-                        // step late and a 3 m/s skid passes through it (see
-                        // tests/world_debris.rs), though sleep is 40 % faster
-                        // with 200 pieces.
-                        .user_data(i as u128),
-                ));
-                physics.insert_collider(
-                    ColliderBuilder::cuboid(half, half)
-                        .density(d.density)
-                        .friction(friction)
-                        .user_data(TAG_DEBRIS),
-                    Some(h),
-                );
-                h
-            })
-            .collect();
-
+        let (cart, cart_colliders) = cart(&mut physics, &b, &preset);
+        let pole = pole(&mut physics, &b, &preset);
+        hinge(&mut physics, cart, pole, &b.params);
+        let (debris, field) = debris(&mut physics, &b, &preset)?;
         Ok(Self {
             physics,
-            params: p,
+            params: b.params,
             substeps: b.substeps,
             cart,
             pole,
-            cart_colliders: [body, skids[0], skids[1]],
+            cart_colliders,
             debris,
             field,
-            debris_side: d.side,
+            debris_side: b.debris.side,
             max_angular_velocity: preset.max_angular_velocity,
             contacts: 0,
         })
@@ -701,6 +525,175 @@ impl World {
         }
         n
     }
+}
+
+/// The engine: gravity and the preset's solver settings (the time step is
+/// set at every [`Plant::step`]).
+fn engine(b: &WorldBuilder, preset: &PresetSettings) -> PhysicsWorld {
+    let mut physics = PhysicsWorld::new();
+    physics.gravity = Vector::new(0.0, -b.params.gravity);
+    let ip = &mut physics.integration_parameters;
+    ip.num_solver_iterations = b.solver_iterations.unwrap_or(preset.solver_iterations);
+    ip.num_internal_stabilization_iterations = preset.stabilization_iterations;
+    ip.length_unit = 1.0;
+    ip.normalized_allowed_linear_error = preset.allowed_penetration;
+    ip.normalized_prediction_distance = preset.prediction_distance;
+    physics
+}
+
+/// The ground: the fixed half-space y <= 0.
+fn ground(physics: &mut PhysicsWorld, friction: f64) {
+    physics.insert(
+        RigidBodyBuilder::fixed(),
+        ColliderBuilder::halfspace(rapier2d_f64::na::Unit::new_unchecked(Vector::new(0.0, 1.0)))
+            .friction(friction),
+    );
+}
+
+/// A dynamic body with the preset's damping.
+fn damped(body: RigidBodyBuilder, preset: &PresetSettings) -> RigidBodyBuilder {
+    body.linear_damping(preset.linear_damping)
+        .angular_damping(preset.angular_damping)
+}
+
+/// The cart, resting on its skids at the initial position and velocity: its
+/// colliders carry no mass, its mass properties are exact. Returns its body
+/// and its colliders (the box, then the skids at -x and +x).
+fn cart(
+    physics: &mut PhysicsWorld,
+    b: &WorldBuilder,
+    preset: &PresetSettings,
+) -> (RigidBodyHandle, [ColliderHandle; 3]) {
+    let p = &b.params;
+    let [x0, v0, _, _] = b.initial_state;
+    let inertia =
+        p.cart_mass * ((2.0 * CART_HALF_WIDTH).powi(2) + (2.0 * CART_HALF_HEIGHT).powi(2)) / 12.0;
+    let cart = physics.insert_body(damped(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(x0, CART_REST_HEIGHT))
+            .linvel(Vector::new(v0, 0.0))
+            .additional_mass_properties(MassProperties::new(Vector::ZERO, p.cart_mass, inertia))
+            .soft_ccd_prediction(b.soft_ccd)
+            .can_sleep(false),
+        preset,
+    ));
+    let collider = |builder: ColliderBuilder| {
+        builder
+            .density(0.0)
+            .friction(b.cart_friction)
+            .friction_combine_rule(CoefficientCombineRule::Min)
+            .user_data(TAG_CART)
+    };
+    let body = physics.insert_collider(
+        collider(ColliderBuilder::cuboid(CART_HALF_WIDTH, CART_HALF_HEIGHT)),
+        Some(cart),
+    );
+    let mut colliders = [body; 3];
+    for (skid, side) in colliders[1..].iter_mut().zip([-1.0, 1.0]) {
+        *skid = physics.insert_collider(
+            collider(
+                ColliderBuilder::ball(SKID_RADIUS)
+                    .translation(Vector::new(side * SKID_OFFSET, -CART_HALF_HEIGHT)),
+            ),
+            Some(cart),
+        );
+    }
+    (cart, colliders)
+}
+
+/// The pole at the initial angle and rate, its centre of mass l from the
+/// pivot along the rod, moving with the cart.
+fn pole(physics: &mut PhysicsWorld, b: &WorldBuilder, preset: &PresetSettings) -> RigidBodyHandle {
+    let p = &b.params;
+    let l = p.pole_half_length;
+    let [x0, v0, phi0, w0] = b.initial_state;
+    let (s, c) = phi0.sin_cos();
+    let pivot = Vector::new(x0, CART_REST_HEIGHT + CART_HALF_HEIGHT);
+    let pole = physics.insert_body(damped(
+        RigidBodyBuilder::dynamic()
+            .translation(pivot + Vector::new(l * s, l * c))
+            .rotation(-phi0)
+            .linvel(Vector::new(v0 + l * w0 * c, -l * w0 * s))
+            .angvel(-w0)
+            .additional_mass_properties(MassProperties::new(
+                Vector::ZERO,
+                p.pole_mass,
+                p.pole_mass * l * l / 3.0,
+            ))
+            .can_sleep(false),
+        preset,
+    ));
+    physics.insert_collider(
+        ColliderBuilder::cuboid(POLE_HALF_WIDTH, l)
+            .density(0.0)
+            .friction(0.5),
+        Some(pole),
+    );
+    pole
+}
+
+/// The revolute joint at the middle of the cart's top face, with hinge
+/// damping as a force-based motor of target speed 0.
+fn hinge(
+    physics: &mut PhysicsWorld,
+    cart: RigidBodyHandle,
+    pole: RigidBodyHandle,
+    p: &CartPoleParams,
+) {
+    let mut hinge = RevoluteJointBuilder::new()
+        .local_anchor1(Vector::new(0.0, CART_HALF_HEIGHT))
+        .local_anchor2(Vector::new(0.0, -p.pole_half_length))
+        .contacts_enabled(false);
+    if p.hinge_damping > 0.0 {
+        hinge = hinge
+            .motor_model(MotorModel::ForceBased)
+            .motor_velocity(0.0, p.hinge_damping);
+    }
+    physics.insert_impulse_joint(cart, pole, hinge);
+}
+
+/// The debris, clear of the skids' resting footprint: a patch's pieces as
+/// bodies now (in layout order), or an endless field with the pieces around
+/// the start live from the first step.
+fn debris(
+    physics: &mut PhysicsWorld,
+    b: &WorldBuilder,
+    preset: &PresetSettings,
+) -> Result<(Vec<RigidBodyHandle>, Option<DebrisField>)> {
+    let d = b.debris;
+    let [x0, v0, _, _] = b.initial_state;
+    let keep_out = skid_keep_out(d.side, x0);
+    let body = PieceBody {
+        side: d.side,
+        density: d.density,
+        friction: d.friction.unwrap_or(preset.debris_friction),
+        linear_damping: preset.linear_damping,
+        angular_damping: preset.angular_damping,
+    };
+    Ok(match d.layout {
+        DebrisLayout::Patch => {
+            let xs = d.layout(&keep_out, &mut rng::stream(b.seed, 0))?;
+            let pieces = xs
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| body.insert(physics, &Piece::at_rest(x, d.side), i as u128))
+                .collect();
+            (pieces, None)
+        }
+        DebrisLayout::Endless => {
+            let pole_length = 2.0 * b.params.pole_half_length;
+            let mut field = DebrisField::new(
+                d,
+                b.seed,
+                keep_out,
+                body,
+                preset.prediction_distance,
+                pole_length,
+            );
+            field.update(physics, x0, v0, 0.0);
+            (Vec::new(), Some(field))
+        }
+    })
 }
 
 impl Plant for World {
