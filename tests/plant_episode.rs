@@ -326,3 +326,50 @@ fn poses_are_recorded_every_n_steps() {
         }
     }
 }
+
+/// Regression (fuzzing): an episode ending non_finite between two frames of
+/// `pose_every` recorded no frame at its last row.
+#[test]
+fn the_last_row_has_a_frame_however_the_episode_ends() {
+    for plant in [PlantKind::Analytic, PlantKind::World] {
+        let s = Scenario {
+            plant,
+            controller: ControllerKind::Eom,
+            duration: 0.1,
+            debris_count: 5,
+            pose_every: 3,
+            force_scale: 1e308,
+            ..Scenario::default()
+        };
+        let e = run_episode(&s).unwrap();
+        assert_eq!(e.pose_time.last(), e.time.last(), "{plant:?}");
+        assert_eq!(e.poses.len(), e.pose_time.len() * e.bodies_per_frame());
+        assert!(e.poses.iter().all(|b| b.x.is_finite() && b.y.is_finite()));
+        e.validate().unwrap();
+    }
+}
+
+/// The core's equality is bit for bit: an episode equals itself (its last
+/// row's force is NaN) and a rerun, and differs from a copy with one bit flipped.
+#[test]
+fn episodes_compare_bit_for_bit() {
+    let s = Scenario {
+        plant: PlantKind::Analytic,
+        duration: 0.2,
+        pose_every: 2,
+        ..Scenario::default()
+    };
+    let e = run_episode(&s).unwrap();
+    assert!(e.force.last().unwrap().is_nan());
+    assert_eq!(e, e.clone());
+    assert_eq!(e, run_episode(&s).unwrap());
+    let mut flipped = e.clone();
+    flipped.angle[0] = -flipped.angle[0];
+    assert_ne!(e, flipped);
+    let mut moved = e.clone();
+    moved.poses[1].angle = f64::from_bits(moved.poses[1].angle.to_bits() ^ 1);
+    assert_ne!(e, moved);
+    let mut short = e.clone();
+    short.force.pop();
+    assert!(short.validate().is_err());
+}

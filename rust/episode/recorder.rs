@@ -6,7 +6,11 @@ use crate::plant::{BodyPose, State, P, PHI, PHI_DOT, P_DOT};
 /// A recorded episode, as a struct of arrays: row k is control step k at
 /// `time[k] = k·dt`. The last row is the state the episode ended in, with NaN
 /// force, observation and estimates.
-#[derive(Debug, Clone, PartialEq, Default)]
+///
+/// Two episodes are equal when every value is the same bit for bit (see the
+/// `PartialEq` impl): NaN equals NaN, so that an episode equals itself, its
+/// copy, its round trip through Python's pickle and a rerun of its scenario.
+#[derive(Debug, Clone, Default)]
 pub struct Episode {
     /// t_k, s.
     pub time: Vec<f64>,
@@ -38,7 +42,130 @@ pub struct Episode {
     pub poses: Vec<BodyPose>,
 }
 
+/// Whether two float slices hold the same values bit for bit.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// Bit for bit: every array, the contacts, the end, and every pose. NaN
+/// equals NaN (every episode's last row has a NaN force, and `==` would make
+/// no episode equal to itself); 0.0 and -0.0 differ, as they would in a rerun.
+impl PartialEq for Episode {
+    fn eq(&self, other: &Self) -> bool {
+        let pose_bits = |b: &BodyPose| [b.x, b.y, b.angle, b.half_width, b.half_height];
+        self.end_reason == other.end_reason
+            && self.debris_contacts == other.debris_contacts
+            && self
+                .float_arrays()
+                .iter()
+                .zip(other.float_arrays())
+                .all(|(a, b)| same_bits(a, b))
+            && same_bits(&self.pose_time, &other.pose_time)
+            && self.poses.len() == other.poses.len()
+            && self
+                .poses
+                .iter()
+                .zip(&other.poses)
+                .all(|(a, b)| a.kind == b.kind && same_bits(&pose_bits(a), &pose_bits(b)))
+    }
+}
+
 impl Episode {
+    /// The names of the float arrays of one value a row, in the order of
+    /// [`Self::float_arrays`]: the one list the bindings' `to_dict`, pickling
+    /// and equality are written from.
+    pub const FLOAT_ARRAYS: [&'static str; 9] = [
+        "time",
+        "cart_position",
+        "cart_velocity",
+        "angle",
+        "angular_velocity",
+        "observed_angle",
+        "force",
+        "angle_estimate",
+        "force_estimate",
+    ];
+
+    /// The float arrays, in the order of [`Self::FLOAT_ARRAYS`].
+    pub fn float_arrays(&self) -> [&[f64]; 9] {
+        [
+            &self.time,
+            &self.cart_position,
+            &self.cart_velocity,
+            &self.angle,
+            &self.angular_velocity,
+            &self.observed_angle,
+            &self.force,
+            &self.angle_estimate,
+            &self.force_estimate,
+        ]
+    }
+
+    /// The float arrays, mutable, in the order of [`Self::FLOAT_ARRAYS`].
+    pub fn float_arrays_mut(&mut self) -> [&mut Vec<f64>; 9] {
+        [
+            &mut self.time,
+            &mut self.cart_position,
+            &mut self.cart_velocity,
+            &mut self.angle,
+            &mut self.angular_velocity,
+            &mut self.observed_angle,
+            &mut self.force,
+            &mut self.angle_estimate,
+            &mut self.force_estimate,
+        ]
+    }
+
+    /// Checks that the arrays describe one recording (for an episode built
+    /// from outside, such as an unpickled one): every array and the contacts
+    /// have a row per `time`, and the poses hold the same number of bodies
+    /// for each frame time, at least the cart and the pole, in their order.
+    pub fn validate(&self) -> crate::Result<()> {
+        let n = self.time.len();
+        for (name, a) in Self::FLOAT_ARRAYS.iter().zip(self.float_arrays()) {
+            if a.len() != n {
+                return Err(crate::Error::invalid(
+                    *name,
+                    format!("expected {n} rows like time, got {}", a.len()),
+                ));
+            }
+        }
+        if self.debris_contacts.len() != n {
+            return Err(crate::Error::invalid(
+                "debris_contacts",
+                format!(
+                    "expected {n} rows like time, got {}",
+                    self.debris_contacts.len()
+                ),
+            ));
+        }
+        let frames = self.pose_time.len();
+        let bodies = self.bodies_per_frame();
+        let shaped = (frames == 0 && self.poses.is_empty())
+            || (frames > 0 && self.poses.len() == frames * bodies && bodies >= 2);
+        if !shaped {
+            return Err(crate::Error::invalid(
+                "poses",
+                format!(
+                    "expected shape (len(pose_time), bodies, 5) with len(pose_time) = {frames}, got {} poses",
+                    self.poses.len()
+                ),
+            ));
+        }
+        let first = &self.poses[..bodies];
+        let kinds_repeat = self
+            .poses
+            .chunks(bodies.max(1))
+            .all(|frame| frame.iter().zip(first).all(|(a, b)| a.kind == b.kind));
+        if !kinds_repeat {
+            return Err(crate::Error::invalid(
+                "body_kinds",
+                "every frame must hold the same bodies in the same order",
+            ));
+        }
+        Ok(())
+    }
+
     /// Whether the pole fell (|φ| > π/2).
     pub fn fallen(&self) -> bool {
         self.end_reason == Some(EndReason::Fallen)
@@ -103,15 +230,11 @@ impl Episode {
                 Ok(())
             }
         }
-        let ok = room(&mut self.time, 1).is_ok()
-            && room(&mut self.cart_position, 1).is_ok()
-            && room(&mut self.cart_velocity, 1).is_ok()
-            && room(&mut self.angle, 1).is_ok()
-            && room(&mut self.angular_velocity, 1).is_ok()
-            && room(&mut self.observed_angle, 1).is_ok()
-            && room(&mut self.force, 1).is_ok()
-            && room(&mut self.angle_estimate, 1).is_ok()
-            && room(&mut self.force_estimate, 1).is_ok()
+        let rows = self.time.len();
+        let ok = self
+            .float_arrays_mut()
+            .into_iter()
+            .all(|a| room(a, 1).is_ok())
             && room(&mut self.debris_contacts, 1).is_ok()
             && room(&mut self.pose_time, usize::from(frame > 0)).is_ok()
             && room(&mut self.poses, frame).is_ok();
@@ -122,7 +245,7 @@ impl Episode {
                 "duration",
                 format!(
                     "the recording of {} rows needs more memory than can be allocated",
-                    self.time.len() + 1
+                    rows + 1
                 ),
             ))
         }

@@ -118,14 +118,28 @@ fn closed_loop(
             controller.angle_estimate(),
             controller.force_estimate(),
         );
+        // Every row that ends the episode carries a pose (pose_every's
+        // promise); a row between two frames gets one only if it is the last.
+        let unposed = every > 0 && k % every != 0;
         if !force.is_finite() {
+            if unposed {
+                rec.poses.extend(sim.poses());
+                rec.pose_time.push(sim.time());
+            }
             return Ok(Some(EndReason::NonFinite));
         }
+        // A step that ends the episode leaves nothing to draw (the engine's
+        // state is unknown after a panic, and not finite after a divergence),
+        // so this row's frame is taken before it, and kept only if it ends it.
+        let frame = if unposed { Some(sim.poses()) } else { None };
         sim.step(force)?;
         if let Some(reason @ (EndReason::EnginePanic | EndReason::NonFinite)) = sim.end_reason() {
-            // The engine's state is unknown after a panic, and not finite
-            // after a divergence: no row for it (the last row is the last
-            // finite state, with the force that ended the episode).
+            // No row for the failed step: the last row is the last finite
+            // state, with the force that ended the episode.
+            if let Some(frame) = frame {
+                rec.poses.extend(frame);
+                rec.pose_time.push(sim.time());
+            }
             return Ok(Some(reason));
         }
     }
