@@ -233,3 +233,73 @@ def test_an_episode_that_ends_non_finite_with_frames_equals_its_pickle():
     e = pf.run_episode(s)
     assert e.end_reason == "non_finite" and np.all(np.isfinite(e.poses))
     assert pickle.loads(pickle.dumps(e)) == e
+
+
+@pytest.mark.parametrize("plant", ["analytic", "world"])
+@pytest.mark.parametrize("force_scale", [1e308, -1e308])
+def test_an_episode_that_ends_between_frames_records_its_last_row(plant, force_scale):
+    """Regression (fuzzing): pose_every promises a frame at the last row, but an
+    episode ending non_finite off the frame grid (here at row 1 of pose_every=3)
+    recorded none there: 2 rows and 1 pose."""
+    s = pf.Scenario(
+        plant=plant,
+        controller="eom",
+        duration=0.1,
+        debris_count=5,
+        pose_every=3,
+        force_scale=force_scale,
+    )
+    e = pf.run_episode(s)
+    assert e.end_reason in ("non_finite", "fallen")
+    assert e.pose_time[-1] == e.time[-1]
+    k = np.rint(e.pose_time / s.dt).astype(int)
+    expected = sorted({*range(0, len(e), 3), len(e) - 1})
+    assert k.tolist() == expected
+    assert np.all(np.isfinite(e.poses))
+    np.testing.assert_allclose(e.poses[:, 0, 0], e.cart_position[k], atol=1e-12)
+
+
+def test_episode_equality_is_the_cores_bit_for_bit_rule():
+    """Episode == is the core's: bit for bit, so NaN equals NaN (every last row
+    has a NaN force) and an episode equals itself and its round trip, while a
+    change of one bit (the next float, or -0.0 for 0.0) makes them differ."""
+    e = pf.run_episode(pf.Scenario(plant="analytic", duration=0.2, pose_every=2))
+    assert np.isnan(e.force[-1])
+    assert e == e and pf.Episode._from_dict(e.to_dict()) == e
+    # Each array's getter reads the array to_dict names (one list, in the core).
+    d = e.to_dict()
+    for name, value in d.items():
+        if isinstance(value, np.ndarray):
+            assert np.array_equal(getattr(e, name), value, equal_nan=True), name
+    assert len({id(getattr(e, n).base) for n in ("time", "angle", "force")}) == 1
+    d = e.to_dict()
+    d["angle"] = np.nextafter(d["angle"], np.inf)
+    assert pf.Episode._from_dict(d) != e
+    d = e.to_dict()
+    d["cart_position"] = d["cart_position"].copy()
+    d["cart_position"][0] = -0.0
+    assert e.cart_position[0] == 0.0 and pf.Episode._from_dict(d) != e
+    d = e.to_dict()
+    d["force"] = np.where(np.isnan(d["force"]), 0.0, d["force"])
+    assert pf.Episode._from_dict(d) != e
+    assert e != "not an episode"
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"force": np.zeros(3)}, "force: expected 11 rows like time"),
+        ({"debris_contacts": [0] * 3}, "debris_contacts: expected 11 rows"),
+        ({"debris_contacts": [-1] * 11}, r"debris_contacts: must lie in \[0, 2\*\*32\)"),
+        ({"poses": np.zeros((5, 2, 5))}, r"poses: expected shape"),
+        ({"body_kinds": ["cart", "pole", "comet"]}, "body_kinds"),
+        ({"pose_time": None}, "poses: give both"),
+        ({"end_reason": "bored"}, "end_reason"),
+    ],
+)
+def test_an_inconsistent_episode_state_names_what_is_wrong(change, match):
+    d = pf.run_episode(pf.Scenario(plant="analytic", duration=0.2, pose_every=2)).to_dict()
+    assert len(d["time"]) == 11 and d["poses"].shape == (6, 2, 5)
+    d.update(change)
+    with pytest.raises(ValueError, match=match):
+        pf.Episode._from_dict(d)

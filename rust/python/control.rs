@@ -9,17 +9,21 @@
 
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyUntypedArray};
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
+use super::cell::Cell;
 use super::convert;
-use super::error::IntoPy;
-use crate::control::eom;
+use super::error::{self, IntoPy};
+use super::plant::state4;
+use super::scenario::scenario_arg;
+use crate::control::{self, eom, Observation};
+use crate::episode;
 use crate::error::{check_finite, try_vec};
 use crate::plant::CartPoleParams;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Controller>()?;
     m.add_function(wrap_pyfunction!(f1, m)?)?;
     m.add_function(wrap_pyfunction!(pole_offset, m)?)?;
     Ok(())
@@ -72,7 +76,7 @@ fn elementwise<'py>(
         .import("numpy")?
         .call_method1("asanyarray", (value,))
         .map_err(|e| {
-            PyTypeError::new_err(format!(
+            error::type_error(format!(
                 "{argument}: expected a float or an array of floats: {}",
                 e.value(py)
             ))
@@ -92,7 +96,7 @@ fn elementwise<'py>(
         Ok(out)
     })?;
     let out = ArrayD::from_shape_vec(IxDyn(&shape), out)
-        .map_err(|e| PyValueError::new_err(format!("{argument}: {e}")))?;
+        .map_err(|e| error::value_error(format!("{argument}: {e}")))?;
     Ok(out.into_pyarray(py).into_any())
 }
 
@@ -100,7 +104,7 @@ fn finite_result(argument: &str, what: &str, x: f64, y: f64) -> PyResult<f64> {
     if y.is_finite() {
         Ok(y)
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(error::value_error(format!(
             "{argument}: {what} overflows at {x:?}"
         )))
     }
@@ -116,4 +120,157 @@ fn element(argument: &str, shape: &[usize], flat: usize) -> String {
     }
     let parts: Vec<String> = index.iter().map(usize::to_string).collect();
     format!("{argument}[{}]", parts.join(", "))
+}
+
+/// The law of ``scenario`` (its ``controller`` field: "eom", "pf", "lqr" or
+/// "none", with the law's fields) as an object, seeded as ``run_episode``
+/// seeds it. ``act(state, observed_angle)`` returns the force of one control
+/// step, N; the "pf" law steps its filter there.
+#[pyclass(module = "pfpendulum._core")]
+pub struct Controller {
+    scenario: episode::Scenario,
+    inner: Cell<Box<dyn control::Controller + Send>>,
+}
+
+#[pymethods]
+impl Controller {
+    #[new]
+    fn new(scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let scenario = scenario_arg(scenario)?.inner;
+        let inner = scenario.build_controller().py()?;
+        Ok(Self {
+            scenario,
+            inner: Cell::new(inner),
+        })
+    }
+
+    /// The force (N) for ``state`` (shape (4,), the true ``[p, ṗ, φ, φ̇]``)
+    /// and the sensor's ``observed_angle`` (rad). Both must be finite; a law
+    /// that breaks down (a non-finite force) raises ``ValueError``.
+    fn act(
+        &mut self,
+        state: &Bound<'_, PyAny>,
+        observed_angle: &Bound<'_, PyAny>,
+    ) -> PyResult<f64> {
+        let state = state4("state", state)?;
+        let angle = convert::real("observed_angle", observed_angle)?;
+        check_finite("observed_angle", angle).py()?;
+        let force = self.inner.get_mut().force(&Observation { angle, state });
+        if !force.is_finite() {
+            return Err(error::value_error(format!(
+                "act: the law's force is not finite ({force}) for this state and angle"
+            )));
+        }
+        Ok(force)
+    }
+
+    /// The filter's φ̂ after the last ``act`` (NaN without a filter), rad.
+    #[getter]
+    fn angle_estimate(&self) -> f64 {
+        self.inner.get().angle_estimate()
+    }
+
+    /// The filter's f̂ after the last ``act`` (NaN without a filter).
+    #[getter]
+    fn force_estimate(&self) -> f64 {
+        self.inner.get().force_estimate()
+    }
+
+    /// Starts the law afresh, as built from the scenario.
+    fn reset(&mut self) -> PyResult<()> {
+        *self.inner.get_mut() = self.scenario.build_controller().py()?;
+        Ok(())
+    }
+}
+
+/// A callable ``f(state, observed_angle) -> force`` (or an object's ``act``)
+/// as the core's controller. The first error (raised by ``f``, or a return
+/// that is not a finite float) is kept and ends the loop: it answers NaN,
+/// which ends the episode, and `run` then raises the error.
+pub(super) struct PyLaw<'py> {
+    act: Bound<'py, PyAny>,
+    /// The object, when it has ``angle_estimate`` and ``force_estimate``.
+    estimates: Option<Bound<'py, PyAny>>,
+    error: Option<PyErr>,
+}
+
+impl<'py> PyLaw<'py> {
+    /// `controller` (a callable, or an object with `act`) as a law; a
+    /// `TypeError` naming `controller` for anything else.
+    pub(super) fn new(controller: &Bound<'py, PyAny>) -> PyResult<Self> {
+        let act = if controller.hasattr("act")? {
+            controller.getattr("act")?
+        } else {
+            controller.clone()
+        };
+        if !act.is_callable() {
+            return Err(error::type_error(format!(
+                "controller: must be a callable f(state, observed_angle) -> force or an object with .act (None: the scenario's own law), got {}",
+                convert::type_name(controller)
+            )));
+        }
+        let estimates = (controller.hasattr("angle_estimate")?
+            && controller.hasattr("force_estimate")?)
+        .then(|| controller.clone());
+        Ok(PyLaw {
+            act,
+            estimates,
+            error: None,
+        })
+    }
+
+    /// The first error the law met (it ended the run), else the run's result.
+    pub(super) fn finish<T>(self, result: crate::Result<T>) -> PyResult<T> {
+        match self.error {
+            Some(err) => Err(err),
+            None => result.py(),
+        }
+    }
+
+    fn call(&self, o: &Observation) -> PyResult<f64> {
+        let py = self.act.py();
+        py.check_signals()?;
+        let state = o.state.to_vec().into_pyarray(py);
+        let out = self.act.call1((state, o.angle))?;
+        // convert's errors name the controller and say what was wrong: a
+        // type, an array, or an int beyond a float's range.
+        let force = convert::real("controller: the force it returned", &out)?;
+        if !force.is_finite() {
+            return Err(error::value_error(format!(
+                "controller: returned a non-finite force ({force})"
+            )));
+        }
+        Ok(force)
+    }
+
+    fn estimate(&self, name: &str) -> f64 {
+        self.estimates
+            .as_ref()
+            .and_then(|o| o.getattr(name).ok())
+            .and_then(|v| v.extract::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    }
+}
+
+impl control::Controller for PyLaw<'_> {
+    fn force(&mut self, o: &Observation) -> f64 {
+        if self.error.is_some() {
+            return f64::NAN;
+        }
+        match self.call(o) {
+            Ok(f) => f,
+            Err(e) => {
+                self.error = Some(e);
+                f64::NAN
+            }
+        }
+    }
+
+    fn angle_estimate(&self) -> f64 {
+        self.estimate("angle_estimate")
+    }
+
+    fn force_estimate(&self) -> f64 {
+        self.estimate("force_estimate")
+    }
 }

@@ -13,12 +13,12 @@ use numpy::{
     PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyMemoryError, PyOverflowError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyOverflowError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyInt, PyType};
 
-use super::error::IntoPy;
+use super::error::{self, IntoPy};
 use crate::rng;
 
 /// Any float array-like, converted by numpy.
@@ -39,7 +39,7 @@ fn is_bool(value: &Bound<'_, PyAny>) -> PyResult<bool> {
 
 /// The TypeError for a boolean given where a number is expected.
 fn refuse_bool(argument: &str, what: &str) -> PyErr {
-    PyTypeError::new_err(format!(
+    error::type_error(format!(
         "{argument}: must be {what}, got bool (booleans are not accepted as numbers)"
     ))
 }
@@ -60,7 +60,7 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
             .call1((value,))
             .map_err(|e| {
                 keep_memory_error(argument, py, e).unwrap_or_else(|e| {
-                    PyTypeError::new_err(format!(
+                    error::type_error(format!(
                         "{argument}: expected an array of floats: {}",
                         e.value(py)
                     ))
@@ -70,13 +70,13 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
     };
     let kind = array.dtype().kind();
     if !matches!(kind, b'f' | b'i' | b'u') {
-        return Err(PyTypeError::new_err(format!(
+        return Err(error::type_error(format!(
             "{argument}: expected real numbers, got an array of dtype kind {:?} (bool, complex, string or object)",
             kind as char
         )));
     }
     if value.hasattr("mask")? && value.hasattr("filled")? {
-        return Err(PyTypeError::new_err(format!(
+        return Err(error::type_error(format!(
             "{argument}: masked arrays are not accepted; fill or compress them first"
         )));
     }
@@ -93,7 +93,7 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
                 .call((&array,), Some(&kwargs))
                 .map_err(|e| {
                     keep_memory_error(argument, py, e).unwrap_or_else(|e| {
-                        PyTypeError::new_err(format!(
+                        error::type_error(format!(
                             "{argument}: expected an array of floats, got {}: {}",
                             type_name(value),
                             e.value(py)
@@ -105,17 +105,14 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
     };
     array
         .try_readonly()
-        .map_err(|e| PyValueError::new_err(format!("{argument}: the array cannot be read: {e}")))
+        .map_err(|e| error::value_error(format!("{argument}: the array cannot be read: {e}")))
 }
 
 /// A MemoryError from numpy, renamed to start with `argument`; any other
 /// error is handed back for the caller to word.
 fn keep_memory_error(argument: &str, py: Python<'_>, e: PyErr) -> Result<PyErr, PyErr> {
     if e.is_instance_of::<PyMemoryError>(py) {
-        Ok(PyMemoryError::new_err(format!(
-            "{argument}: {}",
-            e.value(py)
-        )))
+        Ok(error::memory_error(format!("{argument}: {}", e.value(py))))
     } else {
         Err(e)
     }
@@ -141,7 +138,7 @@ fn values(argument: &str, array: &FloatsDyn<'_>) -> PyResult<Vec<f64>> {
 pub fn try_with_capacity<T>(argument: &str, n: usize) -> PyResult<Vec<T>> {
     let mut v = Vec::new();
     v.try_reserve_exact(n).map_err(|_| {
-        PyMemoryError::new_err(format!(
+        error::memory_error(format!(
             "{argument}: {n} values ({} bytes) cannot be allocated",
             (n as u128) * std::mem::size_of::<T>() as u128
         ))
@@ -153,7 +150,7 @@ fn expect_ndim(argument: &str, array: &FloatsDyn<'_>, ndim: usize, what: &str) -
     if array.ndim() == ndim {
         Ok(())
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(error::value_error(format!(
             "{argument}: expected {what}, got shape {:?}",
             array.shape()
         )))
@@ -218,7 +215,7 @@ pub fn observations(ys: &Bound<'_, PyAny>, dim: usize) -> PyResult<Vec<f64>> {
     match a.ndim() {
         2 if a.shape()[1] == dim => values("ys", &a),
         1 if dim == 1 => values("ys", &a),
-        _ => Err(PyValueError::new_err(format!(
+        _ => Err(error::value_error(format!(
             "ys: shape mismatch: expected (T, {dim}){}, got {:?}",
             if dim == 1 { " or (T,)" } else { "" },
             a.shape()
@@ -245,7 +242,7 @@ fn integer<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py
         return Ok(i.clone());
     }
     let not_an_int = || {
-        PyTypeError::new_err(format!(
+        error::type_error(format!(
             "{argument}: must be an int, got {}",
             type_name(value)
         ))
@@ -292,14 +289,14 @@ fn bounded(
     let negative = i.lt(0)?;
     match i.extract::<u64>() {
         Ok(v) if (min..=max).contains(&v) => Ok(v),
-        Ok(v) if v < min => Err(PyValueError::new_err(format!(
+        Ok(v) if v < min => Err(error::value_error(format!(
             "{argument}: must be at least {min}, got {v}"
         ))),
-        _ if negative => Err(PyValueError::new_err(format!(
+        _ if negative => Err(error::value_error(format!(
             "{argument}: must be at least {min}, got {}",
             describe_int(&i)
         ))),
-        _ => Err(PyValueError::new_err(format!(
+        _ => Err(error::value_error(format!(
             "{argument}: too large: must be an integer in {range}, got {}",
             describe_int(&i)
         ))),
@@ -332,7 +329,7 @@ pub fn count(argument: &str, value: &Bound<'_, PyAny>, min: usize) -> PyResult<u
 /// that names the argument.
 pub fn text(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<String> {
     value.extract::<String>().map_err(|_| {
-        PyTypeError::new_err(format!(
+        error::type_error(format!(
             "{argument}: must be a str, got {}",
             type_name(value)
         ))
@@ -349,7 +346,7 @@ pub fn real(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     }
     if let Ok(array) = value.cast::<PyUntypedArray>() {
         if array.ndim() > 0 {
-            return Err(PyTypeError::new_err(format!(
+            return Err(error::type_error(format!(
                 "{argument}: must be a float, got an array of shape {:?}",
                 array.shape()
             )));
@@ -361,11 +358,11 @@ pub fn real(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
                 Ok(i) => describe_int(i),
                 Err(_) => format!("a {} too large", type_name(value)),
             };
-            PyValueError::new_err(format!(
+            error::value_error(format!(
                 "{argument}: out of a float's range (magnitudes up to about 1.8e308), got {what}"
             ))
         } else {
-            PyTypeError::new_err(format!(
+            error::type_error(format!(
                 "{argument}: must be a float, got {}",
                 type_name(value)
             ))
@@ -386,7 +383,7 @@ pub fn real_or(argument: &str, value: Option<&Bound<'_, PyAny>>, default: f64) -
 pub fn pairs(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<(f64, f64)>> {
     let (rows, r, c) = rows2(argument, value)?;
     if c != 2 {
-        return Err(PyValueError::new_err(format!(
+        return Err(error::value_error(format!(
             "{argument}: expected (low, high) pairs, shape (n, 2), got ({r}, {c})"
         )));
     }
@@ -403,6 +400,17 @@ pub fn read_only<T, D>(
     kwargs.set_item("write", false)?;
     array.as_any().call_method("setflags", (), Some(&kwargs))?;
     Ok(array.unbind())
+}
+
+/// Clears an array's WRITEABLE flag in place: for the views a result object
+/// hands out over its own memory (`Episode.angle`).
+pub fn set_read_only<T, D>(array: &Bound<'_, numpy::PyArray<T, D>>) {
+    use numpy::PyUntypedArrayMethods as _;
+    // SAFETY: the array is a live numpy array; clearing a flag is what
+    // numpy's own setflags(write=False) does, and needs no other check.
+    unsafe {
+        (*array.as_array_ptr()).flags &= !numpy::npyffi::flags::NPY_ARRAY_WRITEABLE;
+    }
 }
 
 /// `v` as Python's `repr` writes it: the shortest digits that read back as
@@ -459,4 +467,9 @@ pub fn py_pairs(pairs: &[(f64, f64)]) -> String {
         .map(|&(a, b)| format!("({}, {})", py_float(a), py_float(b)))
         .collect();
     format!("[{}]", items.join(", "))
+}
+
+/// The `fall_angle` argument, rad (default π/2, as `run_episode`).
+pub fn fall_angle_arg(value: Option<&Bound<'_, PyAny>>) -> PyResult<f64> {
+    real_or("fall_angle", value, std::f64::consts::FRAC_PI_2)
 }

@@ -7,7 +7,7 @@ use pyo3::types::PyTuple;
 use pyo3::IntoPyObjectExt;
 
 use super::convert;
-use super::error::IntoPy;
+use super::error::{self, IntoPy};
 use crate::named::NamedEnum;
 
 /// A field type as Python sees it.
@@ -105,7 +105,7 @@ impl PyField for Option<usize> {
 fn floats<const N: usize>(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
     let values = convert::vec1(argument, value)?;
     <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
-        pyo3::exceptions::PyValueError::new_err(format!(
+        error::value_error(format!(
             "{argument}: shape mismatch: expected {N} values, got {}",
             values.len()
         ))

@@ -1,13 +1,12 @@
 //! Bindings of `crate::filter`: resampling, the ESS, and the two filters.
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use pyo3::{PyTraverseError, PyVisit};
 
 use super::convert;
-use super::error::IntoPy;
+use super::error::{self, IntoPy};
 use super::model::{model_repr, FilterResult, LinearGaussianModel};
 use super::python_model::{self, PythonModel};
 use crate::filter::{self, weights, BootstrapConfig, Scheme, SharedOptions, SharedState};
@@ -61,7 +60,7 @@ fn resample<'py>(
         ancestors.resize(w.len(), 0i64);
         match (uniforms, seed) {
             (Some(_), Some(_)) => {
-                return Err(PyValueError::new_err(
+                return Err(error::value_error(
                     "uniforms: give either uniforms or seed, not both",
                 ))
             }
@@ -313,19 +312,19 @@ impl SharedLikelihoodFilter {
     /// against the filter's settings.
     fn __setstate__(&mut self, state: &Bound<'_, PyAny>) -> PyResult<()> {
         let d = state.cast::<PyDict>().map_err(|_| {
-            PyTypeError::new_err(format!(
+            error::type_error(format!(
                 "state: must be a dict, got {}",
                 convert::type_name(state)
             ))
         })?;
         let item = |key: &str| -> PyResult<Bound<'_, PyAny>> {
             d.get_item(key)?.ok_or_else(|| {
-                PyValueError::new_err(format!("state: missing {key:?} (not a saved filter)"))
+                error::value_error(format!("state: missing {key:?} (not a saved filter)"))
             })
         };
         let format = convert::seed("state.format", &item("format")?)?;
         if format != SHARED_STATE_FORMAT {
-            return Err(PyValueError::new_err(format!(
+            return Err(error::value_error(format!(
                 "state.format: this version reads format {SHARED_STATE_FORMAT}, got {format}"
             )));
         }
@@ -342,7 +341,7 @@ impl SharedLikelihoodFilter {
             let a = ancestors
                 .extract::<PyReadonlyArray1<'_, u32>>()
                 .map_err(|_| {
-                    PyTypeError::new_err(format!(
+                    error::type_error(format!(
                         "state.ancestors: must be None or a 1-D uint32 array, got {}",
                         convert::type_name(&ancestors)
                     ))
@@ -352,10 +351,10 @@ impl SharedLikelihoodFilter {
         let rng_words = item("rng")?;
         let words: Vec<Bound<'_, PyAny>> = rng_words
             .extract()
-            .map_err(|_| PyTypeError::new_err("state.rng: must be a sequence of 4 ints"))?;
+            .map_err(|_| error::type_error("state.rng: must be a sequence of 4 ints"))?;
         let words: [Bound<'_, PyAny>; 4] = words
             .try_into()
-            .map_err(|_| PyValueError::new_err("state.rng: must hold 4 ints"))?;
+            .map_err(|_| error::value_error("state.rng: must hold 4 ints"))?;
         let mut rng_state = [0u64; 4];
         for (w, v) in rng_state.iter_mut().zip(&words) {
             *w = convert::seed("state.rng", v)?;

@@ -3,12 +3,11 @@
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods, ToPyArray,
 };
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use super::convert;
-use super::error::IntoPy;
+use super::error::{self, IntoPy};
 use crate::model::{self, FilterOutput, StateSpaceModel};
 use crate::rng;
 
@@ -263,7 +262,7 @@ fn flags(argument: &str, value: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<b
         .getattr("asarray")?
         .call1((value,))
         .map_err(|e| {
-            PyTypeError::new_err(format!(
+            error::type_error(format!(
                 "{argument}: expected an array of booleans: {}",
                 e.value(value.py())
             ))
@@ -273,13 +272,13 @@ fn flags(argument: &str, value: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<b
             Ok(a) => format!("dtype {} and shape {:?}", a.dtype(), a.shape()),
             Err(_) => convert::type_name(&array),
         };
-        PyTypeError::new_err(format!(
+        error::type_error(format!(
             "{argument}: expected a 1-D array of booleans, got {described}"
         ))
     })?;
     let flags = array.readonly().as_array().to_vec();
     if flags.len() != len {
-        return Err(PyValueError::new_err(format!(
+        return Err(error::value_error(format!(
             "{argument}: shape mismatch: expected ({len},) to match mean's, got ({},)",
             flags.len()
         )));
@@ -291,7 +290,7 @@ fn flags(argument: &str, value: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<b
 fn check_all_finite(argument: &str, values: &[f64]) -> PyResult<()> {
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
-        Some(i) => Err(PyValueError::new_err(format!(
+        Some(i) => Err(error::value_error(format!(
             "{argument}: must be finite, got {} at flat index {i}",
             values[i]
         ))),
@@ -314,14 +313,14 @@ impl FilterResult {
         check_all_finite("mean", &mean)?;
         let (cov, shape) = convert::values_nd("cov", cov, 3)?;
         if shape != [t, n, n] {
-            return Err(PyValueError::new_err(format!(
+            return Err(error::value_error(format!(
                 "cov: shape mismatch: expected ({t}, {n}, {n}) to match mean's ({t}, {n}), got {shape:?}"
             )));
         }
         check_all_finite("cov", &cov)?;
         let loglik = convert::real("loglik", loglik)?;
         if loglik.is_nan() || loglik == f64::INFINITY {
-            return Err(PyValueError::new_err(format!(
+            return Err(error::value_error(format!(
                 "loglik: must be finite or -inf, got {loglik}"
             )));
         }
@@ -330,7 +329,7 @@ impl FilterResult {
             Some(e) => {
                 let e = convert::vec1("ess", e)?;
                 if e.len() != t {
-                    return Err(PyValueError::new_err(format!(
+                    return Err(error::value_error(format!(
                         "ess: shape mismatch: expected ({t},) to match mean's, got ({},)",
                         e.len()
                     )));
@@ -405,7 +404,7 @@ fn kalman_filter(
     ys: &Bound<'_, PyAny>,
 ) -> PyResult<FilterResult> {
     let model = model.cast::<LinearGaussianModel>().map_err(|_| {
-        PyTypeError::new_err(format!(
+        error::type_error(format!(
             "model: must be a LinearGaussianModel, got {}",
             convert::type_name(model)
         ))

@@ -1,14 +1,15 @@
 //! Bindings of `crate::plant`: the analytic cart-pole of eqs (3)-(4).
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use super::convert;
-use super::error::IntoPy;
-use crate::plant::{self, analytic, CartPoleParams, Integrator, State};
+use super::error::{self, IntoPy};
+use super::scenario::Scenario;
+use crate::plant::{self, analytic, BodyPose, CartPoleParams, Integrator, State};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(debris_layout, m)?)?;
     m.add_class::<CartPole>()?;
     m.add("INTEGRATORS", Integrator::NAMES.to_vec())?;
     m.add("MAX_DEBRIS", plant::MAX_DEBRIS)?;
@@ -19,7 +20,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 pub fn state4(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<State> {
     let v = convert::vec1(argument, value)?;
     let state = <State>::try_from(v.as_slice()).map_err(|_| {
-        PyValueError::new_err(format!(
+        error::value_error(format!(
             "{argument}: shape mismatch: expected (4,) = [p, p_dot, phi, phi_dot], got ({},)",
             v.len()
         ))
@@ -114,7 +115,7 @@ impl CartPole {
         crate::error::check_finite("force", force).py()?;
         let d = analytic::derivatives(&self.params, &state, force);
         if d.iter().any(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!(
+            return Err(error::value_error(format!(
                 "state: the derivatives overflow for this state, force and parameters: {d:?}"
             )));
         }
@@ -125,7 +126,7 @@ impl CartPole {
     fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
         let e = self.params.energy(&state4("state", state)?);
         if !e.is_finite() {
-            return Err(PyValueError::new_err(format!(
+            return Err(error::value_error(format!(
                 "state: the energy overflows for this state and these parameters: {e}"
             )));
         }
@@ -192,4 +193,49 @@ impl CartPole {
             ),
         ))
     }
+}
+
+/// The debris the world of ``scenario`` starts with whose centres lie in
+/// ``[x_min, x_max)`` (m): a float64 array of shape (n, 2), each row a piece's
+/// centre ``[x, y]``, in increasing x. Either layout: a patch (the pieces of
+/// ``debris_spread``; infinite ends are fine) or the endless field (a pure
+/// function of the seed and x, so that split intervals give the same pieces;
+/// the interval must be finite, within 1e9 m of the origin, and hold at most
+/// 1e7 pieces). Empty for the analytic plant, which has no debris.
+#[pyfunction]
+fn debris_layout<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    x_min: &Bound<'py, PyAny>,
+    x_max: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let scenario = scenario
+        .cast::<Scenario>()
+        .map_err(|_| error::type_error("scenario: must be a Scenario"))?
+        .get()
+        .inner
+        .clone();
+    let x_min = convert::real("x_min", x_min)?;
+    let x_max = convert::real("x_max", x_max)?;
+    let pieces = py.detach(|| scenario.debris_layout(x_min, x_max)).py()?;
+    let n = pieces.len();
+    let flat: Vec<f64> = pieces.into_iter().flatten().collect();
+    flat.into_pyarray(py).reshape([n, 2])
+}
+
+/// Poses as a float64 array of shape (B, 5): ``[x, y, angle, half_width,
+/// half_height]`` a body.
+pub(super) fn poses_array<'py>(
+    py: Python<'py>,
+    poses: &[BodyPose],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let flat: Vec<f64> = poses
+        .iter()
+        .flat_map(|b| [b.x, b.y, b.angle, b.half_width, b.half_height])
+        .collect();
+    flat.into_pyarray(py).reshape([poses.len(), 5])
+}
+
+pub(super) fn kinds(poses: &[BodyPose]) -> Vec<&'static str> {
+    poses.iter().map(|b| b.kind.name()).collect()
 }

@@ -22,13 +22,13 @@ use numpy::{
     Element, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyAttributeError, PyMemoryError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyAttributeError, PyMemoryError};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyType};
 use rand::Rng;
 
 use super::convert;
-use super::error::to_py;
+use super::error::{self, to_py};
 use crate::model::BatchedModel;
 use crate::{Error, Result};
 
@@ -44,7 +44,7 @@ pub fn check_protocol(model: &Bound<'_, PyAny>) -> PyResult<()> {
         // Its methods would be unbound: the first call would fail with
         // Python's "missing 1 required positional argument", naming nothing.
         let name = class.name()?;
-        return Err(PyTypeError::new_err(format!(
+        return Err(error::type_error(format!(
             "model: must be a model object, got the class {name}: make one first, {name}(...)"
         )));
     }
@@ -62,7 +62,7 @@ pub fn check_protocol(model: &Bound<'_, PyAny>) -> PyResult<()> {
     if missing.is_empty() {
         return Ok(());
     }
-    Err(PyTypeError::new_err(format!(
+    Err(error::type_error(format!(
         "model: must be a LinearGaussianModel or a state-space model with the methods \
          initial(rng, n), transition(t, x, rng) and log_likelihood(t, x, y) \
          (pfpendulum.StateSpaceModel); got {}, which lacks {}",
@@ -83,7 +83,7 @@ pub fn observations(ys: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize, bool)> 
             .getattr("asarray")?
             .call1((ys,))
             .map_err(|e| {
-                PyTypeError::new_err(format!("ys: expected an array of floats: {}", e.value(py)))
+                error::type_error(format!("ys: expected an array of floats: {}", e.value(py)))
             })?
             .cast_into::<PyUntypedArray>()?,
     };
@@ -94,7 +94,7 @@ pub fn observations(ys: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize, bool)> 
         _ => {
             // A wrong dtype is reported before a wrong shape, as everywhere.
             convert::values_nd("ys", &array, ndim)?;
-            Err(PyValueError::new_err(format!(
+            Err(error::value_error(format!(
                 "ys: shape mismatch: expected (T, d) with d >= 1, or (T,), got {shape:?}"
             )))
         }
@@ -154,7 +154,7 @@ fn new_floats<'py>(
         let array = Bound::from_owned_ptr_or_err(py, ptr)
             .map_err(|e| {
                 if e.is_instance_of::<PyMemoryError>(py) {
-                    PyMemoryError::new_err(format!("model.{method}: {what}: {}", e.value(py)))
+                    error::memory_error(format!("model.{method}: {what}: {}", e.value(py)))
                 } else {
                     e
                 }
@@ -276,7 +276,7 @@ impl<'py> PythonModel<'py> {
             } else {
                 format!("({rows}, {cols})")
             };
-            return Err(PyValueError::new_err(format!(
+            return Err(error::value_error(format!(
                 "model.{name}: must return an array of shape {expected} (particles, state \
                  dimension), got {shape:?} at step {t}"
             )));
@@ -287,7 +287,7 @@ impl<'py> PythonModel<'py> {
             .then(|| values.iter().position(|v| !v.is_finite()))
             .flatten()
         {
-            return Err(PyValueError::new_err(format!(
+            return Err(error::value_error(format!(
                 "model.{name}: returned {} for particle {}, component {} at step {t}; \
                  states must be finite",
                 values[i],
@@ -331,7 +331,7 @@ impl<'py> PythonModel<'py> {
         ))?;
         let mut check = |ll: &[f64]| {
             if ll.len() != self.k {
-                return Err(PyValueError::new_err(format!(
+                return Err(error::value_error(format!(
                     "model.log_likelihood: must return an array of shape ({},), one value a \
                      particle, got ({},) at step {t}",
                     self.k,
@@ -341,14 +341,14 @@ impl<'py> PythonModel<'py> {
             let bad = |v: &f64| v.is_nan() | (*v == f64::INFINITY);
             let any_bad = ll.iter().fold(false, |any, v| any | bad(v));
             if let Some(i) = any_bad.then(|| ll.iter().position(bad)).flatten() {
-                return Err(PyValueError::new_err(format!(
+                return Err(error::value_error(format!(
                     "model.log_likelihood: returned {} for particle {i} at step {t}; values \
                      must be finite, or -inf for an impossible particle",
                     ll[i]
                 )));
             }
             if ll.iter().all(|v| *v == f64::NEG_INFINITY) {
-                return Err(PyValueError::new_err(format!(
+                return Err(error::value_error(format!(
                     "model.log_likelihood: returned -inf for every particle at step {t}: \
                      observation {y:?} is impossible under all of them"
                 )));

@@ -1,0 +1,248 @@
+//! Bindings of `crate::episode::vector`: `EnvBatch`, the engine of
+//! `pfpendulum.envs`.
+
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+
+use super::cell::Cell;
+use super::convert;
+use super::error::{self, IntoPy};
+use super::plant::{kinds, poses_array};
+use super::scenario::scenario_arg;
+use crate::episode::{vector, ActionKind, EnvBatch as CoreBatch, ObservationMode};
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<EnvBatch>()?;
+    m.add("OBSERVATIONS", ObservationMode::NAMES.to_vec())?;
+    m.add("MAX_ENVS", vector::MAX_ENVS)?;
+    Ok(())
+}
+
+/// ``num_envs`` simulators of ``scenario`` stepped together in one call across
+/// ``threads`` worker threads (None: one per core; 1: this thread), with the
+/// GIL released: the engine of ``pfpendulum.envs``. Sub-environment i starts
+/// seeded ``scenario.seed + i``; episode j of a sub-environment seeded s runs
+/// with ``episode_seed(s, j)``.
+///
+/// ``action_type`` says what an action is: "force" (N, any finite float),
+/// "continuous" (a float in [-1, 1], the force a fraction of ``max_force``
+/// N) or "discrete" (an int, 0 pushing with -``max_force`` N and 1 with
+/// +``max_force``). ``step`` takes one action per sub-environment, shape
+/// (num_envs, 1) for "continuous" and (num_envs,) otherwise; with ``single``
+/// (a batch of one for a single environment) one action, shape (1,) for
+/// "continuous" and a scalar for "discrete", its errors naming ``action``.
+///
+/// ``observation`` is "state" (``[p, ṗ, φ, φ̇]``) or "angle" (the sensor's φ).
+/// Each step gives reward 1 (0 for an autoreset step); an episode is
+/// terminated when the pole falls past ``fall_angle``, the cart leaves the
+/// track, the state becomes non-finite (the observation then stays the last
+/// finite one) or the engine panics, and truncated at the duration. With
+/// ``autoreset`` (gymnasium's next-step mode), the step after an end starts
+/// the next episode, its action ignored; without it, that step raises.
+#[pyclass(module = "pfpendulum._core")]
+pub struct EnvBatch {
+    inner: Cell<CoreBatch>,
+    /// The shape ``step`` expects, and the name its errors give.
+    shape: Vec<usize>,
+    integers: bool,
+    argument: &'static str,
+}
+
+impl EnvBatch {
+    fn arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let b = self.inner.get();
+        let (n, d) = (b.len(), b.mode().dim());
+        b.observations().into_pyarray(py).reshape([n, d])
+    }
+
+    /// The actions as floats, checked for shape and (discrete) integer type.
+    fn actions(&self, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        let name = self.argument;
+        let array = value
+            .py()
+            .import("numpy")?
+            .call_method1("asarray", (value,))
+            .map_err(|e| error::type_error(format!("{name}: {}", e.value(value.py()))))?;
+        let shape: Vec<usize> = array.getattr("shape")?.extract()?;
+        let kind: String = array.getattr("dtype")?.getattr("kind")?.extract()?;
+        let expected = if self.integers { "iu" } else { "iuf" };
+        if !expected.contains(kind.as_str()) {
+            let what = if self.integers {
+                "ints 0 or 1"
+            } else {
+                "floats"
+            };
+            return Err(error::type_error(format!(
+                "{name}: must be {what}, got an array of dtype kind {kind:?} ({})",
+                convert::type_name(value)
+            )));
+        }
+        if shape != self.shape {
+            return Err(error::value_error(format!(
+                "{name}: expected shape {:?}, got {shape:?}",
+                self.shape
+            )));
+        }
+        convert::vec1(name, &array.call_method1("reshape", (-1,))?)
+    }
+}
+
+/// What a step returns: observations, rewards, terminated, truncated.
+type StepArrays<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
+#[pymethods]
+impl EnvBatch {
+    #[new]
+    #[pyo3(signature = (scenario, num_envs, *, action_type = "force", max_force = None, fall_angle = None, observation = "state", autoreset = true, threads = None, single = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        scenario: &Bound<'_, PyAny>,
+        num_envs: &Bound<'_, PyAny>,
+        action_type: &str,
+        max_force: Option<&Bound<'_, PyAny>>,
+        fall_angle: Option<&Bound<'_, PyAny>>,
+        observation: &str,
+        autoreset: bool,
+        threads: Option<&Bound<'_, PyAny>>,
+        single: bool,
+    ) -> PyResult<Self> {
+        let s = scenario_arg(scenario)?.inner;
+        let n = convert::count("num_envs", num_envs, 1)?;
+        if single && n != 1 {
+            return Err(error::value_error(format!(
+                "num_envs: a single environment is a batch of 1, got {n}"
+            )));
+        }
+        let fall = convert::fall_angle_arg(fall_angle)?;
+        let mode = ObservationMode::parse_named("observation", observation).py()?;
+        let force = || convert::real_or("max_force", max_force, f64::NAN);
+        let (action, shape) = match action_type {
+            "force" => (ActionKind::Force, vec![n]),
+            "continuous" => (
+                ActionKind::Continuous {
+                    max_force: force()?,
+                },
+                if single { vec![1] } else { vec![n, 1] },
+            ),
+            "discrete" => (
+                ActionKind::Discrete { force: force()? },
+                if single { vec![] } else { vec![n] },
+            ),
+            other => {
+                return Err(error::value_error(format!(
+                    "action_type: must be 'force', 'continuous' or 'discrete', got {other:?}"
+                )))
+            }
+        };
+        let threads = threads
+            .filter(|t| !t.is_none())
+            .map(|t| convert::count("threads", t, 1))
+            .transpose()?;
+        let inner = py
+            .detach(|| CoreBatch::new(&s, n, fall, mode, action, autoreset, threads))
+            .py()?;
+        Ok(Self {
+            inner: Cell::new(inner),
+            shape,
+            integers: matches!(action, ActionKind::Discrete { .. }),
+            argument: if single { "action" } else { "actions" },
+        })
+    }
+
+    /// Starts every sub-environment again: with ``seeds`` (one int each),
+    /// episode 0 of each; with None, each one's next episode. Returns the
+    /// observations, shape (num_envs, dim).
+    #[pyo3(signature = (seeds = None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let seeds: Option<Vec<u64>> = match seeds.filter(|s| !s.is_none()) {
+            None => None,
+            Some(s) => Some(
+                s.try_iter()
+                    .map_err(|_| error::type_error("seeds: must be a sequence of ints"))?
+                    .enumerate()
+                    .map(|(i, v)| convert::seed(&format!("seeds[{i}]"), &v?))
+                    .collect::<PyResult<_>>()?,
+            ),
+        };
+        let inner = self.inner.get_mut();
+        py.detach(|| inner.reset(seeds.as_deref())).py()?;
+        self.arrays(py)
+    }
+
+    /// Steps every sub-environment under its action. Returns
+    /// ``(observations, rewards, terminated, truncated)``. A bad action raises
+    /// ``ValueError`` (``TypeError`` for a wrong type) and changes nothing.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<StepArrays<'py>> {
+        let actions = self.actions(actions)?;
+        let single = self.argument == "action";
+        let inner = self.inner.get_mut();
+        py.detach(|| inner.step(&actions))
+            .map_err(|e| match e.argument() {
+                Some(a) if single && a.starts_with("actions") => e.renamed("action"),
+                _ => e,
+            })
+            .py()?;
+        let obs = self.arrays(py)?;
+        let b = self.inner.get();
+        Ok((
+            obs,
+            b.rewards().into_pyarray(py),
+            b.terminated().into_pyarray(py),
+            b.truncated().into_pyarray(py),
+        ))
+    }
+
+    /// The number of sub-environments.
+    fn __len__(&self) -> usize {
+        self.inner.get().len()
+    }
+
+    /// The observations of the last step or reset, shape (num_envs, dim).
+    #[getter]
+    fn observations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.arrays(py)
+    }
+
+    /// The observation mode: "state" or "angle".
+    #[getter]
+    fn observation(&self) -> &'static str {
+        self.inner.get().mode().name()
+    }
+
+    /// Sub-environment ``index``'s poses, shape (B, 5), as ``Simulator.poses``.
+    fn poses<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        poses_array(py, &self.inner.get().poses(index).py()?)
+    }
+
+    /// Sub-environment ``index``'s body kinds.
+    fn body_kinds(&self, index: usize) -> PyResult<Vec<&'static str>> {
+        Ok(kinds(&self.inner.get().poses(index).py()?))
+    }
+
+    /// Sub-environment ``index``'s time (s), end reason (None while it
+    /// runs), debris contacts and the seed of its current episode.
+    fn info(&self, index: usize) -> PyResult<(f64, Option<&'static str>, usize, u64)> {
+        let b = self.inner.get();
+        let s = b.simulator(index).py()?;
+        Ok((
+            s.time(),
+            s.end_reason().map(|r| r.name()),
+            s.debris_contacts(),
+            s.scenario().seed,
+        ))
+    }
+}
