@@ -9,8 +9,8 @@ from PIL import Image
 
 import pfpendulum as pf
 from pfpendulum import cli
-from pfpendulum.animate import frames
-from pfpendulum.draw import draw_frame
+from pfpendulum._animate import frames
+from pfpendulum._draw import draw_frame
 
 
 def falling(**changes):

@@ -1,5 +1,6 @@
 """The ``pfpendulum`` command: reproduce --quick writes everything; bad arguments fail clearly."""
 
+import dataclasses
 import re
 import subprocess
 import sys
@@ -7,8 +8,8 @@ import sys
 import matplotlib
 import pytest
 
-from pfpendulum import cli, reproduce
-from pfpendulum import experiments as ex
+from pfpendulum import cli
+from pfpendulum.paper import Config, figures, runner
 
 FIGURES = [
     "fig05_particle_count.png",
@@ -46,7 +47,7 @@ def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
         assert path.is_file(), name
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     # One animation of the pf variant over the endless field.
-    assert (out / reproduce.GIF_NAME).read_bytes()[:6] == b"GIF89a"
+    assert (out / figures.GIF_NAME).read_bytes()[:6] == b"GIF89a"
     report = (out / "report.md").read_text(encoding="utf-8")
     rows = [line for line in report.splitlines() if line.startswith("| ")]
     # The verdict on the endless field is the sixth column of the claims' table.
@@ -54,30 +55,33 @@ def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
     # One row per claim: Fig. 5, Figs 6-7, 8-9, 10-11, 10 (x2), 12, 15-17, 18-20, VI-A, VII.
     assert len(claims) == 11
     assert "2 seeds per setting" in report
-    assert f"({reproduce.GIF_NAME})" in report
+    assert f"({figures.GIF_NAME})" in report
     for name in FIGURES:
         assert f"({name})" in report
     assert str(out / "report.md") in capsys.readouterr().out
 
 
-def simulated_steps(config: ex.Config) -> int:
+def simulated_steps(config: Config) -> int:
     """Control steps over every episode of a run: its cost, whatever the machine."""
-    return sum(round(s.duration / s.dt) for b in reproduce.batches(config).values() for s in b)
+    return sum(round(s.duration / s.dt) for b in runner.batches(config).values() for s in b)
 
 
 def test_quick_runs_every_setting_at_a_sixth_of_the_default_cost():
     """Regression (issue 9): this used to time the quick run against a wall-clock
     limit, which fails on a busy machine. The size of the run is what --quick
     promises; Config documents the default at 3 minutes and quick at 30 s."""
-    quick, default = ex.Config.quick(), ex.Config.default()
+    quick, default = Config.quick(), Config.default()
     assert simulated_steps(quick) * 180 <= simulated_steps(default) * 30
     # The test above runs fewer seeds still.
-    assert simulated_steps(ex.Config.quick(seeds=2)) < simulated_steps(quick)
+    assert simulated_steps(Config.quick(seeds=2)) < simulated_steps(quick)
 
     # Every setting, law, ground, K and fix of the default run, at fewer debris
     # sizes and densities.
     def kinds(config):
-        return {k[:-1] if k[0] in ("sweep", "density") else k for k in reproduce.batches(config)}
+        return {
+            dataclasses.replace(cell, debris_size=None, debris_per_metre=None)
+            for cell in runner.batches(config)
+        }
 
     assert kinds(quick) == kinds(default)
     assert set(quick.sweep_sizes) < set(default.sweep_sizes)

@@ -7,8 +7,15 @@ import numpy as np
 import pytest
 
 import pfpendulum as pf
-from pfpendulum import claims, report, reproduce
-from pfpendulum import experiments as ex
+from pfpendulum import _outcome as oc
+from pfpendulum import _stats as st
+from pfpendulum._laws import LAWS, LITERAL, PF_VARIANT
+from pfpendulum.paper import claims, figures, report, runner
+from pfpendulum.paper import experiments as ex
+from pfpendulum.paper import grounds as gr
+from pfpendulum.paper.cells import Cell
+from pfpendulum.paper.config import Config
+from pfpendulum.paper.results import Results
 
 
 def fake_episode(end_time, reason, angle=0.1, estimate=None, duration=20.0, dt=0.02):
@@ -42,23 +49,23 @@ def test_wilson_interval_against_hand_computed_values():
     # 7/10, z = 1.96: centre (0.7 + 0.19208) / 1.38416 = 0.64450, half-width
     # 1.96 / 1.38416 * sqrt(0.021 + 0.009604) = 0.24772. (z = 1.95996 moves
     # these by about 1e-5.)
-    lo, hi = ex.wilson_interval(7, 10)
+    lo, hi = st.wilson_interval(7, 10)
     assert lo == pytest.approx(0.39678, abs=3e-5)
     assert hi == pytest.approx(0.89222, abs=3e-5)
     # 0/20: the interval is [0, z^2 / (n + z^2)] = [0, 3.8415 / 23.8415].
-    lo, hi = ex.wilson_interval(0, 20)
+    lo, hi = st.wilson_interval(0, 20)
     assert lo == 0.0 and hi == pytest.approx(0.16113, abs=2e-5)
-    lo, hi = ex.wilson_interval(20, 20)
+    lo, hi = st.wilson_interval(20, 20)
     assert hi == 1.0 and lo == pytest.approx(1 - 0.16113, abs=2e-5)
     # The interval holds the proportion itself, to the last bit.
     for n in range(1, 41):
         for k in range(n + 1):
-            lo, hi = ex.wilson_interval(k, n)
+            lo, hi = st.wilson_interval(k, n)
             assert lo <= k / n <= hi, (k, n)
     with pytest.raises(ValueError):
-        ex.wilson_interval(3, 2)
+        st.wilson_interval(3, 2)
     with pytest.raises(ValueError):
-        ex.wilson_interval(0, 0)
+        st.wilson_interval(0, 0)
 
 
 def test_survival_of_hand_made_episodes():
@@ -69,9 +76,9 @@ def test_survival_of_hand_made_episodes():
         fake_episode(20.0, "duration"),
         fake_episode(20.0, "duration"),
     ]
-    s = ex.survival([ex.outcome(e) for e in eps])
+    s = st.survival([oc.outcome(e) for e in eps])
     assert (s.n, s.survived, s.rate) == (5, 2, 0.4)
-    assert s.rate_ci == pytest.approx(ex.wilson_interval(2, 5))
+    assert s.rate_ci == pytest.approx(st.wilson_interval(2, 5))
     assert s.reasons == {"fallen": 2, "off_track": 1}
     # End times 1, 2, 2, 20, 20: the median is 2 s.
     assert s.median_end == pytest.approx(2.0) and not s.median_censored
@@ -90,30 +97,30 @@ def test_survival_of_hand_made_episodes():
 
 def test_half_surviving_gives_a_censored_median():
     eps = [fake_episode(3.0, "fallen"), fake_episode(20.0, "duration")]
-    s = ex.survival([ex.outcome(e) for e in eps])
+    s = st.survival([oc.outcome(e) for e in eps])
     assert s.median_censored is False  # median of (3, 20) is 11.5 s
     eps.append(fake_episode(20.0, "duration"))
-    assert ex.survival([ex.outcome(e) for e in eps]).median_censored
+    assert st.survival([oc.outcome(e) for e in eps]).median_censored
 
 
 def test_kaplan_meier_with_censoring_before_the_end():
     # Failures at 1 and 3, one censored at 2, one at 4: S = 3/4 after 1, then
     # at 3 two are at risk and one fails: 3/4 * 1/2 = 3/8.
-    t, s = ex.kaplan_meier([1.0, 2.0, 3.0, 4.0], [True, False, True, False])
+    t, s = st.kaplan_meier([1.0, 2.0, 3.0, 4.0], [True, False, True, False])
     np.testing.assert_allclose(t, [0.0, 1.0, 3.0])
     np.testing.assert_allclose(s, [1.0, 0.75, 0.375])
 
 
 def test_estimation_error_is_against_the_absolute_angle():
     e = fake_episode(1.0, "fallen", angle=-0.2, estimate=0.15)
-    o = ex.outcome(e)
+    o = oc.outcome(e)
     assert o.mean_estimation_error == pytest.approx(0.05)
     assert math.isnan(o.error_near_zero) and o.error_away_from_zero == pytest.approx(0.05)
     assert not o.survived and o.end_time == pytest.approx(1.0)
     # The analytic plant has no debris to be near.
     assert o.fraction_near_debris == 0.0 and o.contacts_per_second == 0.0
     assert o.final_distance == pytest.approx(2.0) and o.distance_travelled == 2.0
-    curve = ex.mean_error_curve([e, fake_episode(0.5, "fallen", estimate=0.1)], 60)
+    curve = runner.mean_error_curve([e, fake_episode(0.5, "fallen", estimate=0.1)], 60)
     assert curve.shape == (60,)
     assert curve[0] == pytest.approx(0.025) and curve[40] == pytest.approx(0.05)
     assert np.all(np.isnan(curve[51:]))
@@ -126,13 +133,13 @@ def test_fraction_near_debris_against_a_brute_force_count():
     rng = np.random.default_rng(0)
     p = np.concatenate([xs[xs > 0], (xs[1:] + xs[:-1])[xs[1:] > 0] / 2, rng.uniform(0, 20, 300)])
     e = SimpleNamespace(scenario=s, cart_position=p)
-    reach = ex.CART_FOOTPRINT + 0.5 * s.debris_size
+    reach = oc.CART_FOOTPRINT + 0.5 * s.debris_size
     expected = np.mean(np.min(np.abs(p[:, None] - xs[None, :]), axis=1) < reach)
     assert 0.1 < expected < 0.9
-    assert ex.fraction_near_debris(e) == pytest.approx(expected, abs=1e-12)
+    assert oc.fraction_near_debris(e) == pytest.approx(expected, abs=1e-12)
     # A patch far behind the cart is never near.
     far = SimpleNamespace(scenario=pf.Scenario(seed=4), cart_position=np.full(10, 50.0))
-    assert ex.fraction_near_debris(far) == 0.0
+    assert oc.fraction_near_debris(far) == 0.0
 
 
 def test_contacts_per_second_counts_new_pairs():
@@ -140,26 +147,26 @@ def test_contacts_per_second_counts_new_pairs():
         time=np.arange(6) * 0.5, debris_contacts=np.array([0, 1, 1, 2, 0, 1], dtype=np.int64)
     )
     # Rises 0->1, 1->2 and 0->1: three new pairs over 2.5 s.
-    assert ex.contacts_per_second(e) == pytest.approx(3 / 2.5)
+    assert oc.contacts_per_second(e) == pytest.approx(3 / 2.5)
 
 
 def test_verdict_rules_use_the_wilson_interval():
     def surv(k, n):
-        return ex.survival(
+        return st.survival(
             [
-                ex.outcome(fake_episode(20.0 if i < k else 1.0, "duration" if i < k else "fallen"))
+                oc.outcome(fake_episode(20.0 if i < k else 1.0, "duration" if i < k else "fallen"))
                 for i in range(n)
             ]
         )
 
-    assert ex.mostly_survives(surv(20, 20)) and not ex.mostly_fails(surv(20, 20))
-    assert not ex.mostly_survives(surv(3, 3))  # [0.44, 1]: three runs are not enough
-    assert ex.mostly_fails(surv(0, 20))
-    assert not ex.mostly_survives(surv(10, 20)) and not ex.mostly_fails(surv(10, 20))
+    assert claims.mostly_survives(surv(20, 20)) and not claims.mostly_fails(surv(20, 20))
+    assert not claims.mostly_survives(surv(3, 3))  # [0.44, 1]: three runs are not enough
+    assert claims.mostly_fails(surv(0, 20))
+    assert not claims.mostly_survives(surv(10, 20)) and not claims.mostly_fails(surv(10, 20))
 
 
 def test_paper_settings_and_their_scenarios():
-    config = ex.Config(seeds=4, duration=3.0)
+    config = Config(seeds=4, duration=3.0)
     settings = ex.paper_settings(config)
     assert [s.key for s in settings] == [
         "eom_no_debris",
@@ -171,84 +178,87 @@ def test_paper_settings_and_their_scenarios():
     ]
     figures = [f for s in settings for f in s.figures]
     assert figures == [f"{n:02d}" for n in (*range(6, 13), *range(15, 21))]
-    pf22 = ex.setting_scenarios(settings[2], ex.LITERAL, config)
+    pf22 = ex.setting_scenarios(settings[2], LAWS["pf"], config)
     assert [s.seed for s in pf22] == [0, 1, 2, 3]
     literal = pf22[0]
     # The literal law is Scenario's defaults, apart from the duration.
     assert literal == pf.Scenario(duration=3.0)
-    variant = ex.setting_scenarios(settings[2], ex.PF_VARIANT, config, plant="analytic")[0]
+    variant = ex.setting_scenarios(settings[2], LAWS["pf-variant"], config, plant="analytic")[0]
     assert (variant.force_sign, variant.hinge_damping, variant.plant) == (
         "flipped",
         0.2,
         "analytic",
     )
-    none = ex.setting_scenarios(settings[0], ex.LITERAL, config)[0]
+    none = ex.setting_scenarios(settings[0], LAWS["eom"], config)[0]
     assert (none.controller, none.debris_count) == ("eom", 0)
-    thirty = ex.Config(more_count=30)
-    more = ex.setting_scenarios(ex.paper_settings(thirty)[4], ex.LITERAL, thirty)[0]
+    thirty = Config(more_count=30)
+    more = ex.setting_scenarios(ex.paper_settings(thirty)[4], LAWS["pf"], thirty)[0]
     assert (more.debris_count, more.debris_size) == (30, 0.010)
     assert settings[5].debris_size > 0.010 and settings[5].figures == ()
 
 
 def test_particle_sweep_and_ablation_counts():
-    config = ex.Config(seeds=2, particle_trials=5)
-    fig5 = ex.particle_scenarios(config, ex.LITERAL)
-    assert sorted(fig5) == [50, 100, 500]
+    config = Config(seeds=2, particle_trials=5)
+    fig5 = ex.particle_scenarios(config, LAWS["pf"])
+    assert sorted(cell.particles for cell in fig5) == [50, 100, 500]
     assert all(len(v) == 5 for v in fig5.values())
-    assert [s.n_particles for s in fig5[100]] == [100] * 5
-    config = ex.Config(seeds=2, side_seeds=3, particle_trials=5)
+    assert [s.n_particles for s in fig5[Cell.particle_count(LAWS["pf"], 100)]] == [100] * 5
+    config = Config(seeds=2, side_seeds=3, particle_trials=5)
     sweep = ex.sweep_scenarios(config)
     laws = ex.SWEEP_LAWS + ex.PHYSX_SWEEP_LAWS
     assert len(sweep) == sum(len(law.sizes(config.sweep_sizes)) for law in laws)
     # The PhysX rows leave out the pieces that pile up under the skids.
-    assert ("pf variant, physx2", 0.0025) not in sweep and ("pf variant", 0.0025) in sweep
+    pfv = LAWS["pf-variant"]
+    physx2 = ex.PHYSX_SWEEP_LAWS[0]
+    assert physx2.label == "pf variant, physx2"
+    assert physx2.cell(gr.ENDLESS, 0.0025) not in sweep
+    assert Cell.size(pfv, gr.ENDLESS, 0.0025) in sweep
     assert ex.count(sweep.values()) == len(sweep) * 3
-    assert sweep[("pf variant", 0.0)][0].debris_per_metre == 0
-    lqr = sweep[("lqr (fixed plant)", 0.02)][0]
+    assert sweep[Cell.size(pfv, gr.ENDLESS, 0.0)][0].debris_per_metre == 0
+    lqr = sweep[Cell.size(LAWS["lqr"], gr.ENDLESS, 0.02)][0]
     assert (lqr.debris_size, lqr.debris_layout, lqr.debris_per_metre) == (0.02, "endless", 11.0)
-    assert sweep[("pf variant, physx2", 0.005)][0].world_preset == "physx2"
-    patch = ex.sweep_scenarios(config, ex.PATCH)
+    assert sweep[physx2.cell(gr.ENDLESS, 0.005)][0].world_preset == "physx2"
+    patch = ex.sweep_scenarios(config, gr.PATCH)
     assert len(patch) == len(ex.PATCH_SWEEP_LAWS) * len(config.sweep_sizes)
-    assert patch[("pf variant", 0.01)][0].debris_count == 22
-    assert patch[("pf variant", 0.01)][0].debris_layout == "patch"
+    assert patch[Cell.size(pfv, gr.PATCH, 0.01)][0].debris_count == 22
+    assert patch[Cell.size(pfv, gr.PATCH, 0.01)][0].debris_layout == "patch"
     density = ex.density_scenarios(config)
-    assert density[("pf variant", 44.0)][0].debris_per_metre == 44.0
-    assert density[("pf variant", 44.0)][0].debris_size == 0.005
+    assert density[Cell.density(pfv, 44.0)][0].debris_per_metre == 44.0
+    assert density[Cell.density(pfv, 44.0)][0].debris_size == 0.005
     ablation = ex.ablation_scenarios(config)
     assert len(ablation) == 4 * len(ex.PF_VARIANT_FIXES)
-    undone = ablation[("pf_22x5mm", "sign flip")][0]
+    undone = ablation[Cell.ablation("pf_22x5mm", pfv, "sign flip", gr.ENDLESS)][0]
     assert (undone.force_sign, undone.hinge_damping) == ("as_written", 0.2)
     assert undone.debris_layout == "endless" and undone.debris_per_metre == 11.0
 
 
 def test_grounds_put_each_setting_on_its_debris():
-    config = ex.Config(seeds=1)
+    config = Config(seeds=1)
     pf22 = ex.paper_settings(config)[2]
     by_ground = {
-        g.key: ex.setting_scenarios(pf22, ex.PF_VARIANT, config, ground=g.key)[0]
-        for g in ex.GROUNDS
+        g.key: ex.setting_scenarios(pf22, pf22.variant, config, ground=g.key)[0] for g in gr.GROUNDS
     }
     assert by_ground["patch"].debris_layout == "patch"
     assert by_ground["patch"].debris_count == 22
     for key in ("endless", "endless_physx2", "endless_physx3", "endless_5m"):
         assert by_ground[key].debris_layout == "endless"
-        assert by_ground[key].debris_per_metre == 22 / ex.PATCH_WIDTH
+        assert by_ground[key].debris_per_metre == 22 / gr.PATCH_WIDTH
     assert by_ground["endless_physx2"].world_preset == "physx2"
     assert by_ground["endless_physx3"].world_preset == "physx3"
     # The ground's 5 m track overrides the variant's unbounded one.
     assert by_ground["endless"].track_half_length == 1e6
     assert by_ground["endless_5m"].track_half_length == 5.0
-    lqr = ex.setting_scenarios(pf22, ex.LQR_BASELINE, config, ground="endless")[0]
+    lqr = ex.setting_scenarios(pf22, LAWS["lqr"], config, ground="endless")[0]
     assert (lqr.controller, lqr.hinge_damping) == ("lqr", 0.2)
-    assert [g.key for g in pf22.grounds(ex.LQR_BASELINE)] == list(ex.LQR_GROUNDS)
+    assert [g.key for g in pf22.grounds(LAWS["lqr"])] == list(ex.LQR_GROUNDS)
 
 
 def test_config_refuses_bad_sizes():
     with pytest.raises(ValueError, match="seeds"):
-        ex.Config(seeds=0)
+        Config(seeds=0)
     with pytest.raises(ValueError, match="duration"):
-        ex.Config(duration=0.0)
-    assert ex.Config.quick().seeds < ex.Config.default().seeds
+        Config(duration=0.0)
+    assert Config.quick().seeds < Config.default().seeds
 
 
 def test_f1_is_eq_5_from_the_core():
@@ -271,7 +281,7 @@ def test_pole_offset_is_l_sin_phi_from_the_core():
     phi = np.linspace(-np.pi, np.pi, 41)
     np.testing.assert_allclose(pf.pole_offset(phi, 0.5), 0.5 * np.sin(phi), rtol=1e-15, atol=1e-16)
     assert pf.pole_offset(math.pi / 2, 2.0) == pytest.approx(2.0, rel=1e-15)
-    series = ex.series(fake_episode(1.0, "fallen", angle=0.2))
+    series = figures.series(fake_episode(1.0, "fallen", angle=0.2))
     assert series["pole_offset"] == pytest.approx(0.5 * math.sin(0.2), rel=1e-15)
 
 
@@ -303,22 +313,17 @@ def test_force_correlation_uses_the_control_steps_only():
     e.angle = np.linspace(-0.3, 0.3, e.time.size)
     e.force_estimate = 3.0 * pf.f1(np.abs(e.angle)) + 1.0
     e.angle[-1], e.force_estimate[-1] = np.nan, np.nan
-    assert ex.outcome(e).force_estimate_correlation == pytest.approx(1.0, abs=1e-12)
+    assert oc.outcome(e).force_estimate_correlation == pytest.approx(1.0, abs=1e-12)
 
 
 def fake_results(config):
     """Results of a run in which every batch is 20 survivors, without running it."""
-    up = ex.survival([ex.outcome(fake_episode(20.0, "duration")) for _ in range(20)])
-    keys = reproduce.batches(config)
-    return reproduce.Results(
+    up = st.survival([oc.outcome(fake_episode(20.0, "duration")) for _ in range(20)])
+    return Results(
         config=config,
         settings=ex.paper_settings(config),
-        paper={k[1:]: up for k in keys if k[0] == "paper"},
-        particles={k[1:]: up for k in keys if k[0] == "particles"},
-        particle_curves={},
-        sweep={k[1:]: up for k in keys if k[0] == "sweep"},
-        density={k[1:]: up for k in keys if k[0] == "density"},
-        ablation={k[1:]: up for k in keys if k[0] == "ablation"},
+        survival=dict.fromkeys(runner.batches(config), up),
+        curves={},
         episodes={},
     )
 
@@ -332,14 +337,14 @@ def claim_rows(text):
 
 
 def test_the_report_renders_whatever_claims_holds(monkeypatch):
-    config = ex.Config(seeds=2)
+    config = Config(seeds=2)
     res = fake_results(config)
     listed = claims.claims(config)
     rows = claim_rows(report.render(res, []))
     assert [r[0].removeprefix("| ") for r in rows] == [c.ref for c in listed]
-    grounds = len(ex.GROUNDS) - 1
+    grounds = len(gr.GROUNDS) - 1
     assert [r[-1 - grounds] for r in rows] == [
-        f"**{report.full_verdict(c, res, ex.ENDLESS)}**" for c in listed
+        f"**{report.full_verdict(c, res, gr.ENDLESS)}**" for c in listed
     ]
     assert [r[-1].removesuffix(" |") for r in rows] == [
         report.full_verdict(c, res, "endless_5m") for c in listed
@@ -348,11 +353,11 @@ def test_the_report_renders_whatever_claims_holds(monkeypatch):
     extra = claims.Claim(
         "Fig. 99",
         "a claim added for this test",
-        ex.PF_VARIANT,
+        PF_VARIANT,
         "paper",
         "pf_22x5mm",
         lambda r, interp, ground: f"measured under {interp} on {ground}",
-        lambda r, interp, ground: interp != ex.LITERAL and ground != ex.PATCH,
+        lambda r, interp, ground: interp != LITERAL and ground != gr.PATCH,
     )
     monkeypatch.setattr(report, "claims", lambda c: [*listed, extra])
     rows = claim_rows(report.render(res, []))
@@ -368,10 +373,10 @@ def test_the_report_renders_whatever_claims_holds(monkeypatch):
 
 
 def test_every_claim_reads_a_run_that_exists():
-    config = ex.Config()
+    config = Config()
     keys = {s.key: s for s in ex.paper_settings(config)}
     for c in claims.claims(config):
         if c.experiment == "paper":
-            assert c.setting in keys and c.variant == keys[c.setting].variant, c.ref
+            assert c.setting in keys and c.variant == keys[c.setting].variant.interpretation, c.ref
     with pytest.raises(ValueError, match=r"^setting"):
-        claims.Claim("x", "y", ex.PF_VARIANT, "sweep", "pf_22x5mm", str, bool)
+        claims.Claim("x", "y", PF_VARIANT, "sweep", "pf_22x5mm", str, bool)

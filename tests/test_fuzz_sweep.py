@@ -14,8 +14,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pfpendulum as pf
-from pfpendulum import grid
-from pfpendulum import parallel as sw
+from pfpendulum._laws import LAWS
+from pfpendulum._sweep import chunks, grid
 
 pytest.importorskip("pandas")
 
@@ -60,7 +60,7 @@ def test_chunk_size_any_value(chunk_size):
     assert chunk_size is None or (
         isinstance(chunk_size, int | np.integer)
         and not isinstance(chunk_size, bool)
-        and 1 <= chunk_size <= sw.MAX_CHUNK_SIZE
+        and 1 <= chunk_size <= chunks.MAX_CHUNK_SIZE
     )
     assert got == pf.run_episodes(s)
 
@@ -126,7 +126,7 @@ def test_a_mapping_with_any_field_values(fields, cheap):
 
 @settings(max_examples=40, deadline=None)
 @given(
-    laws=st.lists(st.sampled_from([*grid.LAWS, "pf variant", ""]), min_size=1, max_size=3),
+    laws=st.lists(st.sampled_from([*LAWS, "pf variant", ""]), min_size=1, max_size=3),
     seeds=st.integers(min_value=0, max_value=10**7),
     width=st.integers(min_value=1, max_value=2000),
 )
@@ -140,7 +140,7 @@ def test_grid_sizes_are_bounded(laws, seeds, width):
     try:
         points, of_law = grid.grid(laws, range(seeds), axes)
     except ValueError as e:
-        unknown = any(law not in grid.LAWS for law in laws)
+        unknown = any(law not in LAWS for law in laws)
         repeated = len(set(laws)) < len(laws)
         too_many = len(laws) * seeds * width * width > grid.MAX_POINTS
         assert unknown or repeated or too_many, e
@@ -167,6 +167,6 @@ def test_huge_sweep_is_cheap_to_refuse_or_cut():
     # chunks without running them (the default chunk size is computed from the
     # cost model alone).
     scenarios = [pf.Scenario(controller="none", duration=0.02)] * 1_000_000
-    size = sw.default_chunk_size(scenarios, 2)
+    size = chunks.default_chunk_size(scenarios, 2)
     assert 1 <= size <= len(scenarios)
     assert math.ceil(len(scenarios) / size) >= 8

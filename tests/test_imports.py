@@ -51,7 +51,7 @@ def probe(preset: str, env: dict[str, str]) -> dict:
 
 
 def test_every_module_is_probed():
-    assert {"pfpendulum.plots", "pfpendulum.reproduce", "pfpendulum.cli"} <= set(MODULES)
+    assert {"pfpendulum._plots", "pfpendulum.paper.report", "pfpendulum.cli"} <= set(MODULES)
 
 
 @pytest.mark.parametrize(

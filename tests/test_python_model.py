@@ -1,4 +1,4 @@
-"""BootstrapFilter over state-space models written in Python (pfpendulum.models):
+"""BootstrapFilter over state-space models written in Python (pf.StateSpaceModel):
 the protocol, particles' models through from_particles, missing observations,
 the ESS and resampling record, and what the filter does with bad callbacks."""
 

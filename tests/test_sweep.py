@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 
 import pfpendulum as pf
-from pfpendulum import parallel as sw
+from pfpendulum._sweep import chunks as ch
+from pfpendulum._sweep import summary
 from pfpendulum.cli import main
 
 distributed = pytest.importorskip("distributed")
@@ -114,7 +115,7 @@ def test_mappings_are_built_like_scenarios(reference):
 def test_empty_sweep():
     assert pf.sweep([], progress=False) == []
     frame = pf.sweep([], summary=True, progress=False)
-    assert list(frame.columns) == [*pf.Scenario.fields(), *sw.SUMMARY_COLUMNS]
+    assert list(frame.columns) == [*pf.Scenario.fields(), *pf.SUMMARY_COLUMNS]
     assert len(frame) == 0
 
 
@@ -198,7 +199,7 @@ def test_a_runtime_failure_fails_alone(monkeypatch):
     # that cannot be allocated, say) cannot be made on purpose: the core's
     # ValueError is injected for one seed, and the chunk must isolate it.
     scenarios = [pf.Scenario(controller="eom", seed=s, duration=0.5) for s in range(4)]
-    real = sw.run_episodes
+    real = ch.run_episodes
 
     def flaky(batch, threads=None, cancel=None):
         if any(s.seed == 2 for s in batch):
@@ -207,7 +208,7 @@ def test_a_runtime_failure_fails_alone(monkeypatch):
             raise ValueError("scenarios[2]: duration: cannot be allocated")
         return real(batch, threads=threads, cancel=cancel)
 
-    monkeypatch.setattr(sw, "run_episodes", flaky)
+    monkeypatch.setattr(ch, "run_episodes", flaky)
     with pytest.raises(pf.SweepError) as info:
         pf.sweep(scenarios, chunk_size=4, progress=False)
     assert list(info.value.failures) == [2]
@@ -251,7 +252,7 @@ def test_a_lost_chunk_fails_its_scenarios_and_keeps_the_rest():
 def test_summary_rows(client, reference):
     scenarios, episodes = reference
     frame = pf.sweep(scenarios, executor=client, summary=True, chunk_size=3, progress=False)
-    assert list(frame.columns) == [*pf.Scenario.fields(), *sw.SUMMARY_COLUMNS]
+    assert list(frame.columns) == [*pf.Scenario.fields(), *pf.SUMMARY_COLUMNS]
     assert list(frame.index) == list(range(len(scenarios)))
     assert frame.equals(pf.sweep(scenarios, summary=True, progress=False))
     for i, (s, e) in enumerate(zip(scenarios, episodes, strict=True)):
@@ -298,13 +299,13 @@ def test_summary_of_a_non_finite_end_has_no_nan():
         distance_travelled=math.nan,
         max_speed=math.inf,
     )
-    frame = sw._summary_frame({0: sw.summary_row(broken)})
+    frame = summary.summary_frame({0: summary.summary_row(broken)})
     row = frame.loc[0]
     assert row["end_reason"] == "non_finite" and not row["survived"]
     for name in ("fall_time", "rms_angle", "distance_travelled", "max_speed"):
         assert row[name] is pd.NA, name
     assert math.isfinite(row["mean_estimation_error"])
-    values = frame[list(sw.SUMMARY_COLUMNS[2:])].to_numpy().ravel().tolist()
+    values = frame[list(pf.SUMMARY_COLUMNS[2:])].to_numpy().ravel().tolist()
     assert not any(isinstance(v, float) and not math.isfinite(v) for v in values)
 
 
@@ -330,7 +331,7 @@ def test_summary_optional_fields_are_na_and_round_trip(tmp_path):
         back = {f: (None if row[f] is pd.NA else row[f]) for f in pf.Scenario.fields()}
         assert pf.Scenario.from_dict(back) == s
     # Through Parquet and back: the same frame, the tuple fields as their text.
-    from pfpendulum.grid import write_table
+    from pfpendulum._sweep.grid import write_table
 
     frame.insert(0, "law", "x")
     path = write_table(frame, tmp_path)
@@ -351,7 +352,7 @@ def test_sweep_error_pickles():
 def test_cut_by_cost_balances_and_keeps_every_scenario():
     costs = [10.0] * 125 + [0.1] * 875
     order = sorted(range(1000), key=lambda i: -costs[i])
-    chunks = sw.cut_by_cost(order, costs, 8)
+    chunks = ch.cut_by_cost(order, costs, 8)
     assert [i for c in chunks for i in c] == order
     assert len(chunks) <= 8
     totals = [sum(costs[i] for i in c) for c in chunks]
@@ -359,7 +360,7 @@ def test_cut_by_cost_balances_and_keeps_every_scenario():
     assert len(chunks) == 8
     assert all(abs(t - sum(costs) / 8) <= 10.0 for t in totals), totals
     # Few scenarios for many chunks: one each.
-    assert sw.cut_by_cost([2, 0, 1], [1.0, 1.0, 1.0], 8) == [[2], [0], [1]]
+    assert ch.cut_by_cost([2, 0, 1], [1.0, 1.0, 1.0], 8) == [[2], [0], [1]]
 
 
 # --- threads and processes ---
@@ -367,10 +368,10 @@ def test_cut_by_cost_balances_and_keeps_every_scenario():
 
 def test_worker_threads_where_a_chunk_runs(client):
     pid = os.getpid()
-    assert sw._worker_threads(pid) is None  # this process: rayon's pool over every core
-    assert set(client.run(sw._worker_threads, pid).values()) == {1}  # a Dask worker's nthreads
+    assert ch._worker_threads(pid) is None  # this process: rayon's pool over every core
+    assert set(client.run(ch._worker_threads, pid).values()) == {1}  # a Dask worker's nthreads
     with ProcessPoolExecutor(1) as ex:
-        assert ex.submit(sw._worker_threads, pid).result() == 1
+        assert ex.submit(ch._worker_threads, pid).result() == 1
 
 
 def test_a_forked_process_pool_after_a_threaded_batch_does_not_hang():
@@ -398,7 +399,7 @@ def test_a_client_without_workers_warns_about_the_default_chunk_size():
         distributed.Client(cluster) as empty,
         pytest.warns(UserWarning, match="no workers"),
     ):
-        assert sw.worker_threads_of(empty) == sw.cores()
+        assert ch.worker_threads_of(empty) == ch.cores()
 
 
 # --- the command line ---
@@ -545,7 +546,7 @@ def test_sweep_figures_sort_numbers_and_show_none(tmp_path, capsys):
 
 
 def test_a_grid_with_failures_writes_the_rest(tmp_path):
-    from pfpendulum.grid import GridError, run_grid
+    from pfpendulum._sweep.grid import GridError, run_grid
 
     axes = {"plant": ["analytic"], "duration": [0.2], "debris_size": [0.005, 0.01, 0.02]}
     with pytest.raises(GridError) as info:

@@ -10,7 +10,7 @@ particles and time steps; this package re-exports it.
 - ``LinearGaussianModel`` (eqs 1-2), ``BootstrapFilter`` (section III) and the
   exact ``kalman_filter``; ``BootstrapFilter`` also runs any model written in
   Python (the protocol ``StateSpaceModel``) and, through ``from_particles``, the
-  models of the ``particles`` package (``pfpendulum.models``);
+  models of the ``particles`` package;
 - ``CartPole``: the analytic cart-pole of eqs (3)-(4);
 - ``Scenario``, ``run_episode``, ``run_episodes`` and ``Episode``: closed-loop
   episodes of the paper's controllers (and an LQR baseline) on the analytic
@@ -20,13 +20,22 @@ particles and time steps; this package re-exports it.
   puts a Python controller in the loop;
 - ``sweep(scenarios, executor=...)``: many episodes in chunks, on this
   machine's cores, a Dask cluster or any ``concurrent.futures`` executor,
-  returning the same episodes (or a summary DataFrame) wherever they ran;
+  returning the same episodes (or a summary DataFrame, ``SUMMARY_COLUMNS``)
+  wherever they ran;
 - ``animate(episode, path)``: an episode's frames as a GIF or an MP4;
   ``pfpendulum.envs``: gymnasium environments (optional extra ``[gym]``);
 - ``f1`` (eq 5) and ``pole_offset`` (l sin phi): the core's definitions, for
   measures and figures.
+
+The names above (``__all__``) are the API, and ``dir(pfpendulum)`` shows no
+other public name: the modules behind them are private (``_models``,
+``_sweep``, ...). Two subpackages are imported by their path: ``pfpendulum.envs``
+(gymnasium environments) and ``pfpendulum.paper``, the reproduction of the
+paper, an application of the library that no library module imports; the
+``pfpendulum`` command is ``pfpendulum.cli``.
 """
 
+from ._animate import animate
 from ._core import (
     ANGLE_INPUTS,
     CONTROLLERS,
@@ -59,9 +68,8 @@ from ._core import (
     run_episode,
     run_episodes,
 )
-from .animate import animate
-from .models import StateSpaceModel, from_particles
-from .parallel import SweepError, sweep
+from ._models import StateSpaceModel, from_particles
+from ._sweep import SUMMARY_COLUMNS, SweepError, sweep
 
 __all__ = [
     "ANGLE_INPUTS",
@@ -74,6 +82,7 @@ __all__ = [
     "PLANTS",
     "POSITION_SIGNALS",
     "RESAMPLING_SCHEMES",
+    "SUMMARY_COLUMNS",
     "WORLD_PRESETS",
     "BootstrapFilter",
     "CartPole",

@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import Scenario, SharedLikelihoodFilter, __version__
+from ._core import Scenario, SharedLikelihoodFilter, __version__
+from ._laws import LAWS
 
 #: The pose_every of ``animate`` when the options give none: 25 frames a
 #: second at the default dt of 0.02 s.
@@ -71,13 +72,12 @@ def _positive_int(text: str) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from . import experiments
-    from .reproduce import reproduce
+    from .paper import Config, reproduce
 
     if args.out.exists() and not args.out.is_dir():
         print(f"pfpendulum reproduce: --out {args.out} is not a directory", file=sys.stderr)
         return 2
-    make = experiments.Config.quick if args.quick else experiments.Config.default
+    make = Config.quick if args.quick else Config.default
     kwargs = {"seeds": args.seeds} if args.seeds is not None else {}
     if args.side_seeds is not None:
         kwargs["side_seeds"] = args.side_seeds
@@ -91,7 +91,7 @@ def _reproduce(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
-        from .parallel import dask_client
+        from ._sweep import dask_client
 
         try:
             with dask_client(args.scheduler) as client:
@@ -136,8 +136,8 @@ def _add_animate(sub: argparse._SubParsersAction) -> None:
 
 
 def _animate(args: argparse.Namespace) -> int:
-    from . import run_episode
-    from .animate import animate
+    from ._animate import animate
+    from ._core import run_episode
 
     fields = {k[len("field_") :]: v for k, v in vars(args).items() if k.startswith("field_")}
     fields.setdefault("pose_every", ANIMATE_POSE_EVERY)
@@ -154,7 +154,7 @@ def _animate(args: argparse.Namespace) -> int:
 
 
 def _add_sweep(sub: argparse._SubParsersAction) -> None:
-    from .grid import DEFAULT_AXES, DEFAULT_LAWS, LAWS
+    from ._sweep.grid import DEFAULT_AXES, DEFAULT_LAWS
 
     p = sub.add_parser(
         "sweep",
@@ -199,7 +199,7 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .grid import DEFAULT_AXES, GridError, describe, run_grid
+    from ._sweep.grid import DEFAULT_AXES, GridError, describe, run_grid
 
     given = {k[len("field_") :]: v for k, v in vars(args).items() if k.startswith("field_")}
     axes = {**DEFAULT_AXES, **given}
@@ -217,7 +217,7 @@ def _sweep(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         if args.scheduler is not None:
-            from .parallel import dask_client
+            from ._sweep import dask_client
 
             with dask_client(args.scheduler) as client:
                 frame, paths = run_grid(**run, executor=client)

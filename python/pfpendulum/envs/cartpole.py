@@ -17,7 +17,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from ..draw import draw_frame
+from .._draw import draw_frame
 from .spaces import Options, check_seed
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..draw import draw_frame
+from .._draw import draw_frame
 from .spaces import SEEDS, Options, check_seed
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ._core import Episode
-from .draw import check_size, draw_frame
+from ._draw import check_size, draw_frame
 
 #: The frame rate of a real-time animation at most; a faster recording plays
 #: slower than real time by default.

@@ -2,17 +2,19 @@
 
 Saito & Kobayashi (WCECS 2013) make eleven claims in sections V-D to VII
 (Figs 5-20). A ``Claim`` names the run it reads (a paper setting of
-experiments.py, the particle-count study or the debris-size sweep), how the
+experiments.py, the particle-count study or the debris-size sweep: a
+``Study``), how the
 report shows its measurement under one interpretation (``measure``) and when
 it holds (``rule``). report.py renders whatever ``claims(config)`` returns, in
 order: adding a claim is one entry there.
 
 Both ``measure`` and ``rule`` take the run's Results, an interpretation
-(``experiments.LITERAL`` for Scenario's defaults, or the claim's ``variant``)
-and a ground (``experiments.GROUNDS``: the verdicts stand on the endless field,
-``experiments.ENDLESS``; the patch's and the presets' are shown beside). For a
-claim on a paper setting, any interpretation other than the literal one reads
-the setting's own variant (``Setting.variant``). Fig. 5's particle study runs
+(``LITERAL`` for Scenario's defaults, or the claim's ``variant``) and a ground
+(``grounds.GROUNDS``: the verdicts stand on the endless field, ``ENDLESS``; the
+patch's and the presets' are shown beside). For a claim on a paper setting,
+any interpretation other than the literal one reads the setting's own variant
+(``Setting.law_under``); the sweep's claims read the pf and eom laws of that
+interpretation (``LAWS``). Fig. 5's particle study runs
 on the patch whatever the ground; the sweep runs on the patch and the endless
 field (``ground_of`` says which a claim reads).
 """
@@ -23,12 +25,14 @@ import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
-from . import experiments as ex
-
-if TYPE_CHECKING:
-    from .reproduce import Results
+from .._laws import EOM_VARIANT, LAWS, LITERAL, PF_VARIANT, Law
+from .._outcome import NEAR_ZERO
+from .._stats import Survival
+from .cells import Cell, Study
+from .config import Config
+from .grounds import ENDLESS, PATCH
+from .results import Results
 
 ESTIMATE_TOLERANCE = 0.01
 """rad: "almost correct" (Fig. 10) when the mean |phi_hat - phi| is below this."""
@@ -36,11 +40,11 @@ ESTIMATE_TOLERANCE = 0.01
 PROPORTIONAL = 0.9
 """V-D's "f_hat proportional to f" when corr(f_hat, f1(|phi|)) is at least this."""
 
-EXPERIMENTS = ("paper", "particles", "sweep")
+EXPERIMENTS = (Study.PAPER, Study.PARTICLES, Study.SWEEP)
 """The runs a claim can read: a paper setting (on both plants), Fig. 5's study, the sweep."""
 
-Measure = Callable[["Results", str, str], str]
-Rule = Callable[["Results", str, str], bool]
+Measure = Callable[[Results, str, str], str]
+Rule = Callable[[Results, str, str], bool]
 
 
 @dataclass(frozen=True)
@@ -52,10 +56,10 @@ class Claim:
     text: str
     variant: str
     """The named interpretation shown beside the literal law."""
-    experiment: str
-    """The run it reads, one of ``EXPERIMENTS``."""
+    experiment: Study
+    """The run it reads, one of ``EXPERIMENTS`` (or its value: "paper", ...)."""
     setting: str | None
-    """For ``experiment == "paper"``: the setting's key (experiments.paper_settings)."""
+    """For ``Study.PAPER``: the setting's key (experiments.paper_settings)."""
     measure: Measure
     """The table cell: the claim's measurement under an interpretation."""
     rule: Rule
@@ -65,8 +69,10 @@ class Claim:
 
     def __post_init__(self) -> None:
         if self.experiment not in EXPERIMENTS:
-            raise ValueError(f"experiment must be one of {EXPERIMENTS}, got {self.experiment!r}")
-        if (self.setting is not None) != (self.experiment == "paper"):
+            names = tuple(e.value for e in EXPERIMENTS)
+            raise ValueError(f"experiment must be one of {names}, got {self.experiment!r}")
+        object.__setattr__(self, "experiment", Study(self.experiment))
+        if (self.setting is not None) != (self.experiment is Study.PAPER):
             raise ValueError(f"setting: a paper claim names one, others none; got {self.setting!r}")
 
 
@@ -74,45 +80,42 @@ class Claim:
 
 
 def paper(
-    res: Results, key: str, interp: str, plant: str = "world", ground: str = ex.ENDLESS
-) -> ex.Survival:
+    res: Results, key: str, interp: str, plant: str = "world", ground: str = ENDLESS
+) -> Survival:
     """A paper setting's Survival under the literal law, the LQR baseline or
     (otherwise) its own variant, on ``ground`` (the analytic plant: the patch's
     run, which has no debris)."""
-    setting = next(s for s in res.settings if s.key == key)
-    if interp not in (ex.LITERAL, ex.LQR_BASELINE):
-        interp = setting.variant
-    if plant == "analytic":
-        ground = ex.PATCH
-    return res.paper[(key, interp, plant, ground)]
+    law = res.setting(key).law_under(interp)
+    return res.survival[Cell.paper(key, law, plant, ground)]
 
 
 def ground_of(claim: Claim, ground: str) -> str | None:
     """The ground a claim's measurement reads when asked for ``ground``: the
     ground itself, the patch for Fig. 5's study, and None where the run does
     not exist (the sweep runs on the patch and the endless field only)."""
-    if claim.experiment == "particles":
-        return ex.PATCH
-    if claim.experiment == "sweep":
-        return ground if ground in (ex.PATCH, ex.ENDLESS) else None
+    if claim.experiment is Study.PARTICLES:
+        return PATCH
+    if claim.experiment is Study.SWEEP:
+        return ground if ground in (PATCH, ENDLESS) else None
     return ground
 
 
-def _particle_key(interp: str) -> str:
-    return ex.LITERAL if interp == ex.LITERAL else ex.PF_VARIANT
+def _particle_law(interp: str) -> Law:
+    """Fig. 5's law under an interpretation: the pf law, literal or its variant."""
+    return LAWS["pf"] if interp == LITERAL else LAWS["pf-variant"]
 
 
-def _sweep_pair(interp: str) -> tuple[str, str]:
-    """The sweep's (pf, eom) law names under an interpretation."""
-    if interp == ex.LITERAL:
-        return "pf (literal)", "eom (literal)"
-    return "pf variant", "eom variant"
+def _sweep_pair(interp: str) -> tuple[Law, Law]:
+    """The sweep's (pf, eom) laws under an interpretation."""
+    if interp == LITERAL:
+        return LAWS["pf"], LAWS["eom"]
+    return LAWS["pf-variant"], LAWS["eom-variant"]
 
 
 # --- how a measurement reads ---
 
 
-def fmt_time(s: ex.Survival) -> str:
+def fmt_time(s: Survival) -> str:
     """Median end time with its bootstrap CI, or "> duration" when half survive."""
     if s.median_censored:
         return f"median end > {s.duration:g} s"
@@ -129,7 +132,7 @@ def _rad(value: float) -> str:
     return f"{value:.4f} rad"
 
 
-def fmt_exposure(s: ex.Survival) -> str:
+def fmt_exposure(s: Survival) -> str:
     """How much debris the runs met: time over a piece, distance, top speed, contacts."""
     return (
         f"over debris {s.fraction_near_debris:.0%} of the time, "
@@ -138,7 +141,7 @@ def fmt_exposure(s: ex.Survival) -> str:
     )
 
 
-def fmt_survival(s: ex.Survival, estimates: bool = True) -> str:
+def fmt_survival(s: Survival, estimates: bool = True) -> str:
     """One cell: survivors, Wilson CI, time to failure, RMS angle, estimation
     error, exposure to the debris."""
     lo, hi = s.rate_ci
@@ -161,22 +164,22 @@ def survival_of(key: str) -> Measure:
     return lambda res, interp, ground: fmt_survival(paper(res, key, interp, ground=ground))
 
 
-def particle_errors(res: Results, interp: str, ground: str = ex.PATCH) -> str:
+def particle_errors(res: Results, interp: str, ground: str = PATCH) -> str:
     """Fig. 5: the mean estimation error at each K."""
-    key = _particle_key(interp)
+    law = _particle_law(interp)
     cells = []
     for k in res.config.particle_counts:
-        s = res.particles[(key, k)]
+        s = res.survival[Cell.particle_count(law, k)]
         cells.append(f"K={k}: {s.mean_estimation_error:.4f} rad ({s.survived}/{s.n} up)")
     return "mean |φ̂ − φ|: " + "; ".join(cells)
 
 
-def sweep_survivors(res: Results, interp: str, ground: str = ex.ENDLESS) -> str:
+def sweep_survivors(res: Results, interp: str, ground: str = ENDLESS) -> str:
     """VII: survivors of the pf and the eom law at each debris size."""
     pf, eom = _sweep_pair(interp)
     cells = [
-        f"{s * 1e3:g} mm: {res.sweep[(ground, pf, s)].survived} vs "
-        f"{res.sweep[(ground, eom, s)].survived}"
+        f"{s * 1e3:g} mm: {res.survival[Cell.size(pf, ground, s)].survived} vs "
+        f"{res.survival[Cell.size(eom, ground, s)].survived}"
         for s in res.config.sweep_sizes
     ]
     return f"up of {res.config.side_seeds}, pf vs eom: " + "; ".join(cells)
@@ -189,7 +192,7 @@ def errors_near_zero(key: str) -> Measure:
         s = paper(res, key, interp, ground=ground)
         a = paper(res, key, interp, "analytic")
         return (
-            f"mean |φ̂ − φ| {_rad(s.error_near_zero)} where |φ| < {ex.NEAR_ZERO}, "
+            f"mean |φ̂ − φ| {_rad(s.error_near_zero)} where |φ| < {NEAR_ZERO}, "
             f"{_rad(s.error_away_from_zero)} elsewhere (analytic plant, no debris: "
             f"{_rad(a.error_near_zero)} and {_rad(a.error_away_from_zero)})"
         )
@@ -210,31 +213,45 @@ def force_correlation(key: str) -> Measure:
 # --- verdict rules ---
 
 
+def mostly_survives(s: Survival) -> bool:
+    """The verdict rule for "the pole is held": the Wilson interval lies above 1/2."""
+    return s.rate_ci[0] > 0.5
+
+
+def mostly_fails(s: Survival) -> bool:
+    """The verdict rule for "the pole falls": the Wilson interval lies below 1/2."""
+    return s.rate_ci[1] < 0.5
+
+
 def holds(key: str) -> Rule:
-    """The pole is held on the setting (experiments.mostly_survives)."""
-    return lambda res, interp, ground: ex.mostly_survives(paper(res, key, interp, ground=ground))
+    """The pole is held on the setting (``mostly_survives``)."""
+    return lambda res, interp, ground: mostly_survives(paper(res, key, interp, ground=ground))
 
 
 def loses_what_it_held(key: str, held: str) -> Rule:
-    """The pole is lost on ``key`` (experiments.mostly_fails) and held on ``held``."""
+    """The pole is lost on ``key`` (``mostly_fails``) and held on ``held``."""
     return lambda res, interp, ground: (
-        ex.mostly_fails(paper(res, key, interp, ground=ground))
-        and ex.mostly_survives(paper(res, held, interp, ground=ground))
+        mostly_fails(paper(res, key, interp, ground=ground))
+        and mostly_survives(paper(res, held, interp, ground=ground))
     )
 
 
-def errors_fall_with_k(res: Results, interp: str, ground: str = ex.PATCH) -> bool:
+def errors_fall_with_k(res: Results, interp: str, ground: str = PATCH) -> bool:
     """Fig. 5: the mean estimation error falls strictly from each K to the next."""
-    key = _particle_key(interp)
-    errs = [res.particles[(key, k)].mean_estimation_error for k in res.config.particle_counts]
+    law = _particle_law(interp)
+    errs = [
+        res.survival[Cell.particle_count(law, k)].mean_estimation_error
+        for k in res.config.particle_counts
+    ]
     return all(a > b for a, b in itertools.pairwise(errs))
 
 
-def more_robust(res: Results, interp: str, ground: str = ex.ENDLESS) -> bool:
+def more_robust(res: Results, interp: str, ground: str = ENDLESS) -> bool:
     """VII: pf never survives less often than eom, and somewhere significantly more."""
     pf, eom = _sweep_pair(interp)
     cells = [
-        (res.sweep[(ground, pf, s)], res.sweep[(ground, eom, s)]) for s in res.config.sweep_sizes
+        (res.survival[Cell.size(pf, ground, s)], res.survival[Cell.size(eom, ground, s)])
+        for s in res.config.sweep_sizes
     ]
     never_worse = all(a.rate >= b.rate for a, b in cells)
     somewhere_better = any(a.rate_ci[0] > b.rate_ci[1] for a, b in cells)
@@ -268,17 +285,17 @@ def correlated(key: str, at_least: float) -> Rule:
 # --- the claims ---
 
 
-def claims(config: ex.Config) -> list[Claim]:
+def claims(config: Config) -> list[Claim]:
     """The paper's claims, in its order."""
     more, large = config.more_count, config.large_size * 1e3
     ks = ", ".join(str(k) for k in config.particle_counts)
-    pf, eom = ex.PF_VARIANT, ex.EOM_VARIANT
+    pf, eom = PF_VARIANT, EOM_VARIANT
     return [
         Claim(
             "Fig. 5",
             f"the angle estimate's error falls as K grows ({ks})",
             pf,
-            "particles",
+            Study.PARTICLES,
             None,
             particle_errors,
             errors_fall_with_k,
@@ -287,7 +304,7 @@ def claims(config: ex.Config) -> list[Claim]:
             "Figs 6-7",
             "the eom law (eqs 5-6) holds the pole without debris",
             eom,
-            "paper",
+            Study.PAPER,
             "eom_no_debris",
             survival_of("eom_no_debris"),
             holds("eom_no_debris"),
@@ -296,7 +313,7 @@ def claims(config: ex.Config) -> list[Claim]:
             "Figs 8-9",
             "over 22 x 5 mm the eom law loses the pole it held without debris",
             eom,
-            "paper",
+            Study.PAPER,
             "eom_22x5mm",
             survival_of("eom_22x5mm"),
             loses_what_it_held("eom_22x5mm", "eom_no_debris"),
@@ -305,7 +322,7 @@ def claims(config: ex.Config) -> list[Claim]:
             "Figs 10-11",
             "the pf law (eqs 7-9) holds the pole over 22 x 5 mm",
             pf,
-            "paper",
+            Study.PAPER,
             "pf_22x5mm",
             survival_of("pf_22x5mm"),
             holds("pf_22x5mm"),
@@ -315,16 +332,16 @@ def claims(config: ex.Config) -> list[Claim]:
             "Fig. 10",
             f"φ̂ tracks φ almost correctly (mean |φ̂ − φ| < {ESTIMATE_TOLERANCE} rad)",
             pf,
-            "paper",
+            Study.PAPER,
             "pf_22x5mm",
             survival_of("pf_22x5mm"),
             estimate_within("pf_22x5mm", ESTIMATE_TOLERANCE),
         ),
         Claim(
             "Fig. 10",
-            f"the estimate is worse where φ is almost 0 (|φ| < {ex.NEAR_ZERO} rad)",
+            f"the estimate is worse where φ is almost 0 (|φ| < {NEAR_ZERO} rad)",
             pf,
-            "paper",
+            Study.PAPER,
             "pf_22x5mm",
             errors_near_zero("pf_22x5mm"),
             worse_near_zero("pf_22x5mm"),
@@ -333,7 +350,7 @@ def claims(config: ex.Config) -> list[Claim]:
             "Fig. 12, V-D",
             f"the hidden force is estimated, f̂ ∝ f (corr(f̂, f1(|φ|)) ≥ {PROPORTIONAL})",
             pf,
-            "paper",
+            Study.PAPER,
             "pf_22x5mm",
             force_correlation("pf_22x5mm"),
             correlated("pf_22x5mm", PROPORTIONAL),
@@ -342,7 +359,7 @@ def claims(config: ex.Config) -> list[Claim]:
             "Figs 15-17",
             f"the pf law holds the pole over more pieces of 5 mm ({more})",
             pf,
-            "paper",
+            Study.PAPER,
             "pf_more5mm",
             survival_of("pf_more5mm"),
             holds("pf_more5mm"),
@@ -352,7 +369,7 @@ def claims(config: ex.Config) -> list[Claim]:
             "Figs 18-20",
             f"the pf law holds the pole over more pieces of 10 mm ({more})",
             pf,
-            "paper",
+            Study.PAPER,
             "pf_more10mm",
             survival_of("pf_more10mm"),
             holds("pf_more10mm"),
@@ -363,7 +380,7 @@ def claims(config: ex.Config) -> list[Claim]:
             f"over pieces larger than 10 mm ({more} x {large:g} mm) the pf law loses the pole "
             "it held over 10 mm",
             pf,
-            "paper",
+            Study.PAPER,
             "pf_large",
             survival_of("pf_large"),
             loses_what_it_held("pf_large", "pf_more10mm"),
@@ -373,7 +390,7 @@ def claims(config: ex.Config) -> list[Claim]:
             "the pf law is more robust to debris than the eom law (sweep 0-20 mm: never "
             "worse, somewhere significantly better)",
             f"{pf} against {eom}",
-            "sweep",
+            Study.SWEEP,
             None,
             sweep_survivors,
             more_robust,

@@ -19,24 +19,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import experiments as ex
+from .._core import Scenario
+from .._laws import law
+from .._stats import wilson_interval
+from .sweep import SweepError, sweep
 
 if TYPE_CHECKING:
     import pandas as pd
 
-LAWS: dict[str, dict[str, object]] = {
-    "eom": {"controller": "eom", **ex.INTERPRETATIONS[ex.LITERAL]},
-    "pf": {"controller": "pf", **ex.INTERPRETATIONS[ex.LITERAL]},
-    "eom-variant": {"controller": "eom", **ex.INTERPRETATIONS[ex.EOM_VARIANT]},
-    "pf-variant": {"controller": "pf", **ex.INTERPRETATIONS[ex.PF_VARIANT]},
-    "lqr": {**ex.INTERPRETATIONS[ex.LQR_BASELINE]},
-}
-"""The laws a grid can take, by name: the literal eom and pf laws (Scenario's
-defaults), their named variants, and the LQR baseline on the fixed plant
-(docs/interpretation.md). A field given on the command line overrides the
-law's value of it."""
-
 DEFAULT_LAWS = ("pf", "pf-variant", "lqr")
+"""The laws of a grid when the command line names none (names of ``LAWS``)."""
 
 DEFAULT_AXES: dict[str, list[object]] = {
     "plant": ["world"],
@@ -56,10 +48,9 @@ def grid(
     laws: Sequence[str], seeds: Sequence[int], axes: Mapping[str, Sequence[object]]
 ) -> tuple[list[dict[str, object]], list[str]]:
     """The grid's points as Scenario fields, laws outermost and seeds
-    innermost, and the law of each point."""
-    unknown = [law for law in laws if law not in LAWS]
-    if unknown:
-        raise ValueError(f"law: unknown law {unknown[0]!r}; valid names are {', '.join(LAWS)}")
+    innermost, and the law of each point. ``laws`` are names of ``LAWS``
+    (docs/interpretation.md); a swept field overrides the law's value of it."""
+    chosen = [law(name) for name in laws]
     _check_unique("law", laws)
     if not isinstance(seeds, range):  # a range never repeats
         _check_unique("seeds", seeds)
@@ -75,11 +66,13 @@ def grid(
         raise ValueError(f"the grid has {count} points, more than {MAX_POINTS}")
     points: list[dict[str, object]] = []
     of_law: list[str] = []
-    for law in laws:
+    for each in chosen:
         for values in itertools.product(*(axes[n] for n in names)):
             for seed in seeds:
-                points.append({**LAWS[law], **dict(zip(names, values, strict=True)), "seed": seed})
-                of_law.append(law)
+                points.append(
+                    {**each.fields, **dict(zip(names, values, strict=True)), "seed": seed}
+                )
+                of_law.append(each.name)
     return points, of_law
 
 
@@ -121,7 +114,7 @@ def write_table(frame: pd.DataFrame, out: Path, name: str = "sweep") -> Path:
 def _rate(group: pd.DataFrame) -> tuple[float, float, float, int]:
     n = len(group)
     k = int(group["survived"].sum())
-    low, high = ex.wilson_interval(k, n)
+    low, high = wilson_interval(k, n)
     return k / n, low, high, n
 
 
@@ -233,9 +226,6 @@ def run_grid(
     every other one are still written, with ``NAME_failures.csv`` (position,
     law, error), and a ``GridError`` holding the files is raised.
     """
-    from . import Scenario
-    from .parallel import SweepError, sweep
-
     points, of_law = grid(laws, seeds, axes)
     scenarios = []
     for i, fields in enumerate(points):

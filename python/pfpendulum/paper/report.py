@@ -7,15 +7,22 @@ verdict then says so: "reproduced", "not reproduced", or "reproduced only
 under <interpretation>". The same verdict on the patch, under the PhysX
 presets and on the 5 m track stands beside it. The rules (thresholds) are
 stated in the report.
+
+``render`` writes the report section by section, one function each: the
+claims' table, the rules, the interpretations and grounds, every setting on
+every ground, the size sweeps, the density sweep and the figures.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
-from . import Scenario
+from .._core import Scenario
+from .._laws import INTERPRETATIONS, LITERAL
+from .._outcome import CART_FOOTPRINT
+from .._stats import Survival
 from . import experiments as ex
+from .cells import Cell
 from .claims import (
     ESTIMATE_TOLERANCE,
     PROPORTIONAL,
@@ -23,20 +30,20 @@ from .claims import (
     claims,
     fmt_time,
     ground_of,
+    mostly_survives,
     paper,
 )
+from .grounds import ENDLESS, GROUND, GROUNDS, PATCH, PATCH_WIDTH
+from .results import Results
 
-if TYPE_CHECKING:
-    from .reproduce import Results
 
-
-def verdict(claim: Claim, res: Results, ground: str = ex.ENDLESS) -> tuple[str, bool, bool]:
+def verdict(claim: Claim, res: Results, ground: str = ENDLESS) -> tuple[str, bool, bool]:
     """The verdict on ``ground``, and whether the claim held under the literal law and
     the variant there. ("-", False, False) where the claim's run does not exist."""
     g = ground_of(claim, ground)
     if g is None:
         return "-", False, False
-    literal = claim.rule(res, ex.LITERAL, g)
+    literal = claim.rule(res, LITERAL, g)
     variant = claim.rule(res, claim.variant, g)
     if literal:
         return "reproduced", literal, variant
@@ -45,14 +52,20 @@ def verdict(claim: Claim, res: Results, ground: str = ex.ENDLESS) -> tuple[str, 
     return "not reproduced", literal, variant
 
 
-def needs(claim: Claim, res: Results, ground: str = ex.ENDLESS) -> list[str]:
+def _ablation(res: Results, key: str, fix: str, ground: str) -> Cell:
+    return Cell.ablation(key, res.setting(key).variant, fix, ground)
+
+
+def needs(claim: Claim, res: Results, ground: str = ENDLESS) -> list[str]:
     """For a claim that the pf variant holds the pole: the fixes it cannot lose."""
-    if not claim.ablate or (ground, claim.setting, "sign flip") not in res.ablation:
+    if not claim.ablate or claim.setting is None:
+        return []
+    if _ablation(res, claim.setting, "sign flip", ground) not in res.survival:
         return []
     return [
         fix
         for fix in ex.PF_VARIANT_FIXES
-        if not ex.mostly_survives(res.ablation[(ground, claim.setting, fix)])
+        if not mostly_survives(res.survival[_ablation(res, claim.setting, fix, ground)])
     ]
 
 
@@ -67,7 +80,7 @@ def analytic(claim: Claim, res: Results) -> str:
     """Survivors on the analytic plant (no debris there), literal / variant."""
     if claim.setting is None:
         return "-"
-    a = paper(res, claim.setting, ex.LITERAL, "analytic")
+    a = paper(res, claim.setting, LITERAL, "analytic")
     b = paper(res, claim.setting, claim.variant, "analytic")
     return f"{a.survived}/{a.n} / {b.survived}/{b.n}"
 
@@ -86,7 +99,7 @@ def _row(cells: list[str]) -> str:
     return "| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |"
 
 
-def _cell(s: ex.Survival) -> str:
+def _cell(s: Survival) -> str:
     """A compact cell of the per-ground tables."""
     lo, hi = s.rate_ci
     err = f"; err {s.mean_estimation_error:.4f}" if math.isfinite(s.mean_estimation_error) else ""
@@ -98,9 +111,7 @@ def _cell(s: ex.Survival) -> str:
     )
 
 
-def _sweep_table(
-    res: Results, keys: list[tuple[str, list[ex.Survival | None]]], columns: list[str]
-) -> list[str]:
+def _sweep_table(keys: list[tuple[str, list[Survival | None]]], columns: list[str]) -> list[str]:
     """A sweep's table; a cell the sweep leaves out (None) reads "-"."""
     lines = [
         "| law | " + " | ".join(columns) + " |",
@@ -123,10 +134,10 @@ def _sweep_table(
     return lines
 
 
-def render(res: Results, figures: list[str]) -> str:
-    """The whole report.md."""
+def _claims_table(res: Results) -> list[str]:
+    """The heading, how to read the report, and one row per claim."""
     c = res.config
-    others = [g for g in ex.GROUNDS if g.key != ex.ENDLESS]
+    others = [g for g in GROUNDS if g.key != ENDLESS]
     lines = [
         "# Reproduction report: Saito & Kobayashi (WCECS 2013)",
         "",
@@ -159,21 +170,26 @@ def render(res: Results, figures: list[str]) -> str:
         "|---|---|---|---|---|---|" + "---|" * len(others),
     ]
     for claim in claims(c):
-        g = ground_of(claim, ex.ENDLESS) or ex.ENDLESS
+        g = ground_of(claim, ENDLESS) or ENDLESS
         lines.append(
             _row(
                 [
                     claim.ref,
                     claim.text,
-                    claim.measure(res, ex.LITERAL, g),
+                    claim.measure(res, LITERAL, g),
                     f"*{claim.variant}*: {claim.measure(res, claim.variant, g)}",
                     analytic(claim, res),
-                    f"**{full_verdict(claim, res, ex.ENDLESS)}**",
+                    f"**{full_verdict(claim, res, ENDLESS)}**",
                     *(full_verdict(claim, res, o.key) for o in others),
                 ]
             )
         )
-    lines += [
+    return lines
+
+
+def _rules(res: Results) -> list[str]:
+    """How a verdict and each measure are read."""
+    return [
         "",
         "Fig. 5's study runs on the patch on every ground; the sweep (VII) runs on the patch "
         "and the endless field only.",
@@ -194,34 +210,38 @@ def render(res: Results, figures: list[str]) -> str:
         "- f̂ in Figs 12, 17 and 20 is the filter's estimate before eq (9)'s gain: the force "
         "applied is ±r f̂ with r = 5.",
         "- Exposure: *over debris* is the fraction of steps with a piece's starting centre "
-        f"within the cart's footprint ({ex.CART_FOOTPRINT:g} m plus half a side) of the cart; "
+        f"within the cart's footprint ({CART_FOOTPRINT:g} m plus half a side) of the cart; "
         "distances are path lengths (medians over seeds); the top speed is the largest over "
         "seeds; contacts/s counts new cart-debris contact pairs a second (means over seeds).",
-        f"- Figures show seed {c.figure_seed}; the tables show every seed.",
-        "",
-        "## Interpretations and grounds",
+        f"- Figures show seed {res.config.figure_seed}; the tables show every seed.",
         "",
     ]
-    for name, fields in ex.INTERPRETATIONS.items():
-        lines.append(f"- **{name}**: {_fields(fields)}.")
-    for g in ex.GROUNDS:
+
+
+def _interpretations(res: Results) -> list[str]:
+    """Each interpretation's and ground's fields, and the pf variant's ablation."""
+    c = res.config
+    lines = ["## Interpretations and grounds", ""]
+    for name, fields in INTERPRETATIONS.items():
+        lines.append(f"- **{name}**: {_fields(dict(fields))}.")
+    for g in GROUNDS:
         lines.append(
             f"- ground **{g.title}**: {_fields(g.fields)}, after the interpretation's fields; "
             + (
-                f"`debris_per_metre` = pieces / {ex.PATCH_WIDTH:g} m."
+                f"`debris_per_metre` = pieces / {PATCH_WIDTH:g} m."
                 if g.endless
                 else "`debris_count` pieces."
             )
         )
-    for ground in (ex.ENDLESS, ex.PATCH):
+    for ground in (ENDLESS, PATCH):
         lines += [
             "",
-            f"The pf variant without one of its fixes ({ex.GROUND[ground].title}; up of "
-            f"{c.seeds if ground == ex.ENDLESS else c.side_seeds}): "
+            f"The pf variant without one of its fixes ({GROUND[ground].title}; up of "
+            f"{c.seeds if ground == ENDLESS else c.side_seeds}): "
             + "; ".join(
                 f"{s.title}: "
                 + ", ".join(
-                    f"without {fix} {res.ablation[(ground, s.key, fix)].survived}"
+                    f"without {fix} {res.survival[_ablation(res, s.key, fix, ground)].survived}"
                     for fix in ex.PF_VARIANT_FIXES
                 )
                 for s in res.settings
@@ -229,7 +249,12 @@ def render(res: Results, figures: list[str]) -> str:
             )
             + ".",
         ]
-    lines += [
+    return lines
+
+
+def _every_setting(res: Results) -> list[str]:
+    """Every paper setting under each of its laws, a column per ground."""
+    lines = [
         "",
         "## Every setting on every ground",
         "",
@@ -241,56 +266,59 @@ def render(res: Results, figures: list[str]) -> str:
         "denser debris it shoves the pieces into piles that take minutes an episode "
         "(experiments.LQR_MOST_PIECES).",
         "",
-        _row(["setting", "law", *(g.title for g in ex.GROUNDS)]),
-        "|---|---|" + "---|" * len(ex.GROUNDS),
+        _row(["setting", "law", *(g.title for g in GROUNDS)]),
+        "|---|---|" + "---|" * len(GROUNDS),
     ]
     for setting in res.settings:
-        for interp in setting.laws:
-            if not setting.grounds(interp):
+        for law in setting.laws:
+            grounds = setting.grounds(law)
+            if not grounds:
                 continue
-            lines.append(
-                _row(
-                    [
-                        setting.title,
-                        interp,
-                        *(
-                            _cell(res.paper[(setting.key, interp, "world", g.key)])
-                            if g in setting.grounds(interp)
-                            else "-"
-                            for g in ex.GROUNDS
-                        ),
-                    ]
-                )
-            )
-    sizes = [f"{s * 1e3:g} mm" for s in c.sweep_sizes]
-    for ground in (ex.ENDLESS, ex.PATCH):
-        g = ex.GROUND[ground]
-        amount = (
-            f"{c.sweep_count / ex.PATCH_WIDTH:g} pieces a metre"
+            cells = [
+                _cell(res.survival[Cell.paper(setting.key, law, "world", g.key)])
+                if g in grounds
+                else "-"
+                for g in GROUNDS
+            ]
+            lines.append(_row([setting.title, law.interpretation, *cells]))
+    return lines
+
+
+def _size_sweep(res: Results, ground: str) -> list[str]:
+    """The size sweep on ``ground`` (the endless field or the patch)."""
+    c = res.config
+    g = GROUND[ground]
+    amount = (
+        f"{c.sweep_count / PATCH_WIDTH:g} pieces a metre"
+        if g.endless
+        else f"{c.sweep_count} pieces"
+    )
+    lines = [
+        "",
+        f"## Beyond the paper: debris size, {g.title} ({amount})",
+        "",
+        f"Each cell: survivors of {c.side_seeds} [Wilson 95 %]; the median time to failure "
+        "[bootstrap 95 %]; the median distance travelled."
+        + (
+            f" The PhysX rows start at {ex.PHYSX_MIN_SIZE * 1e3:g} mm: smaller pieces pile "
+            "up under the skids at those presets' friction of 0.5, and one such episode "
+            "costs 8-18 s (experiments.PHYSX_MIN_SIZE)."
             if g.endless
-            else f"{c.sweep_count} pieces"
-        )
-        lines += [
-            "",
-            f"## Beyond the paper: debris size, {g.title} ({amount})",
-            "",
-            f"Each cell: survivors of {c.side_seeds} [Wilson 95 %]; the median time to failure "
-            "[bootstrap 95 %]; the median distance travelled."
-            + (
-                f" The PhysX rows start at {ex.PHYSX_MIN_SIZE * 1e3:g} mm: smaller pieces pile "
-                "up under the skids at those presets' friction of 0.5, and one such episode "
-                "costs 8-18 s (experiments.PHYSX_MIN_SIZE)."
-                if g.endless
-                else ""
-            ),
-            "",
-        ]
-        rows = [
-            (law.name, [res.sweep.get((ground, law.name, size)) for size in c.sweep_sizes])
-            for law in ex.size_sweep_laws(ground)
-        ]
-        lines += _sweep_table(res, rows, sizes)
-    lines += [
+            else ""
+        ),
+        "",
+    ]
+    rows = [
+        (row.label, [res.survival.get(row.cell(ground, size)) for size in c.sweep_sizes])
+        for row in ex.size_sweep_laws(ground)
+    ]
+    return lines + _sweep_table(rows, [f"{s * 1e3:g} mm" for s in c.sweep_sizes])
+
+
+def _density_sweep(res: Results) -> list[str]:
+    """The density sweep over the endless field of 5 mm pieces."""
+    c = res.config
+    lines = [
         "",
         "## Beyond the paper: debris density, endless field of 5 mm pieces",
         "",
@@ -299,11 +327,26 @@ def render(res: Results, figures: list[str]) -> str:
         "the simulation, and an episode then takes minutes (experiments.DENSITY_SWEEP_LAWS).",
         "",
     ]
-    rows = [
-        (law.name, [res.density[(law.name, d)] for d in c.sweep_densities])
-        for law in ex.DENSITY_SWEEP_LAWS
+    rows: list[tuple[str, list[Survival | None]]] = [
+        (row.label, [res.survival[Cell.density(row.law, d)] for d in c.sweep_densities])
+        for row in ex.DENSITY_SWEEP_LAWS
     ]
-    lines += _sweep_table(res, rows, [f"{d:g} / m" for d in c.sweep_densities])
-    lines += ["", "## Figures", ""]
-    lines += [f"![{name}]({name})" for name in figures]
+    return lines + _sweep_table(rows, [f"{d:g} / m" for d in c.sweep_densities])
+
+
+def render(res: Results, figures: list[str]) -> str:
+    """The whole report.md."""
+    lines = [
+        *_claims_table(res),
+        *_rules(res),
+        *_interpretations(res),
+        *_every_setting(res),
+        *_size_sweep(res, ENDLESS),
+        *_size_sweep(res, PATCH),
+        *_density_sweep(res),
+        "",
+        "## Figures",
+        "",
+        *(f"![{name}]({name})" for name in figures),
+    ]
     return "\n".join(lines) + "\n"

@@ -1,0 +1,151 @@
+"""Statistics of a set of episodes: survival rates, Kaplan-Meier, bootstrap intervals.
+
+Chosen here (docs/reproduction.md):
+
+- survival: an episode survives when it runs its whole duration (end reason
+  "duration"); any other end (fallen, off_track, non_finite, engine_panic) is
+  a failure at the episode's last recorded time. Survival rates carry Wilson
+  score intervals (95 %; Wilson 1927).
+- time to failure: every survivor is censored at the same time (the episode's
+  duration), so the Kaplan-Meier estimate (Kaplan & Meier 1958) is the
+  empirical survival function; its median is the sample median of end times
+  with survivors at the duration ("> duration" when half or more survive),
+  with a percentile-bootstrap 95 % interval (Efron 1979; 2000 resamples, seeded).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._outcome import Outcome
+
+Z95 = 1.959963984540054
+"""The standard normal's 97.5 % quantile: two-sided 95 % intervals."""
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion (Wilson 1927)."""
+    if n <= 0 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n and n > 0, got {successes}/{n}")
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    # The interval holds p; rounding could leave an end 1 ulp on the wrong
+    # side of it (10/10 gave an upper end of 1 - 1e-16).
+    return min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
+
+
+def kaplan_meier(times: Sequence[float], events: Sequence[bool]) -> tuple[np.ndarray, np.ndarray]:
+    """The Kaplan-Meier survival function: step times (starting at 0) and S(t) after each."""
+    t = np.asarray(times, dtype=float)
+    d = np.asarray(events, dtype=bool)
+    steps, surv, s = [0.0], [1.0], 1.0
+    for u in np.unique(t[d]):
+        at_risk = np.count_nonzero(t >= u)
+        s *= 1 - np.count_nonzero((t == u) & d) / at_risk
+        steps.append(float(u))
+        surv.append(s)
+    return np.array(steps), np.array(surv)
+
+
+def median_time(times: np.ndarray) -> float:
+    """Median end time, survivors at the duration (the KM median with censoring at the end)."""
+    return float(np.median(times))
+
+
+def bootstrap_median_interval(
+    times: np.ndarray, resamples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """The percentile-bootstrap 95 % interval of the median of ``times``:
+    ``resamples`` resamples with replacement, drawn from ``default_rng(seed)``."""
+    n = len(times)
+    rng = np.random.default_rng(seed)
+    boot = np.median(times[rng.integers(0, n, size=(resamples, n))], axis=1)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+@dataclass(frozen=True)
+class Survival:
+    """Survival of a set of episodes: rate with Wilson CI, median time to failure
+    with CI, and the means (medians, maxima where said) of their Outcomes."""
+
+    n: int
+    survived: int
+    rate: float
+    rate_ci: tuple[float, float]
+    duration: float
+    median_end: float
+    median_end_ci: tuple[float, float]
+    km_time: np.ndarray
+    km_survival: np.ndarray
+    reasons: dict[str, int] = field(default_factory=dict)
+    rms_angle: float = math.nan
+    mean_estimation_error: float = math.nan
+    fraction_near_debris: float = math.nan
+    median_final_distance: float = math.nan
+    median_distance_travelled: float = math.nan
+    max_speed: float = math.nan
+    """m/s: the largest cart speed of any episode."""
+    contacts_per_second: float = math.nan
+    error_near_zero: float = math.nan
+    error_away_from_zero: float = math.nan
+    force_estimate_correlation: float = math.nan
+
+    def km_curve(self) -> tuple[np.ndarray, np.ndarray]:
+        """The Kaplan-Meier steps held to the duration: (times, S(t) from each time on)."""
+        return np.append(self.km_time, self.duration), np.append(
+            self.km_survival, self.km_survival[-1]
+        )
+
+    @property
+    def median_censored(self) -> bool:
+        """True when half or more survive: the median time to failure exceeds the duration."""
+        return self.median_end >= self.duration
+
+
+def _mean_of(outcomes: Sequence[Outcome], name: str) -> float:
+    values = [getattr(o, name) for o in outcomes]
+    values = [v for v in values if math.isfinite(v)]
+    return float(np.mean(values)) if values else math.nan
+
+
+def survival(outcomes: Sequence[Outcome], resamples: int = 2000, seed: int = 0) -> Survival:
+    """Aggregates outcomes of one setting (same duration) into a Survival."""
+    if not outcomes:
+        raise ValueError("survival needs at least one outcome")
+    n = len(outcomes)
+    k = sum(o.survived for o in outcomes)
+    times = np.array([o.duration if o.survived else o.end_time for o in outcomes])
+    km_t, km_s = kaplan_meier(times, [not o.survived for o in outcomes])
+    reasons: dict[str, int] = {}
+    for o in outcomes:
+        if not o.survived:
+            reasons[o.end_reason] = reasons.get(o.end_reason, 0) + 1
+    return Survival(
+        n=n,
+        survived=k,
+        rate=k / n,
+        rate_ci=wilson_interval(k, n),
+        duration=max(o.duration for o in outcomes),
+        median_end=median_time(times),
+        median_end_ci=bootstrap_median_interval(times, resamples, seed),
+        km_time=km_t,
+        km_survival=km_s,
+        reasons=dict(sorted(reasons.items())),
+        rms_angle=_mean_of(outcomes, "rms_angle"),
+        mean_estimation_error=_mean_of(outcomes, "mean_estimation_error"),
+        fraction_near_debris=_mean_of(outcomes, "fraction_near_debris"),
+        median_final_distance=float(np.median([o.final_distance for o in outcomes])),
+        median_distance_travelled=float(np.median([o.distance_travelled for o in outcomes])),
+        max_speed=float(max(o.max_speed for o in outcomes)),
+        contacts_per_second=_mean_of(outcomes, "contacts_per_second"),
+        error_near_zero=_mean_of(outcomes, "error_near_zero"),
+        error_away_from_zero=_mean_of(outcomes, "error_away_from_zero"),
+        force_estimate_correlation=_mean_of(outcomes, "force_estimate_correlation"),
+    )
