@@ -6,7 +6,7 @@ from typing import Any, ClassVar, Literal, TypeAlias, final, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pfpendulum.models import StateSpaceModel
+from pfpendulum._models import StateSpaceModel
 
 __version__: str
 RESAMPLING_SCHEMES: list[str]
