@@ -33,6 +33,7 @@ import statistics
 import time
 
 import pfpendulum as pf
+from pfpendulum._sweep.chunks import default_chunk_size
 
 FIXED = {"hinge_damping": 0.2, "track_half_length": 1e6}
 PF_VARIANT = {"force_sign": "flipped", **FIXED}
@@ -88,7 +89,7 @@ def main() -> None:
     assert pf.sweep(scenarios, executor=c1, progress=False) == reference
     assert pf.sweep(scenarios, executor=c2, progress=False) == reference
 
-    default = pf.parallel.default_chunk_size(scenarios, 2)
+    default = default_chunk_size(scenarios, 2)
 
     scaling = {
         "sweep, Dask 1 worker": lambda: pf.sweep(scenarios, executor=c1, progress=False),

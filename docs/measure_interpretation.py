@@ -18,8 +18,9 @@ import time
 import numpy as np
 
 import pfpendulum as pf
-from pfpendulum import experiments as ex
-from pfpendulum.report import spread_text
+from pfpendulum._laws import LAWS
+from pfpendulum.paper import experiments as ex
+from pfpendulum.paper.report import spread_text
 
 SEEDS = range(10)
 PLANTS = {
@@ -50,8 +51,8 @@ def table(title, controller, options, extra=None):
         print("| " + " | ".join(str(v) for v in values) + " | " + " | ".join(row) + " |")
 
 
-# The pf variant of the report (experiments.py), and the same on the default 5 m track.
-PF_VARIANT = {"controller": "pf", **ex.INTERPRETATIONS[ex.PF_VARIANT]}
+# The pf variant of the report (pfpendulum._laws), and the same on the default 5 m track.
+PF_VARIANT = LAWS["pf-variant"].fields
 WORKING_PF = {**PF_VARIANT, **ex.PF_VARIANT_FIXES["unbounded track"]}
 DEBRIS = {
     "none": {"debris_count": 0},
