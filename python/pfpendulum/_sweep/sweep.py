@@ -15,6 +15,7 @@ trades.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -154,8 +155,6 @@ def sweep(
     it names each, and holds every other result. A scenario that cannot be
     built is reported at once (a warning) and the others still run.
     """
-    import warnings
-
     _check_executor(executor)
     size = _check_chunk_size(chunk_size)
     threads = _check_threads(threads)
@@ -163,18 +162,7 @@ def sweep(
         raise TypeError(f"summary: must be a bool, got {type(summary).__name__}")
     if not isinstance(progress, bool | np.bool_):
         raise TypeError(f"progress: must be a bool, got {type(progress).__name__}")
-    if isinstance(scenarios, str | bytes | Mapping | Scenario):
-        raise TypeError(
-            "scenarios: must be an iterable of Scenarios or mappings, "
-            f"got {type(scenarios).__name__}"
-        )
-    try:
-        items = list(scenarios)
-    except TypeError:
-        raise TypeError(
-            "scenarios: must be an iterable of Scenarios or mappings, "
-            f"got {type(scenarios).__name__}"
-        ) from None
+    items = _items(scenarios)
     if summary:
         try:
             import pandas  # noqa: F401
@@ -182,6 +170,46 @@ def sweep(
             raise ImportError(
                 "sweep(summary=True) needs pandas: pip install 'pfpendulum[dask]'"
             ) from None
+    built, where, failures = _build(items)
+    entries = _run(
+        built,
+        executor=executor,
+        chunk_size=size,
+        reduce=summary_row if summary else whole,
+        threads=threads,
+        progress=progress,
+    )
+    values: dict[int, Any] = {}
+    for i, (ok, value) in zip(where, entries, strict=True):
+        if ok:
+            values[i] = value
+        else:
+            failures[i] = f"({_describe(items[i])}): {value}"
+    results = summary_frame(values) if summary else [values.get(i) for i in range(len(items))]
+    if failures:
+        raise SweepError(failures, results, len(items))
+    return results
+
+
+def _items(scenarios: object) -> list[Any]:
+    """``scenarios`` as a list, or a TypeError naming the argument."""
+    if isinstance(scenarios, str | bytes | Mapping | Scenario):
+        raise TypeError(
+            "scenarios: must be an iterable of Scenarios or mappings, "
+            f"got {type(scenarios).__name__}"
+        )
+    try:
+        return list(scenarios)
+    except TypeError:
+        raise TypeError(
+            "scenarios: must be an iterable of Scenarios or mappings, "
+            f"got {type(scenarios).__name__}"
+        ) from None
+
+
+def _build(items: list[Any]) -> tuple[list[Scenario], list[int], dict[int, str]]:
+    """The Scenarios of ``items``, the position of each, and the message of each
+    item that makes none (warned of at once: the others still run)."""
     built: list[Scenario] = []
     where: list[int] = []
     failures: dict[int, str] = {}
@@ -195,8 +223,13 @@ def sweep(
         warnings.warn(
             f"{len(failures)} of {len(items)} scenarios cannot be built and will not run; "
             f"the first, scenarios[{next(iter(failures))}]: {next(iter(failures.values()))}",
-            stacklevel=2,
+            stacklevel=3,
         )
+    return built, where, failures
+
+
+def _run(built: list[Scenario], *, progress: bool, **run: Any) -> list[tuple[bool, Any]]:
+    """``run_chunks`` behind a progress bar over the chunks (tqdm) if asked."""
     bar: Any = None
 
     def start(chunks: int) -> None:
@@ -206,25 +239,12 @@ def sweep(
         bar = tqdm(total=chunks, unit="chunk", desc="sweep")
 
     try:
-        entries = run_chunks(
+        return run_chunks(
             built,
-            executor=executor,
-            chunk_size=size,
-            reduce=summary_row if summary else whole,
-            threads=threads,
             on_start=start if progress else None,
             on_chunk=(lambda _n: bar.update(1)) if progress else None,
+            **run,
         )
     finally:
         if bar is not None:
             bar.close()
-    values: dict[int, Any] = {}
-    for i, (ok, value) in zip(where, entries, strict=True):
-        if ok:
-            values[i] = value
-        else:
-            failures[i] = f"({_describe(items[i])}): {value}"
-    results = summary_frame(values) if summary else [values.get(i) for i in range(len(items))]
-    if failures:
-        raise SweepError(failures, results, len(items))
-    return results
