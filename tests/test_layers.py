@@ -19,7 +19,10 @@ from pathlib import Path
 
 import pfpendulum
 
-PACKAGE = Path(pfpendulum.__file__).parent
+# The sources as committed (the installed copy is the same files, but the
+# README and docs are only in the repository).
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "python" / "pfpendulum"
 APPLICATION = ("pfpendulum.paper", "pfpendulum.cli", "pfpendulum.__main__")
 """The modules that may import the paper: the paper itself and the command."""
 
@@ -187,7 +190,7 @@ def pf_names(markdown: str) -> set[str]:
 
 def test_all_holds_what_the_readme_uses():
     """Every ``pf.NAME`` of the README's and the docs' code is in ``__all__``."""
-    root = PACKAGE.parents[1]
+    root = ROOT
     used = set()
     for path in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
         used |= pf_names(path.read_text(encoding="utf-8"))
