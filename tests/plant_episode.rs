@@ -373,3 +373,33 @@ fn episodes_compare_bit_for_bit() {
     short.force.pop();
     assert!(short.validate().is_err());
 }
+
+/// A law that panics at its third step: the episode ends engine_panic, and
+/// the row it was recorded for still gets its frame.
+struct PanicsAtStep3(usize);
+
+impl pfpendulum::control::Controller for PanicsAtStep3 {
+    fn force(&mut self, _: &pfpendulum::control::Observation) -> f64 {
+        self.0 += 1;
+        assert!(self.0 < 3, "a law's bug");
+        0.0
+    }
+}
+
+#[test]
+fn a_panicking_law_ends_the_episode_with_a_frame_at_its_last_row() {
+    for plant in [PlantKind::Analytic, PlantKind::World] {
+        let s = Scenario {
+            plant,
+            duration: 1.0,
+            pose_every: 5,
+            ..Scenario::default()
+        };
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let e = run_episode_with(&s, &mut PanicsAtStep3(0), &cancel).unwrap();
+        assert_eq!(e.end_reason, Some(EndReason::EnginePanic), "{plant:?}");
+        assert_eq!(e.len(), 3);
+        assert_eq!(e.pose_time, [0.0, e.time[2]]);
+        e.validate().unwrap();
+    }
+}

@@ -295,6 +295,9 @@ def test_episode_equality_is_the_cores_bit_for_bit_rule():
         ({"body_kinds": ["cart", "pole", "comet"]}, "body_kinds"),
         ({"pose_time": None}, "poses: give both"),
         ({"end_reason": "bored"}, "end_reason"),
+        ({"body_kinds": ["pole", "cart"]}, "body_kinds: a frame holds the cart, the pole"),
+        ({"body_kinds": ["debris", "debris"]}, "body_kinds: a frame holds the cart, the pole"),
+        ({"time": np.zeros(0)}, "time: an episode has at least one row"),
     ],
 )
 def test_an_inconsistent_episode_state_names_what_is_wrong(change, match):

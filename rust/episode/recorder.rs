@@ -1,7 +1,7 @@
 //! [`Episode`]: the record of one closed-loop run, as a struct of arrays.
 
 use super::kinds::EndReason;
-use crate::plant::{BodyPose, State, P, PHI, PHI_DOT, P_DOT};
+use crate::plant::{BodyKind, BodyPose, State, P, PHI, PHI_DOT, P_DOT};
 
 /// A recorded episode, as a struct of arrays: row k is control step k at
 /// `time[k] = k·dt`. The last row is the state the episode ended in, with NaN
@@ -122,6 +122,13 @@ impl Episode {
     /// for each frame time, at least the cart and the pole, in their order.
     pub fn validate(&self) -> crate::Result<()> {
         let n = self.time.len();
+        if n == 0 {
+            // The last row is the state the episode ended in: there is one.
+            return Err(crate::Error::invalid(
+                "time",
+                "an episode has at least one row, got none",
+            ));
+        }
         for (name, a) in Self::FLOAT_ARRAYS.iter().zip(self.float_arrays()) {
             if a.len() != n {
                 return Err(crate::Error::invalid(
@@ -153,10 +160,20 @@ impl Episode {
             ));
         }
         let first = &self.poses[..bodies];
+        let cart_pole_first = frames == 0
+            || (first[0].kind == BodyKind::Cart
+                && first[1].kind == BodyKind::Pole
+                && first[2..].iter().all(|b| b.kind == BodyKind::Debris));
         let kinds_repeat = self
             .poses
             .chunks(bodies.max(1))
             .all(|frame| frame.iter().zip(first).all(|(a, b)| a.kind == b.kind));
+        if !cart_pole_first {
+            return Err(crate::Error::invalid(
+                "body_kinds",
+                "a frame holds the cart, the pole, then debris, in that order",
+            ));
+        }
         if !kinds_repeat {
             return Err(crate::Error::invalid(
                 "body_kinds",

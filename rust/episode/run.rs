@@ -75,7 +75,21 @@ fn run_with(
         Ok(Ok(Some(reason))) => reason,
         Ok(Ok(None)) => return Err(crate::Error::Interrupted),
         Ok(Err(e)) => return Err(e),
-        Err(_) => EndReason::EnginePanic,
+        Err(_) => {
+            // A panic outside the engine's step (in a law, or in drawing a
+            // frame) ends the episode after its row was recorded: give that
+            // row its frame if it lacks one and the plant can still draw.
+            if pose_every > 0
+                && !episode.is_empty()
+                && episode.pose_time.last() != episode.time.last()
+            {
+                if let Ok(frame) = catch_unwind(AssertUnwindSafe(|| sim.poses())) {
+                    episode.poses.extend(frame);
+                    episode.pose_time.push(sim.time());
+                }
+            }
+            EndReason::EnginePanic
+        }
     };
     episode.finish(reason);
     Ok(episode)
