@@ -11,7 +11,7 @@
 //! cart-pole, 500 particles, eqs (7)-(9), 22 pieces of 5 mm debris) and a
 //! documented choice elsewhere (docs/interpretation.md).
 
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::PI;
 use std::hash::{Hash, Hasher};
 
 use rand::RngCore;
@@ -28,7 +28,7 @@ use crate::control::{
 use crate::filter::{Scheme, SharedConfig};
 use crate::plant::{
     skid_keep_out, CartPole, CartPoleParams, DebrisConfig, DebrisLayout, Integrator, Plant, State,
-    WorldBuilder, WorldPreset,
+    WorldBuilder, WorldPreset, INITIAL_ANGLE,
 };
 use crate::{rng, Error, Result};
 
@@ -79,7 +79,7 @@ macro_rules! scenario_fields {
             /// Episode length; it may end earlier (fallen, off the track, non-finite).
             duration: f64 = 20.0, unit "s", check Check::Positive;
             /// φ at t = 0, from upright; the cart starts at rest at p = 0.
-            initial_angle: f64 = 0.1, unit "rad", check Check::AbsBelow(FRAC_PI_2);
+            initial_angle: f64 = 0.1, unit "rad", check INITIAL_ANGLE;
             /// φ̇ at t = 0.
             initial_angular_velocity: f64 = 0.0, unit "rad/s", check Check::Finite;
             /// Standard deviation of the sensor's Gaussian noise on φ (0: PhysX reads
@@ -419,6 +419,7 @@ fn rename_pf_error(e: Error) -> Error {
 mod tests {
     use super::*;
     use crate::plant::MAX_DEBRIS;
+    use std::f64::consts::FRAC_PI_2;
 
     #[test]
     fn every_default_is_valid() {

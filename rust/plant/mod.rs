@@ -40,6 +40,10 @@ pub const PHI: usize = 2;
 /// Index of the pole rate φ̇ in a [`State`].
 pub const PHI_DOT: usize = 3;
 
+/// The rule of the pole's initial angle φ(0), rad: below the horizontal, as
+/// both plants and every law assume.
+pub const INITIAL_ANGLE: Check = Check::AbsBelow(std::f64::consts::FRAC_PI_2);
+
 /// A cart-pole that a controller can push: the analytic model or the rapier world.
 pub trait Plant {
     /// The current state `[p, ṗ, φ, φ̇]`.

@@ -71,10 +71,10 @@ use super::body::{Piece, PieceBody, TAG_CART, TAG_DEBRIS};
 use super::debris::{DebrisConfig, DebrisLayout};
 use super::endless::DebrisField;
 use super::preset::{PresetSettings, WorldPreset};
-use super::{CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
+use super::{CartPoleParams, Plant, State, INITIAL_ANGLE, PHI, PHI_DOT, P_DOT};
 use crate::check::Check;
 use crate::plant::analytic::check_state;
-use crate::{rng, Error, Result};
+use crate::{rng, Result};
 
 /// Builds a [`World`]. Every setter states its unit and default; [`Self::build`]
 /// validates everything at once.
@@ -110,6 +110,12 @@ impl WorldBuilder {
     pub const CART_FRICTION: Check = Check::NonNegative;
     /// The ground's friction coefficient's rule (None: the preset's).
     pub const GROUND_FRICTION: Check = Check::NonNegative;
+    /// Rapier steps per control step: at least one (a Scenario bounds the
+    /// episode's cost further, with its own MAX_SUBSTEPS).
+    pub const SUBSTEPS: Check = Check::Count(1, usize::MAX);
+    /// Rapier's solver iterations (None: the preset's): at least one (a
+    /// Scenario bounds them further, with MAX_SOLVER_ITERATIONS).
+    pub const SOLVER_ITERATIONS: Check = Check::Count(1, usize::MAX);
 
     /// The paper's cart-pole (section V-A), no debris, upright and at rest.
     pub fn new() -> Self {
@@ -272,22 +278,12 @@ impl WorldBuilder {
         self.debris.validate()?;
         Self::CART_FRICTION.float("cart_friction", self.cart_friction)?;
         Self::GROUND_FRICTION.optional("ground_friction", self.ground_friction)?;
-        if self.substeps == 0 {
-            return Err(Error::invalid("substeps", "must be at least 1, got 0"));
-        }
-        if self.solver_iterations == Some(0) {
-            return Err(Error::invalid(
-                "solver_iterations",
-                "must be at least 1, got 0",
-            ));
+        Self::SUBSTEPS.count("substeps", self.substeps)?;
+        if let Some(n) = self.solver_iterations {
+            Self::SOLVER_ITERATIONS.count("solver_iterations", n)?;
         }
         check_state("initial_state", &self.initial_state)?;
-        if self.initial_state[PHI].abs() >= std::f64::consts::FRAC_PI_2 {
-            return Err(Error::invalid(
-                "initial_angle",
-                format!("must lie in (-pi/2, pi/2), got {}", self.initial_state[PHI]),
-            ));
-        }
+        INITIAL_ANGLE.float("initial_angle", self.initial_state[PHI])?;
         World::new(self)
     }
 }
