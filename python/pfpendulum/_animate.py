@@ -2,7 +2,7 @@
 
 The episode must have been run with ``Scenario(pose_every=n)``: its frames
 are then every n-th control step and the last. Each frame is drawn by
-``pfpendulum.draw.draw_frame`` (the environments' ``render`` draws the same),
+``pfpendulum._draw.draw_frame`` (the environments' ``render`` draws the same),
 labelled with its time. With ``debris_layout="endless"`` a frame holds the
 cart, the pole and the ``round(4 * debris_per_metre)`` pieces nearest the cart
 (the same count in every frame); with a patch, every piece.
