@@ -14,12 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+import pfpendulum.paper.experiments as ex
+
 from .. import _plots as plots
 from .._animate import animate
 from .._core import Episode, Scenario, debris_layout, pole_offset, run_episode
 from .._laws import LITERAL
 from .._stats import Survival
-from . import experiments as ex
 from .cells import Cell
 from .grounds import ENDLESS, GROUND, GROUNDS, PATCH, PATCH_WIDTH
 from .results import Results

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import math
 
+import pfpendulum.paper.experiments as ex
+
 from .._core import Scenario
 from .._laws import INTERPRETATIONS, LITERAL
 from .._outcome import CART_FOOTPRINT
 from .._stats import Survival
-from . import experiments as ex
 from .cells import Cell
 from .claims import (
     ESTIMATE_TOLERANCE,

@@ -14,12 +14,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+import pfpendulum.paper.experiments as ex
+
 from .._core import Episode, Scenario, run_episodes
 from .._laws import LAWS
 from .._outcome import Outcome, estimation_error, outcome
 from .._stats import survival
 from .._sweep import run_chunks
-from . import experiments as ex
 from .cells import Cell, Study
 from .config import Config
 from .grounds import ENDLESS, PATCH
