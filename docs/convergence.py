@@ -8,7 +8,8 @@ docs/convergence.md (issue 20).
 
 The study so far (this script's first part): the "rapier" preset, the
 substeps 1, 2, 4, 8 at its 8 solver iterations against 16 substeps, and the
-solver iterations 2, 4, 8, 16 at 4 substeps; not yet the PhysX presets, the
+solver iterations 2, 4, 8, 16 at 4 substeps; the PhysX presets' substeps at
+their own iterations; each flagged cell again at 120 seeds. Not yet the
 cart's penetration into a piece, nor CCD.
 
 Per cell: survival with its Wilson 95 % interval, the median end with its
@@ -19,7 +20,7 @@ times its threads).
 
 The rule: a cell is converged when its survival interval and its median-end
 interval each overlap the reference's, and its survival differs from the
-reference's by at most SURVIVAL_TOLERANCE.
+reference's by at most ``tolerance(seeds)``.
 """
 
 from __future__ import annotations
@@ -44,12 +45,19 @@ ITERATIONS = (2, 4, 8, 16)
 DEFAULT_SUBSTEPS = 4
 DEFAULT_ITERATIONS = 8  # the "rapier" preset's
 
-SURVIVAL_TOLERANCE = 0.22
-"""The largest survival difference called converged: what two independent
-rates of 40 seeds differ by at the 95 % level in the worst case, a rate of one
-half (1.96 sqrt(2 · 0.25 / 40) = 0.219). The cells share seeds but not
-trajectories (the contacts make every run chaotic), so they are independent
-samples; a smaller difference is within what 40 seeds resolve."""
+
+def tolerance(seeds: int) -> float:
+    """The largest survival difference called converged: what two independent
+    rates of ``seeds`` seeds differ by at the 95 % level in the worst case, a
+    rate of one half (1.96 sqrt(2 · 0.25 / n): 0.219 at 40 seeds, 0.127 at 120).
+    The cells share seeds but not trajectories (the contacts make every run
+    chaotic), so they are independent samples; a smaller difference is within
+    what the seeds resolve."""
+    return 1.96 * math.sqrt(0.5 / seeds)
+
+
+RECHECK_SEEDS = 120
+"""Seeds for a second look at each cell the rule flags, and at its reference."""
 
 DURATION = 20.0
 PIECES = 22  # the paper's count: 11 a metre over the endless field
@@ -74,11 +82,31 @@ SETTINGS = (
 )
 """The settings that carry the verdicts (the issue's list)."""
 
+PRESETS = ("physx2", "physx3")
+PRESET_SETTINGS = tuple(
+    Setting(s.name.replace("endless", f"endless, {preset}"), s.law, f"endless_{preset}", s.size)
+    for preset in PRESETS
+    for s in SETTINGS
+    if s.ground == ENDLESS
+)
+"""The endless settings again under each PhysX preset, at the preset's own
+solver iterations (4): the SDKs' counts stay, only the step is studied."""
+
 
 @dataclass(frozen=True)
 class Cell:
     substeps: int
-    iterations: int
+    iterations: int | None
+    """None: the preset's."""
+
+    def label(self) -> str:
+        its = "preset's" if self.iterations is None else str(self.iterations)
+        default = self.substeps == DEFAULT_SUBSTEPS and self.iterations in (
+            DEFAULT_ITERATIONS,
+            None,
+        )
+        mark = " (default)" if default else ""
+        return f"{self.substeps}, {its}{mark}"
 
 
 def scenarios(setting: Setting, cell: Cell, seeds: int) -> list[pf.Scenario]:
@@ -112,11 +140,11 @@ def overlap(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return a[0] <= b[1] and b[0] <= a[1]
 
 
-def converged(m: Measured, ref: Measured) -> bool:
+def converged(m: Measured, ref: Measured, seeds: int) -> bool:
     s, r = m.stats, ref.stats
     return (
         overlap(s.rate_ci, r.rate_ci)
-        and abs(s.rate - r.rate) <= SURVIVAL_TOLERANCE
+        and abs(s.rate - r.rate) <= tolerance(seeds)
         and overlap(s.median_end_ci, r.median_end_ci)
     )
 
@@ -130,46 +158,98 @@ def _time(s: Survival) -> str:
 def row(label: str, m: Measured, ref: Measured | None, seeds: int) -> str:
     s = m.stats
     lo, hi = s.rate_ci
-    verdict = "reference" if ref is None else ("yes" if converged(m, ref) else "**no**")
+    verdict = "reference" if ref is None else ("yes" if converged(m, ref, seeds) else "**no**")
     return (
         f"| {label} | {round(s.rate * seeds)}/{seeds} [{lo:.2f}, {hi:.2f}] | {_time(s)} | "
         f"{s.contacts_per_second:.1f} | {m.real_time:.0f}× | {verdict} |"
     )
 
 
+@dataclass(frozen=True)
+class Flag:
+    setting: Setting
+    cell: Cell
+    reference: Cell
+
+
+def table(
+    setting: Setting, cells: list[Cell], reference: Cell, seeds: int, threads: int
+) -> tuple[list[str], list[Flag]]:
+    """One setting's table against its reference, and the cells it flags."""
+    ref = measure(setting, reference, seeds, threads)
+    lines = [
+        f"### {setting.name}",
+        "",
+        "| substeps, iterations | survived [95 %] | median end, s [95 %] "
+        "| contacts/s | real time | converged |",
+        "|---|---|---|---:|---:|---|",
+        row(reference.label(), ref, None, seeds),
+    ]
+    flags = []
+    for cell in cells:
+        m = measure(setting, cell, seeds, threads)
+        lines.append(row(cell.label(), m, ref, seeds))
+        if not converged(m, ref, seeds):
+            flags.append(Flag(setting, cell, reference))
+    lines.append("")
+    print("\n".join(lines), flush=True)
+    return lines, flags
+
+
 def study(
-    seeds: int, threads: int, settings: tuple[Setting, ...]
-) -> tuple[list[str], list[str], int]:
+    seeds: int, threads: int, settings: tuple[Setting, ...], presets: tuple[Setting, ...]
+) -> tuple[list[str], list[Flag], int]:
     """The tables, the cells not converged, and the number of comparisons."""
-    lines: list[str] = []
-    flagged: list[str] = []
-    compared = 0
+    lines: list[str] = ['## The "rapier" preset', ""]
+    flags: list[Flag] = []
     cells = [Cell(n, DEFAULT_ITERATIONS) for n in SUBSTEPS]
     cells += [Cell(DEFAULT_SUBSTEPS, i) for i in ITERATIONS if i != DEFAULT_ITERATIONS]
+    compared = 0
     for setting in settings:
-        ref = measure(setting, Cell(REFERENCE_SUBSTEPS, DEFAULT_ITERATIONS), seeds, threads)
-        lines += [
-            f"### {setting.name}",
-            "",
-            "| substeps, iterations | survived [95 %] | median end, s [95 %] "
-            "| contacts/s | real time | converged |",
-            "|---|---|---|---:|---:|---|",
-            row(f"{REFERENCE_SUBSTEPS}, {DEFAULT_ITERATIONS}", ref, None, seeds),
-        ]
-        for cell in cells:
-            m = measure(setting, cell, seeds, threads)
-            mark = " (default)" if cell == Cell(DEFAULT_SUBSTEPS, DEFAULT_ITERATIONS) else ""
-            lines.append(row(f"{cell.substeps}, {cell.iterations}{mark}", m, ref, seeds))
-            compared += 1
-            if not converged(m, ref):
-                flagged.append(
-                    f"{setting.name} at {cell.substeps} substeps, {cell.iterations} iterations"
-                    f"{mark}: survived {m.stats.rate:.3f} against {ref.stats.rate:.3f}, "
-                    f"median end {_time(m.stats)} against {_time(ref.stats)}"
-                )
-        lines.append("")
-        print("\n".join(lines[-len(cells) - 6 :]), flush=True)
-    return lines, flagged, compared
+        more, flagged = table(
+            setting, cells, Cell(REFERENCE_SUBSTEPS, DEFAULT_ITERATIONS), seeds, threads
+        )
+        lines += more
+        flags += flagged
+        compared += len(cells)
+    if presets:
+        lines += ["## The PhysX presets, at their own solver iterations", ""]
+    preset_cells = [Cell(n, None) for n in SUBSTEPS]
+    for setting in presets:
+        more, flagged = table(setting, preset_cells, Cell(REFERENCE_SUBSTEPS, None), seeds, threads)
+        lines += more
+        flags += flagged
+        compared += len(preset_cells)
+    return lines, flags, compared
+
+
+def recheck(flags: list[Flag], threads: int) -> list[str]:
+    """Each flagged cell and its reference again, at RECHECK_SEEDS seeds."""
+    if not flags:
+        return []
+    n = RECHECK_SEEDS
+    lines = [
+        f"## The flagged cells again, at {n} seeds",
+        "",
+        f"The rule at {n} seeds allows a survival difference of {tolerance(n):.3f}.",
+        "",
+        "| setting | cell | survived [95 %] | median end, s [95 %] | reference survived "
+        "| reference median end | converged |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for f in flags:
+        m = measure(f.setting, f.cell, n, threads)
+        ref = measure(f.setting, f.reference, n, threads)
+        s, r = m.stats, ref.stats
+        verdict = "yes" if converged(m, ref, n) else "**no**"
+        lines.append(
+            f"| {f.setting.name} | {f.cell.label()} | {round(s.rate * n)}/{n} "
+            f"[{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}] | {_time(s)} | {round(r.rate * n)}/{n} "
+            f"[{r.rate_ci[0]:.2f}, {r.rate_ci[1]:.2f}] | {_time(r)} | {verdict} |"
+        )
+        print(lines[-1], flush=True)
+    lines.append("")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -178,10 +258,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=2, help="worker threads (2)")
     parser.add_argument("--out", type=Path, default=OUT, help="the page to write")
     parser.add_argument("--only", type=int, nargs="*", help="settings by index (all)")
+    parser.add_argument("--no-presets", action="store_true", help="the rapier preset only")
     args = parser.parse_args(argv)
     settings = tuple(SETTINGS[i] for i in args.only) if args.only else SETTINGS
+    presets = () if args.no_presets else PRESET_SETTINGS
     start = time.perf_counter()
-    body, flagged, compared = study(args.seeds, args.threads, settings)
+    body, flags, compared = study(args.seeds, args.threads, settings, presets)
+    again = recheck(flags, args.threads)
     minutes = (time.perf_counter() - start) / 60
     head = [
         "# The world's time step: a convergence study (first part)",
@@ -191,32 +274,34 @@ def main(argv: list[str] | None = None) -> int:
         + f"` in {math.ceil(minutes)} minutes on {args.threads} threads; do not edit by hand.",
         "",
         "Each setting runs at 16 rapier steps a control step (the reference) and at",
-        'the cells below: substeps 1-8 at the "rapier" preset\'s 8 solver',
-        "iterations, and iterations 2-16 at the default 4 substeps. "
+        'the cells below: under the "rapier" preset, substeps 1-8 at its 8 solver',
+        "iterations and iterations 2-16 at the default 4 substeps; under the PhysX "
+        "presets, substeps 1-8 at the SDKs' own iteration counts. "
         f"{args.seeds} seeds a cell, {DURATION:g} s episodes, {PIECES} pieces (11 a metre on the "
         "endless field).",
         "",
         "A cell is **converged** when its survival interval (Wilson 95 %) and its "
         "median-end interval (bootstrap 95 %) each overlap the reference's, and its "
-        f"survival differs from the reference's by at most {SURVIVAL_TOLERANCE:g} (what two "
-        "independent 40-seed rates differ by at the 95 % level at a rate of one half). "
+        f"survival differs from the reference's by at most {tolerance(args.seeds):.3f} (what "
+        f"two independent {args.seeds}-seed rates differ by at the 95 % level at a rate of "
+        "one half). "
         "Real time is simulated seconds a wall-clock second and core, over the batch on "
         f"{args.threads} threads (a lower bound: the batch's last episodes run alone).",
         "",
-        "Not yet in this study (issue 20): the PhysX presets, the cart's penetration "
-        "into a piece, tunnelling against the reference's contacts and CCD, the "
-        "choice of a default, and its tests.",
+        "Not yet in this study (issue 20): the cart's penetration into a piece, "
+        "tunnelling against the reference's contacts and CCD, the choice of a "
+        "default, and its tests.",
         "",
-        f"## Not converged by the rule: {len(flagged)} of {compared} cells",
+        f"## Not converged by the rule: {len(flags)} of {compared} cells",
         "",
-        *(f"- {f}" for f in flagged),
+        *(f"- {f.setting.name}: {f.cell.label()}" for f in flags),
         "",
         f"Each cell is one comparison at the 95 % level, so among {compared} about "
-        f"{0.05 * compared:.1f} would be flagged by chance alone: a cell flagged here is "
-        "one to run again at more seeds before it decides anything.",
+        f"{0.05 * compared:.1f} would be flagged by chance alone: each flagged cell is run "
+        f"again, with its reference, at {RECHECK_SEEDS} seeds (the section after the tables).",
         "",
     ]
-    args.out.write_text("\n".join(head + body) + "\n", encoding="utf-8")
+    args.out.write_text("\n".join(head + body + again) + "\n", encoding="utf-8")
     print(f"wrote {args.out}")
     return 0
 
