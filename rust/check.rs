@@ -179,3 +179,18 @@ fn check_float(argument: &str, value: f64, check: Check) -> Result<()> {
         ))
     }
 }
+
+/// `value` if it is finite: [`Check::Finite`], for a caller that keeps the value.
+pub fn check_finite(argument: &str, value: f64) -> Result<f64> {
+    Check::Finite.float(argument, value).map(|()| value)
+}
+
+/// `value` if it is finite and `>= 0`: [`Check::NonNegative`].
+pub fn check_non_negative(argument: &str, value: f64) -> Result<f64> {
+    Check::NonNegative.float(argument, value).map(|()| value)
+}
+
+/// `value` if it is finite and `> 0`: [`Check::Positive`].
+pub fn check_positive(argument: &str, value: f64) -> Result<f64> {
+    Check::Positive.float(argument, value).map(|()| value)
+}

@@ -111,42 +111,6 @@ impl fmt::Display for ValidNames {
 /// The core's result type.
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// Checks that `value` is finite.
-pub fn check_finite(argument: &str, value: f64) -> Result<f64> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(Error::invalid(
-            argument,
-            format!("must be finite, got {value}"),
-        ))
-    }
-}
-
-/// Checks that `value` is finite and `>= 0`.
-pub fn check_non_negative(argument: &str, value: f64) -> Result<f64> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::invalid(
-            argument,
-            format!("must be finite and >= 0, got {value}"),
-        ))
-    }
-}
-
-/// Checks that `value` is finite and `> 0`.
-pub fn check_positive(argument: &str, value: f64) -> Result<f64> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::invalid(
-            argument,
-            format!("must be finite and > 0, got {value}"),
-        ))
-    }
-}
-
 /// A vector of `n` copies of `value`, or an error naming `argument` when the
 /// memory cannot be had (rather than aborting the process, which is what an
 /// infallible allocation does).

@@ -23,7 +23,7 @@
 use nalgebra::{Matrix4, Matrix5, RowVector4, Vector4};
 
 use super::{clip, Controller, Observation};
-use crate::error::{check_non_negative, check_positive};
+use crate::check::{check_non_negative, check_positive};
 use crate::plant::CartPoleParams;
 use crate::{Error, Result};
 

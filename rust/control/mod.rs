@@ -18,8 +18,8 @@ pub use eom::EomController;
 pub use lqr::LqrController;
 pub use pf::{PfConfig, PfController};
 
+use crate::check::check_positive;
 use crate::check::Check;
-use crate::error::check_positive;
 use crate::named::named_enum;
 use crate::plant::{CartPoleParams, State, P, PHI};
 use crate::Result;

@@ -39,7 +39,7 @@ use rand::RngCore;
 
 use super::kinds::EndReason;
 use super::Scenario;
-use crate::error::check_finite;
+use crate::check::check_finite;
 use crate::plant::{BodyPose, Plant, Sensor, State, P, PHI};
 use crate::{rng, Error, Result};
 

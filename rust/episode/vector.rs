@@ -81,7 +81,7 @@ impl ActionKind {
         match self {
             ActionKind::Force => Ok(()),
             ActionKind::Continuous { max_force: f } | ActionKind::Discrete { force: f } => {
-                crate::error::check_positive("max_force", f).map(drop)
+                crate::check::check_positive("max_force", f).map(drop)
             }
         }
     }

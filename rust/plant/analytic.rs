@@ -15,8 +15,9 @@
 //! which gives the paper's equations exactly.
 
 use super::{CartPoleParams, Plant, State, PHI, PHI_DOT, P_DOT};
+use crate::check;
 use crate::named::named_enum;
-use crate::{error, Error, Result};
+use crate::{Error, Result};
 
 named_enum! {
     /// How [`CartPole`] advances one (sub)step of length h.
@@ -142,7 +143,7 @@ impl CartPole {
         forces: &[f64],
         dt: f64,
     ) -> Result<Vec<f64>> {
-        error::check_positive("dt", dt)?;
+        check::check_positive("dt", dt)?;
         if let Some(i) = forces.iter().position(|f| !f.is_finite()) {
             return Err(Error::invalid(
                 "forces",
@@ -192,7 +193,7 @@ impl Plant for CartPole {
 /// Checks that every entry of a state is finite, naming `argument[i]`.
 pub fn check_state(argument: &str, state: &State) -> Result<()> {
     for (i, &v) in state.iter().enumerate() {
-        error::check_finite(&format!("{argument}[{i}]"), v)?;
+        check::check_finite(&format!("{argument}[{i}]"), v)?;
     }
     Ok(())
 }

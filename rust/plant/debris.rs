@@ -23,8 +23,7 @@
 use rand::Rng as _;
 use rand_distr::{Distribution, Poisson, Uniform};
 
-use crate::check::{Check, Short};
-use crate::error::check_finite;
+use crate::check::{check_finite, Check, Short};
 use crate::named::named_enum;
 use crate::rng::{self, Rng};
 use crate::{Error, Result};

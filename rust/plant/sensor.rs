@@ -5,7 +5,7 @@
 
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::error::check_non_negative;
+use crate::check::check_non_negative;
 use crate::rng::Rng;
 use crate::Result;
 

@@ -17,9 +17,10 @@ use super::convert;
 use super::error::{self, IntoPy};
 use super::plant::state4;
 use super::scenario::scenario_arg;
+use crate::check::check_finite;
 use crate::control::{self, eom, Observation};
 use crate::episode;
-use crate::error::{check_finite, try_vec};
+use crate::error::try_vec;
 use crate::plant::CartPoleParams;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -112,7 +112,7 @@ impl CartPole {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let state = state4("state", state)?;
         let force = convert::real("force", force)?;
-        crate::error::check_finite("force", force).py()?;
+        crate::check::check_finite("force", force).py()?;
         let d = analytic::derivatives(&self.params, &state, force);
         if d.iter().any(|v| !v.is_finite()) {
             return Err(error::value_error(format!(

@@ -9,8 +9,8 @@ use super::convert;
 use super::error::IntoPy;
 use super::plant::{kinds, poses_array};
 use super::scenario::{scenario_arg, Scenario};
+use crate::check::check_finite;
 use crate::episode::sim;
-use crate::error::check_finite;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulator>()?;
