@@ -31,6 +31,17 @@ CASES = {
         "solver_iterations": 50,
         "duration": 2.0,
     },
+    "world, pf, endless, physx2 (8 substeps)": dict(
+        debris_layout="endless", world_preset="physx2", duration=5.0, **HOLD
+    ),
+    "world, lqr, endless, full CCD": {
+        "controller": "lqr",
+        "debris_layout": "endless",
+        "debris_size": 0.01,
+        "cart_ccd": "full",
+        "duration": 5.0,
+        **HOLD,
+    },
     "world, lqr, 1000 debris over 30 m, 8 iterations": {
         "controller": "lqr",
         "debris_count": 1000,

@@ -200,7 +200,7 @@ fn bad_scenarios_are_refused_by_name() {
         ),
         (
             Scenario {
-                substeps: 0,
+                substeps: Some(0),
                 ..base()
             },
             "substeps",

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import pfpendulum as pf
+from pfpendulum._laws import LAWS
 
 ARRAYS = [
     "time",
@@ -18,7 +19,10 @@ ARRAYS = [
     "force",
     "angle_estimate",
     "force_estimate",
+    "debris_penetration",
     "debris_contacts",
+    "debris_crossings",
+    "debris_tunnelled",
 ]
 
 
@@ -61,7 +65,10 @@ def test_lqr_episode_holds_the_pole_and_records_every_array():
     assert len(e) == 251
     for name in ARRAYS:
         assert getattr(e, name).shape == (251,), name
-    assert e.debris_contacts.dtype == np.int64
+    for name in ("debris_contacts", "debris_crossings", "debris_tunnelled"):
+        assert getattr(e, name).dtype == np.int64
+        assert not getattr(e, name).any(), "the analytic plant has no debris"
+    assert not e.debris_penetration.any()
     np.testing.assert_allclose(e.time, np.arange(251) * 0.02, atol=1e-12)
     assert np.isnan(e.force[-1]) and np.all(np.isfinite(e.force[:-1]))
     assert np.all(np.isnan(e.angle_estimate)) and np.all(np.isnan(e.force_estimate))
@@ -198,3 +205,34 @@ def test_scenarios_hash_by_value():
     a, b, c = pf.Scenario(seed=1), pf.Scenario(seed=1), pf.Scenario(seed=2)
     assert a == b and hash(a) == hash(b)
     assert len({a, b, c}) == 2
+
+
+def test_a_world_episode_records_what_the_cart_did_to_the_debris():
+    """debris_penetration (m), debris_crossings and debris_tunnelled are rows
+    like every array, survive pickling, and obey their definitions: a
+    penetration is finite and at least 0, and a tunnelled crossing is a
+    crossing. The pf variant over the endless field at 1 substep drives the
+    cart at up to ~20 m/s, 0.4 m a rapier step against a 2 cm contact
+    prediction: some pieces pass through the skids (docs/convergence.md), and
+    the counter must see them; at the default step it crosses pieces too."""
+    law = LAWS["pf-variant"].fields
+    s = pf.Scenario(**{**law, "debris_layout": "endless", "duration": 5.0, "substeps": 1})
+    e = pf.run_episode(s)
+    assert np.all(np.isfinite(e.debris_penetration)) and np.all(e.debris_penetration >= 0)
+    assert np.all(e.debris_tunnelled <= e.debris_crossings)
+    assert e.debris_tunnelled.sum() > 0 and e.debris_penetration.max() > 0
+    back = pickle.loads(pickle.dumps(e))
+    assert back == e
+    for name in ("debris_penetration", "debris_crossings", "debris_tunnelled"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(e, name))
+        assert not getattr(e, name).flags.writeable
+    fine = pf.run_episode(s.replace(substeps=16))
+    assert fine.debris_crossings.sum() > 0 and fine.debris_tunnelled.sum() == 0
+
+
+@pytest.mark.parametrize("name", ["debris_penetration", "debris_crossings", "debris_tunnelled"])
+def test_an_unpickled_episode_with_a_short_touch_array_is_refused_by_name(name):
+    d = pf.run_episode(pf.Scenario(plant="analytic", duration=0.2)).to_dict()
+    d[name] = d[name][:-1]
+    with pytest.raises(ValueError, match=f"^{name}: expected"):
+        pf.Episode._from_dict(d)

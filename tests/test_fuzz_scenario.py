@@ -21,7 +21,21 @@ ints = st.integers(min_value=-(2**70), max_value=2**70) | st.sampled_from(
     [0, 1, 2, 2**32, 2**63, 2**64 - 1, 2**64, -1]
 )
 names = st.sampled_from(
-    ["world", "analytic", "pf", "lqr", "eom", "none", "rk4", "euler", "abs", "cart", ""]
+    [
+        "world",
+        "analytic",
+        "pf",
+        "lqr",
+        "eom",
+        "none",
+        "rk4",
+        "euler",
+        "abs",
+        "cart",
+        "soft",
+        "full",
+        "",
+    ]
 ) | st.text(max_size=8)
 anything = st.one_of(
     floats,
@@ -59,6 +73,8 @@ def check_episode(e: pf.Episode):
     # non-finite force, or one that diverged the plant.
     assert math.isnan(e.force[-1]) or e.end_reason == "non_finite"
     assert np.all(e.debris_contacts >= 0)
+    assert np.all(np.isfinite(e.debris_penetration)) and np.all(e.debris_penetration >= 0)
+    assert np.all((e.debris_tunnelled >= 0) & (e.debris_tunnelled <= e.debris_crossings))
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -97,7 +113,7 @@ def test_accepted_scenarios_run_to_a_clean_end(changes, plant, controller):
         return
     # Keep every run short: a long accepted run is bounded by the cost model,
     # which other tests check; here each case must end cleanly.
-    assume(s.dt >= 0.01 and s.n_particles <= 5000 and s.substeps <= 50)
+    assume(s.dt >= 0.01 and s.n_particles <= 5000 and (s.substeps or 8) <= 50)
     assume((s.solver_iterations or 8) <= 50 and s.debris_count <= 200)
     assume(s.debris_layout == "patch" or s.debris_per_metre <= 50)
     check_episode(pf.run_episode(s))

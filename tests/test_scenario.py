@@ -113,6 +113,8 @@ def test_seed_none_draws_from_the_os_and_keeps_the_draw():
         (lambda: pf.Scenario(plant="moon"), ValueError, "plant: unknown plant .moon."),
         (lambda: pf.Scenario(lqr_q=(1, 2)), ValueError, "lqr_q: shape mismatch"),
         (lambda: pf.Scenario(substeps=0), ValueError, "substeps: must lie in"),
+        (lambda: pf.Scenario(cart_ccd="on"), ValueError, "cart_ccd: unknown cart CCD .on."),
+        (lambda: pf.Scenario(cart_ccd=True), TypeError, "cart_ccd: must be a str"),
         (lambda: pf.Scenario(seed=-1), ValueError, "seed: must be at least 0"),
         (lambda: pf.run_episodes(None), TypeError, "scenarios: must be an iterable"),
         (lambda: pf.run_episodes([1]), TypeError, r"scenarios\[0\]: must be a Scenario"),
@@ -123,6 +125,24 @@ def test_seed_none_draws_from_the_os_and_keeps_the_draw():
 def test_bad_input_is_refused_by_name(call, error, message):
     with pytest.raises(error, match=message):
         call()
+
+
+def test_each_cart_ccd_runs_and_only_the_world_heeds_it():
+    """CART_CCDS are the values cart_ccd takes; each runs a world episode to a
+    clean end, and each changes the run at 1 substep over the endless field
+    (where pieces pass through the skids without CCD); the analytic plant has
+    no debris and ignores it."""
+    assert pf.CART_CCDS == ["off", "soft", "full"] and pf.Scenario().cart_ccd == "off"
+    base = pf.Scenario(debris_layout="endless", duration=2.0, substeps=1, seed=1)
+    runs = {c: pf.run_episode(base.replace(cart_ccd=c)) for c in pf.CART_CCDS}
+    assert all(np.all(np.isfinite(e.angle)) and len(e) > 1 for e in runs.values())
+    # Episodes compare their scenarios too: compare what was recorded.
+    off = runs["off"].angle
+    assert not np.array_equal(off, runs["soft"].angle)
+    assert not np.array_equal(off, runs["full"].angle)
+    analytic = base.replace(plant="analytic")
+    a, b = pf.run_episode(analytic), pf.run_episode(analytic.replace(cart_ccd="full"))
+    assert np.array_equal(a.angle, b.angle) and np.array_equal(a.cart_position, b.cart_position)
 
 
 def test_huge_thread_counts_are_an_error_not_a_panic():

@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 import pfpendulum as pf
 
-ROWS = ["cart_position", "cart_velocity", "angle", "angular_velocity", "debris_contacts"]
+TOUCH = ["debris_contacts", "debris_penetration", "debris_crossings", "debris_tunnelled"]
+ROWS = ["cart_position", "cart_velocity", "angle", "angular_velocity", *TOUCH]
 CONTROLS = ["observed_angle", "force", "angle_estimate", "force_estimate"]
 
 
@@ -28,7 +29,8 @@ def python_loop(s):
     while True:
         for k, v in zip(ROWS[:4], state, strict=True):
             rows[k].append(v)
-        rows["debris_contacts"].append(sim.debris_contacts)
+        for k in TOUCH:
+            rows[k].append(getattr(sim, k))
         rows["time"].append(sim.time)
         if sim.done:
             for k in CONTROLS:

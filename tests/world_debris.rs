@@ -1,7 +1,20 @@
 //! Debris in the rapier world: it is not tunnelled through, and it disturbs.
 
 use pfpendulum::plant::world::{CART_HALF_HEIGHT, SKID_OFFSET, SKID_RADIUS};
-use pfpendulum::plant::{BodyKind, DebrisConfig, Plant, WorldBuilder};
+use pfpendulum::plant::{BodyKind, DebrisConfig, DebrisTouch, Plant, World, WorldBuilder};
+
+/// `builder`'s world with one piece of side `side` at x = 0.5 m.
+fn one_piece(builder: WorldBuilder, side: f64) -> World {
+    builder
+        .debris_config(DebrisConfig {
+            count: 1,
+            side,
+            spread: (0.5, 0.5 + side),
+            ..DebrisConfig::default()
+        })
+        .build()
+        .unwrap()
+}
 
 /// Tunnelling check. One piece lies at x = 0.5 m; the cart coasts into it at
 /// 0.5, 1.5 or 3 m/s with no force. A skid that meets a piece either climbs it
@@ -16,16 +29,10 @@ use pfpendulum::plant::{BodyKind, DebrisConfig, Plant, WorldBuilder};
 fn small_debris_is_climbed_or_shoved_never_tunnelled() {
     for side in [0.005, 0.01] {
         for speed in [0.5, 1.5, 3.0] {
-            let mut world = WorldBuilder::new()
-                .initial_state([0.0, speed, 0.0, 0.0])
-                .debris_config(DebrisConfig {
-                    count: 1,
-                    side,
-                    spread: (0.5, 0.5 + side),
-                    ..DebrisConfig::default()
-                })
-                .build()
-                .unwrap();
+            let mut world = one_piece(
+                WorldBuilder::new().initial_state([0.0, speed, 0.0, 0.0]),
+                side,
+            );
             let x0 = world.poses()[2].x;
             let mut lift: f64 = 0.0;
             let mut touched = false;
@@ -52,6 +59,47 @@ fn small_debris_is_climbed_or_shoved_never_tunnelled() {
     }
 }
 
+/// The crossing counter of [`Plant::debris_touch`] tells a tunnel from a hit.
+/// The cart coasts over one 5 mm piece. At 16 substeps and 1.5 m/s the skids
+/// climb or shove it: no crossing tunnels. At 1 substep and 20 m/s the cart
+/// moves 0.4 m a rapier step against a 2 cm contact prediction: a skid passes
+/// through the piece without touching it, and the counter says so, while the
+/// piece stays where it lay (the test above's own sign of a tunnel).
+#[test]
+fn the_crossing_counter_tells_a_tunnel_from_a_hit() {
+    let coast = |substeps: usize, speed: f64| {
+        let mut world = one_piece(
+            WorldBuilder::new()
+                .substeps(substeps)
+                .initial_state([0.0, speed, 0.0, 0.0]),
+            0.005,
+        );
+        let x0 = world.poses()[2].x;
+        let mut total = DebrisTouch::default();
+        for _ in 0..25 {
+            world.step(0.0, 0.02);
+            let t = world.debris_touch();
+            total.crossings += t.crossings;
+            total.tunnelled += t.tunnelled;
+            total.contacts += t.contacts;
+            total.penetration = total.penetration.max(t.penetration);
+            assert!(t.penetration.is_finite() && t.penetration >= 0.0);
+            assert!(t.tunnelled <= t.crossings);
+        }
+        (total, world.poses()[2].x - x0)
+    };
+    let (hit, _) = coast(16, 1.5);
+    println!("16 substeps, 1.5 m/s: {hit:?}");
+    assert!(hit.contacts > 0 && hit.tunnelled == 0, "{hit:?}");
+    let (tunnel, moved) = coast(1, 20.0);
+    println!("1 substep, 20 m/s: {tunnel:?}, piece moved {moved} m");
+    assert!(tunnel.tunnelled >= 1, "{tunnel:?}");
+    assert!(
+        moved.abs() < 0.005,
+        "a tunnelled piece stays put: moved {moved} m"
+    );
+}
+
 /// Rapier puts a resting body to sleep after 2 s. Pieces started asleep were
 /// tunnelled through (see above); this checks that pieces which fell asleep
 /// during an episode are still hit: the cart waits 3 s at rest, is kicked to
@@ -59,15 +107,7 @@ fn small_debris_is_climbed_or_shoved_never_tunnelled() {
 #[test]
 fn debris_that_fell_asleep_is_not_tunnelled() {
     for speed in [1.5, 3.0] {
-        let mut world = WorldBuilder::new()
-            .debris_config(DebrisConfig {
-                count: 1,
-                side: 0.005,
-                spread: (0.5, 0.505),
-                ..DebrisConfig::default()
-            })
-            .build()
-            .unwrap();
+        let mut world = one_piece(WorldBuilder::new(), 0.005);
         for _ in 0..150 {
             world.step(0.0, 0.02);
         }

@@ -38,6 +38,7 @@ paper, an application of the library that no library module imports; the
 from ._animate import animate
 from ._core import (
     ANGLE_INPUTS,
+    CART_CCDS,
     CONTROLLERS,
     DEBRIS_LAYOUTS,
     END_REASONS,
@@ -73,6 +74,7 @@ from ._sweep import SUMMARY_COLUMNS, SweepError, sweep
 
 __all__ = [
     "ANGLE_INPUTS",
+    "CART_CCDS",
     "CONTROLLERS",
     "DEBRIS_LAYOUTS",
     "END_REASONS",

@@ -55,7 +55,9 @@ const T_PARTICLE: f64 = 150e-9;
 /// How many debris pieces take part in a world step, and how many the world
 /// builds at the start. A patch: all of them, from the start. An endless
 /// field: the pieces of its window (at the density, over the window's width
-/// with its hysteresis and a 1 m stretch ahead, 200 m/s at 5 ms substeps),
+/// with its hysteresis, a 1 m stretch ahead, 200 m/s at 5 ms substeps, and
+/// the [`endless::STRAY`] beyond either side where a shoved piece stays live
+/// until it stops: under the PhysX presets' friction the cart shoves many),
 /// built as the cart reaches them (the build cost is spread over the steps).
 fn debris_bodies(s: &Scenario) -> (f64, f64) {
     match s.debris_layout {
@@ -63,7 +65,7 @@ fn debris_bodies(s: &Scenario) -> (f64, f64) {
         DebrisLayout::Endless => {
             let prediction = s.world_preset.settings().prediction_distance;
             let reach = endless::reach(s.debris_size, prediction, 2.0 * s.pole_half_length);
-            let window = 2.0 * (reach + endless::HYSTERESIS) + 1.0;
+            let window = 2.0 * (reach + endless::HYSTERESIS + endless::STRAY) + 1.0;
             (s.debris_per_metre * window, 0.0)
         }
     }
@@ -83,7 +85,7 @@ fn frame_bodies(s: &Scenario) -> f64 {
 /// The estimated run time of `s`, s (an upper bound of measured rates).
 pub fn estimated_seconds(s: &Scenario) -> f64 {
     let steps = s.steps();
-    let substeps = s.substeps as f64;
+    let substeps = s.resolved_substeps() as f64;
     let (build, plant) = match s.plant {
         PlantKind::Analytic => (0.0, substeps * T_SUBSTEP),
         PlantKind::World => {
@@ -175,7 +177,7 @@ mod tests {
     #[test]
     fn the_fuzzers_thousand_hour_world_is_refused_by_name() {
         let s = Scenario {
-            substeps: 1000,
+            substeps: Some(1000),
             solver_iterations: Some(1000),
             debris_count: crate::plant::MAX_DEBRIS,
             debris_spread: (-1000.0, 1000.0),
@@ -216,7 +218,7 @@ mod tests {
             duration: 20_000.0,
             debris_count: 200,
             debris_spread: (-10.0, 10.0),
-            substeps: 1,
+            substeps: Some(1),
             solver_iterations: Some(1),
             ..Scenario::default()
         };

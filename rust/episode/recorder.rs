@@ -1,7 +1,7 @@
 //! [`Episode`]: the record of one closed-loop run, as a struct of arrays.
 
 use super::kinds::EndReason;
-use crate::plant::{BodyKind, BodyPose, State, P, PHI, PHI_DOT, P_DOT};
+use crate::plant::{BodyKind, BodyPose, DebrisTouch, State, P, PHI, PHI_DOT, P_DOT};
 
 /// A recorded episode, as a struct of arrays: row k is control step k at
 /// `time[k] = k·dt`. The last row is the state the episode ended in, with NaN
@@ -30,8 +30,18 @@ pub struct Episode {
     pub angle_estimate: Vec<f64>,
     /// The filter's f̂ (NaN without a filter), before eq (9)'s sign and gain.
     pub force_estimate: Vec<f64>,
+    /// The deepest overlap of the cart with a piece of debris at the end of
+    /// any rapier substep of the step that led to row k, m (0 when none
+    /// overlaps, and always for the analytic plant).
+    pub debris_penetration: Vec<f64>,
     /// Cart-debris collider pairs in contact during the step that led to row k.
     pub debris_contacts: Vec<u32>,
+    /// The skids' crossings of pieces within their reach during that step
+    /// ([`DebrisTouch::crossings`]).
+    pub debris_crossings: Vec<u32>,
+    /// Of those, the crossings without a contact: pieces that passed through
+    /// a skid ([`DebrisTouch::tunnelled`]).
+    pub debris_tunnelled: Vec<u32>,
     /// Why the episode ended.
     pub end_reason: Option<EndReason>,
     /// The times (s) of the recorded frames
@@ -54,7 +64,7 @@ impl PartialEq for Episode {
     fn eq(&self, other: &Self) -> bool {
         let pose_bits = |b: &BodyPose| [b.x, b.y, b.angle, b.half_width, b.half_height];
         self.end_reason == other.end_reason
-            && self.debris_contacts == other.debris_contacts
+            && self.count_arrays() == other.count_arrays()
             && self
                 .float_arrays()
                 .iter()
@@ -74,7 +84,7 @@ impl Episode {
     /// The names of the float arrays of one value a row, in the order of
     /// [`Self::float_arrays`]: the one list the bindings' `to_dict`, pickling
     /// and equality are written from.
-    pub const FLOAT_ARRAYS: [&'static str; 9] = [
+    pub const FLOAT_ARRAYS: [&'static str; 10] = [
         "time",
         "cart_position",
         "cart_velocity",
@@ -84,10 +94,34 @@ impl Episode {
         "force",
         "angle_estimate",
         "force_estimate",
+        "debris_penetration",
     ];
 
+    /// The names of the count arrays of one value a row, in the order of
+    /// [`Self::count_arrays`].
+    pub const COUNT_ARRAYS: [&'static str; 3] =
+        ["debris_contacts", "debris_crossings", "debris_tunnelled"];
+
+    /// The count arrays, in the order of [`Self::COUNT_ARRAYS`].
+    pub fn count_arrays(&self) -> [&[u32]; 3] {
+        [
+            &self.debris_contacts,
+            &self.debris_crossings,
+            &self.debris_tunnelled,
+        ]
+    }
+
+    /// The count arrays, mutable, in the order of [`Self::COUNT_ARRAYS`].
+    pub fn count_arrays_mut(&mut self) -> [&mut Vec<u32>; 3] {
+        [
+            &mut self.debris_contacts,
+            &mut self.debris_crossings,
+            &mut self.debris_tunnelled,
+        ]
+    }
+
     /// The float arrays, in the order of [`Self::FLOAT_ARRAYS`].
-    pub fn float_arrays(&self) -> [&[f64]; 9] {
+    pub fn float_arrays(&self) -> [&[f64]; 10] {
         [
             &self.time,
             &self.cart_position,
@@ -98,11 +132,12 @@ impl Episode {
             &self.force,
             &self.angle_estimate,
             &self.force_estimate,
+            &self.debris_penetration,
         ]
     }
 
     /// The float arrays, mutable, in the order of [`Self::FLOAT_ARRAYS`].
-    pub fn float_arrays_mut(&mut self) -> [&mut Vec<f64>; 9] {
+    pub fn float_arrays_mut(&mut self) -> [&mut Vec<f64>; 10] {
         [
             &mut self.time,
             &mut self.cart_position,
@@ -113,6 +148,7 @@ impl Episode {
             &mut self.force,
             &mut self.angle_estimate,
             &mut self.force_estimate,
+            &mut self.debris_penetration,
         ]
     }
 
@@ -137,14 +173,13 @@ impl Episode {
                 ));
             }
         }
-        if self.debris_contacts.len() != n {
-            return Err(crate::Error::invalid(
-                "debris_contacts",
-                format!(
-                    "expected {n} rows like time, got {}",
-                    self.debris_contacts.len()
-                ),
-            ));
+        for (name, a) in Self::COUNT_ARRAYS.iter().zip(self.count_arrays()) {
+            if a.len() != n {
+                return Err(crate::Error::invalid(
+                    *name,
+                    format!("expected {n} rows like time, got {}", a.len()),
+                ));
+            }
         }
         let frames = self.pose_time.len();
         let bodies = self.bodies_per_frame();
@@ -252,7 +287,10 @@ impl Episode {
             .float_arrays_mut()
             .into_iter()
             .all(|a| room(a, 1).is_ok())
-            && room(&mut self.debris_contacts, 1).is_ok()
+            && self
+                .count_arrays_mut()
+                .into_iter()
+                .all(|a| room(a, 1).is_ok())
             && room(&mut self.pose_time, usize::from(frame > 0)).is_ok()
             && room(&mut self.poses, frame).is_ok();
         if ok {
@@ -268,14 +306,17 @@ impl Episode {
         }
     }
 
-    pub(super) fn push_state(&mut self, t: f64, s: &State, contacts: usize) {
+    pub(super) fn push_state(&mut self, t: f64, s: &State, touch: &DebrisTouch) {
+        let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
         self.time.push(t);
+        self.debris_penetration.push(touch.penetration);
+        self.debris_crossings.push(count(touch.crossings));
+        self.debris_tunnelled.push(count(touch.tunnelled));
         self.cart_position.push(s[P]);
         self.cart_velocity.push(s[P_DOT]);
         self.angle.push(s[PHI]);
         self.angular_velocity.push(s[PHI_DOT]);
-        self.debris_contacts
-            .push(u32::try_from(contacts).unwrap_or(u32::MAX));
+        self.debris_contacts.push(count(touch.contacts));
     }
 
     pub(super) fn push_control(&mut self, observed: f64, force: f64, phi_hat: f64, f_hat: f64) {

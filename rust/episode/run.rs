@@ -111,7 +111,7 @@ fn closed_loop(
         let k = sim.step_index();
         rec.reserve_row(if every > 0 { sim.bodies() } else { 0 })?;
         let state = sim.state();
-        rec.push_state(sim.time(), &state, sim.debris_contacts());
+        rec.push_state(sim.time(), &state, &sim.debris_touch());
         let end = sim.end_reason();
         if every > 0 && (k % every == 0 || end.is_some()) {
             rec.poses.extend(sim.poses());

@@ -27,8 +27,8 @@ use crate::control::{
 };
 use crate::filter::{Scheme, SharedConfig};
 use crate::plant::{
-    skid_keep_out, CartPole, CartPoleParams, DebrisConfig, DebrisLayout, Integrator, Plant, State,
-    WorldBuilder, WorldPreset, INITIAL_ANGLE,
+    skid_keep_out, CartCcd, CartPole, CartPoleParams, DebrisConfig, DebrisLayout, Integrator,
+    Plant, State, WorldBuilder, WorldPreset, INITIAL_ANGLE,
 };
 use crate::{rng, Error, Result};
 
@@ -135,11 +135,20 @@ macro_rules! scenario_fields {
             /// The analytic plant's integrator: "euler", "semi-implicit" or "rk4" (the
             /// world ignores it).
             integrator: Integrator = "rk4", unit "", check Check::Any;
-            /// Integrator or rapier steps per control step.
-            substeps: usize = 4, unit "", check Check::Count(1, MAX_SUBSTEPS);
+            /// Integrator or rapier steps per control step; None: the plant's (4
+            /// for the analytic plant; for the world the preset's, the cheapest
+            /// step docs/convergence.md calls converged: 4 under "rapier", 8 under
+            /// the PhysX presets).
+            substeps: Option<usize> = None, unit "", check Check::Count(1, MAX_SUBSTEPS);
             /// Rapier solver iterations per step (world only); None: the preset's (8
             /// under "rapier", 4 under "physx2" and "physx3").
             solver_iterations: Option<usize> = None, unit "", check Check::Count(1, MAX_SOLVER_ITERATIONS);
+            /// Rapier's continuous collision detection on the cart (world only): "off",
+            /// "soft" (contacts predicted as far as the cart moves in a rapier step)
+            /// or "full" (swept). Off: at the default steps no piece passes through a
+            /// skid more often than at 16 substeps, and either CCD changes the
+            /// verdicts (docs/convergence.md).
+            cart_ccd: CartCcd = "off", unit "", check Check::Any;
             /// Friction coefficient of the cart's skids (world only).
             cart_friction: f64 = 0.0, unit "", check WorldBuilder::CART_FRICTION;
             /// Friction coefficient of the ground (world only); None: the preset's
@@ -324,7 +333,7 @@ impl Scenario {
             PlantKind::Analytic => Box::new(CartPole::new(
                 self.params(),
                 self.integrator,
-                self.substeps,
+                self.resolved_substeps(),
                 self.initial_state(),
             )?),
             PlantKind::World => {
@@ -333,7 +342,8 @@ impl Scenario {
                     .debris_config(self.debris())
                     .preset(self.world_preset)
                     .cart_friction(self.cart_friction)
-                    .substeps(self.substeps)
+                    .substeps(self.resolved_substeps())
+                    .ccd(self.cart_ccd)
                     .initial_state(self.initial_state())
                     .seed(self.seed);
                 let world = match self.ground_friction {
@@ -346,6 +356,15 @@ impl Scenario {
                 };
                 Box::new(world.build()?)
             }
+        })
+    }
+
+    /// The integrator or rapier steps a control step takes: the field's, or
+    /// the plant's default (the analytic plant's 4, the world preset's).
+    pub fn resolved_substeps(&self) -> usize {
+        self.substeps.unwrap_or(match self.plant {
+            PlantKind::Analytic => CartPole::DEFAULT_SUBSTEPS,
+            PlantKind::World => self.world_preset.settings().substeps,
         })
     }
 
@@ -612,7 +631,7 @@ mod tests {
             ),
             (
                 Scenario {
-                    substeps: 1001,
+                    substeps: Some(1001),
                     ..Default::default()
                 },
                 "substeps",

@@ -40,7 +40,7 @@ use rand::RngCore;
 use super::kinds::EndReason;
 use super::Scenario;
 use crate::check::check_finite;
-use crate::plant::{BodyPose, Plant, Sensor, State, P, PHI};
+use crate::plant::{BodyPose, DebrisTouch, Plant, Sensor, State, P, PHI};
 use crate::{rng, Error, Result};
 
 /// The stream of a seed that [`episode_seed`] derives later episodes' seeds
@@ -71,7 +71,7 @@ pub struct Simulator {
     k: usize,
     state: State,
     /// Debris contacts during the step that led to `state`.
-    contacts: usize,
+    touch: DebrisTouch,
     /// The sensor's reading of step `k`, once drawn.
     reading: Option<f64>,
     end: Option<EndReason>,
@@ -119,7 +119,7 @@ impl Simulator {
             plant,
             sensor,
             k: 0,
-            contacts: 0,
+            touch: DebrisTouch::default(),
             reading: None,
             end: None,
         };
@@ -143,7 +143,7 @@ impl Simulator {
         self.sensor = sensor;
         self.k = 0;
         self.state = self.plant.state();
-        self.contacts = 0;
+        self.touch = DebrisTouch::default();
         self.reading = None;
         self.end = self.end_here();
         Ok(self.state)
@@ -186,7 +186,13 @@ impl Simulator {
 
     /// Cart-debris collider pairs in contact during the step that led here.
     pub fn debris_contacts(&self) -> usize {
-        self.contacts
+        self.touch.contacts
+    }
+
+    /// What the cart did to the debris during the step that led here
+    /// (contacts, deepest overlap, the skids' crossings of pieces).
+    pub fn debris_touch(&self) -> DebrisTouch {
+        self.touch
     }
 
     /// How many bodies [`Self::poses`] returns.
@@ -249,7 +255,7 @@ impl Simulator {
         }
         self.k += 1;
         self.state = next;
-        self.contacts = self.plant.debris_contacts();
+        self.touch = self.plant.debris_touch();
         self.reading = None;
         self.end = self.end_here();
         Ok(self.state)

@@ -96,6 +96,10 @@ pub struct CartPole {
 }
 
 impl CartPole {
+    /// The integrator steps a control step takes when a scenario leaves
+    /// `substeps` unset: 4 RK4 steps of 5 ms at dt = 20 ms.
+    pub const DEFAULT_SUBSTEPS: usize = 4;
+
     /// A cart-pole at `state0` (every entry finite) that takes `substeps` (>= 1)
     /// integrator steps of `dt / substeps` per [`Plant::step`].
     pub fn new(

@@ -23,7 +23,7 @@ pub use body::{BodyKind, BodyPose};
 pub use debris::{DebrisConfig, DebrisLayout, MAX_DEBRIS};
 pub use preset::WorldPreset;
 pub use sensor::Sensor;
-pub use world::{skid_keep_out, World, WorldBuilder};
+pub use world::{skid_keep_out, CartCcd, World, WorldBuilder};
 
 use crate::check::Check;
 use crate::Result;
@@ -44,6 +44,29 @@ pub const PHI_DOT: usize = 3;
 /// both plants and every law assume.
 pub const INITIAL_ANGLE: Check = Check::AbsBelow(std::f64::consts::FRAC_PI_2);
 
+/// What the cart did to the debris during one control step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DebrisTouch {
+    /// The most cart-debris collider pairs in active contact at the end of
+    /// any rapier substep.
+    pub contacts: usize,
+    /// The deepest overlap of a cart collider with a piece at the end of any
+    /// substep, m: how far a skid sank into a piece.
+    pub penetration: f64,
+    /// The times a skid crossed a piece lying within its reach (the skid's
+    /// bottom below the piece's top): the piece's centre passed from one
+    /// side of the skid's centre to the other.
+    pub crossings: usize,
+    /// Of those crossings, the ones with no contact between the skid and the
+    /// piece since the skid last crossed it (or since the piece entered the
+    /// simulation): a piece that passed through the skid, tunnelled. A contact
+    /// is an overlap or any of rapier's solver contacts, speculative ones too
+    /// (up to the contact prediction ahead, 20 mm under "rapier"), so a skid
+    /// that passes a piece and leaves a predicted contact behind counts as
+    /// touching it: the count is a lower bound of the tunnels.
+    pub tunnelled: usize,
+}
+
 /// A cart-pole that a controller can push: the analytic model or the rapier world.
 pub trait Plant {
     /// The current state `[p, ṗ, φ, φ̇]`.
@@ -54,10 +77,15 @@ pub trait Plant {
     /// positive, finite `dt`.
     fn step(&mut self, force: f64, dt: f64);
 
-    /// The number of debris pieces touching the cart after the last step (always
-    /// 0 for a plant without debris).
+    /// What the cart did to the debris during the last step (all zero for a
+    /// plant without debris).
+    fn debris_touch(&self) -> DebrisTouch {
+        DebrisTouch::default()
+    }
+
+    /// The number of debris pieces touching the cart during the last step.
     fn debris_contacts(&self) -> usize {
-        0
+        self.debris_touch().contacts
     }
 
     /// The physical parameters.

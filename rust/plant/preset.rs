@@ -4,6 +4,7 @@
 //!
 //! | setting | "rapier" | "physx2" (2.8) | "physx3" (3.x) | rapier's knob |
 //! |---|---|---|---|---|
+//! | rapier steps a control step | 4 (5 ms) | 8 (2.5 ms) | 8 (2.5 ms) | `substeps` of `dt` = 20 ms: the cheapest docs/convergence.md calls converged |
 //! | solver iterations | 8 | 4 | 4 position + 1 velocity | `num_solver_iterations`, `num_internal_stabilization_iterations` |
 //! | allowed penetration | 0.1 mm | 25 mm (skin width) | 0.1 mm (rest offset 0) | `normalized_allowed_linear_error` (length unit 1 m) |
 //! | contact prediction | 20 mm | 25 mm (skin width) | 20 mm (contact offset) | `normalized_prediction_distance` |
@@ -42,6 +43,13 @@ named_enum! {
 /// The engine settings a preset stands for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PresetSettings {
+    /// Rapier steps a control step (when the scenario leaves `substeps`
+    /// unset): the cheapest that docs/convergence.md's study calls converged
+    /// at the preset's solver iterations (4 under "rapier", 5 ms at dt = 20 ms;
+    /// 8 under the PhysX presets, whose skids let about a tenth of the pieces
+    /// through at 4). The SDKs' own step (1/60 s in PhysX 2.8's default and
+    /// both SDKs' samples) is coarser than any of them.
+    pub substeps: usize,
     /// Rapier's solver iterations per step (when the scenario leaves them unset).
     pub solver_iterations: usize,
     /// Rapier's unbiased (velocity-only) passes per iteration.
@@ -68,6 +76,7 @@ impl WorldPreset {
     pub fn settings(self) -> PresetSettings {
         match self {
             WorldPreset::Rapier => PresetSettings {
+                substeps: 4,
                 solver_iterations: 8,
                 stabilization_iterations: 1,
                 allowed_penetration: 1e-4,
@@ -79,6 +88,7 @@ impl WorldPreset {
                 debris_friction: 0.8,
             },
             WorldPreset::Physx2 => PresetSettings {
+                substeps: 8,
                 solver_iterations: 4,
                 stabilization_iterations: 1,
                 allowed_penetration: 0.025,
@@ -90,6 +100,7 @@ impl WorldPreset {
                 debris_friction: 0.5,
             },
             WorldPreset::Physx3 => PresetSettings {
+                substeps: 8,
                 solver_iterations: 4,
                 stabilization_iterations: 1,
                 allowed_penetration: 1e-4,

@@ -45,7 +45,9 @@
 //! # Stepping
 //!
 //! [`Plant::step`] holds the force for the control period `dt` and takes
-//! `substeps` rapier steps of `dt / substeps` (default 4: 5 ms at dt = 20 ms).
+//! `substeps` rapier steps of `dt / substeps` (default the preset's: 4 under
+//! "rapier", 5 ms at dt = 20 ms, and 8 under the PhysX presets: the cheapest
+//! steps docs/convergence.md calls converged).
 //! Rapier keeps user forces until they are reset, so each substep resets them
 //! and adds `force - b_c ṗ` at the cart's centre of mass, horizontally.
 //!
@@ -61,6 +63,10 @@
 //! φ is the pole's angle from the world vertical, not from the cart (they differ
 //! while the cart pitches): `φ = -θ`, with θ rapier's counter-clockwise rotation.
 
+use std::collections::HashMap;
+
+use crate::named::named_enum;
+use rapier2d_f64::parry::query::contact;
 use rapier2d_f64::prelude::*;
 
 pub use super::body::{
@@ -71,7 +77,7 @@ use super::body::{Piece, PieceBody, TAG_CART, TAG_DEBRIS};
 use super::debris::{DebrisConfig, DebrisLayout};
 use super::endless::DebrisField;
 use super::preset::{PresetSettings, WorldPreset};
-use super::{CartPoleParams, Plant, State, INITIAL_ANGLE, PHI, PHI_DOT, P_DOT};
+use super::{CartPoleParams, DebrisTouch, Plant, State, INITIAL_ANGLE, PHI, PHI_DOT, P_DOT};
 use crate::check::Check;
 use crate::plant::analytic::check_state;
 use crate::{rng, Result};
@@ -92,11 +98,12 @@ pub struct WorldBuilder {
     preset: WorldPreset,
     cart_friction: f64,
     ground_friction: Option<f64>,
-    substeps: usize,
+    substeps: Option<usize>,
     solver_iterations: Option<usize>,
     initial_state: State,
     seed: u64,
     soft_ccd: f64,
+    ccd: CartCcd,
 }
 
 impl Default for WorldBuilder {
@@ -125,11 +132,12 @@ impl WorldBuilder {
             preset: WorldPreset::Rapier,
             cart_friction: 0.0,
             ground_friction: None,
-            substeps: 4,
+            substeps: None,
             solver_iterations: None,
             initial_state: [0.0; 4],
             seed: 0,
             soft_ccd: 0.0,
+            ccd: CartCcd::Off,
         }
     }
 
@@ -238,9 +246,10 @@ impl WorldBuilder {
         self
     }
 
-    /// Rapier steps per control step (>= 1). Default 4.
+    /// Rapier steps per control step (>= 1). Default the preset's (4 under
+    /// "rapier", 8 under the PhysX presets: docs/convergence.md).
     pub fn substeps(mut self, n: usize) -> Self {
-        self.substeps = n;
+        self.substeps = Some(n);
         self
     }
 
@@ -266,6 +275,14 @@ impl WorldBuilder {
         self
     }
 
+    /// Rapier's continuous collision detection on the cart ([`CartCcd`]).
+    /// Default off (docs/convergence.md measures what each kind changes and
+    /// costs).
+    pub fn ccd(mut self, ccd: CartCcd) -> Self {
+        self.ccd = ccd;
+        self
+    }
+
     /// The seed of the debris layout. Default 0.
     pub fn seed(mut self, seed: u64) -> Self {
         self.seed = seed;
@@ -278,7 +295,9 @@ impl WorldBuilder {
         self.debris.validate()?;
         Self::CART_FRICTION.float("cart_friction", self.cart_friction)?;
         Self::GROUND_FRICTION.optional("ground_friction", self.ground_friction)?;
-        Self::SUBSTEPS.count("substeps", self.substeps)?;
+        if let Some(n) = self.substeps {
+            Self::SUBSTEPS.count("substeps", n)?;
+        }
         if let Some(n) = self.solver_iterations {
             Self::SOLVER_ITERATIONS.count("solver_iterations", n)?;
         }
@@ -299,6 +318,29 @@ pub fn skid_keep_out(side: f64, x0: f64) -> [(f64, f64); 2] {
     ]
 }
 
+named_enum! {
+    /// Rapier's continuous collision detection (CCD) on the cart, against a
+    /// piece passing through a skid between two rapier steps.
+    #[derive(Default)]
+    pub enum CartCcd ("cart CCD") {
+        /// None: contacts are predicted the preset's distance ahead (20 mm
+        /// under "rapier"), however far the cart moves in a step.
+        #[default]
+        Off = "off",
+        /// Soft CCD: contacts predicted as far ahead as the cart moves in a
+        /// rapier step (|v| h, up to [`SOFT_CCD_REACH`]), which the solver
+        /// keeps from closing (speculative contacts).
+        Soft = "soft",
+        /// Rapier's swept CCD: the cart's colliders are cast along each step
+        /// and stopped at the first time of impact.
+        Full = "full",
+    }
+}
+
+/// The farthest ahead soft CCD predicts the cart's contacts, m: 1 m, what the
+/// cart covers in a 10 ms step at 100 m/s.
+pub const SOFT_CCD_REACH: f64 = 1.0;
+
 /// The rapier2d cart-pole world. Build it with [`WorldBuilder`].
 pub struct World {
     physics: PhysicsWorld,
@@ -313,7 +355,11 @@ pub struct World {
     field: Option<DebrisField>,
     debris_side: f64,
     max_angular_velocity: Option<f64>,
-    contacts: usize,
+    touch: DebrisTouch,
+    /// Each live piece's side of each skid after the last substep.
+    sides: HashMap<RigidBodyHandle, [SkidSide; 2]>,
+    /// The map of the substep before, kept for its allocation.
+    sides_spare: HashMap<RigidBodyHandle, [SkidSide; 2]>,
 }
 
 impl std::fmt::Debug for World {
@@ -344,7 +390,7 @@ impl World {
         Ok(Self {
             physics,
             params: b.params,
-            substeps: b.substeps,
+            substeps: b.substeps.unwrap_or(preset.substeps),
             cart,
             pole,
             cart_colliders,
@@ -352,7 +398,9 @@ impl World {
             field,
             debris_side: b.debris.side,
             max_angular_velocity: preset.max_angular_velocity,
-            contacts: 0,
+            touch: DebrisTouch::default(),
+            sides: HashMap::new(),
+            sides_spare: HashMap::new(),
         })
     }
 
@@ -502,25 +550,123 @@ impl World {
         }
     }
 
-    fn count_contacts(&self) -> usize {
+    /// The cart-debris collider pairs in active contact, the deepest overlap
+    /// of a cart collider with a piece, m (0 when none overlap), and, for each
+    /// skid, the piece bodies it touches (an active contact or an overlap).
+    /// The overlap is measured from the colliders' shapes at their poses now,
+    /// with parry's contact query, not read from the manifolds: rapier recycles
+    /// a pair's manifold while it moves less than 5 cm, and the recycled
+    /// distance is stale.
+    fn debris_contact(&self) -> (usize, f64, [Vec<RigidBodyHandle>; 2]) {
         let colliders = &self.physics.colliders;
         let mut n = 0;
-        for &c in &self.cart_colliders {
+        let mut deepest: f64 = 0.0;
+        let mut by_skid: [Vec<RigidBodyHandle>; 2] = Default::default();
+        for (i, &c) in self.cart_colliders.iter().enumerate() {
+            let Some(cart) = colliders.get(c) else {
+                continue;
+            };
             for pair in self.physics.contact_pairs_with(c) {
                 let other = if pair.collider1 == c {
                     pair.collider2
                 } else {
                     pair.collider1
                 };
-                if colliders.get(other).map(|o| o.user_data) == Some(TAG_DEBRIS)
-                    && pair.has_any_active_contact()
-                {
-                    n += 1;
+                let Some(piece) = colliders.get(other) else {
+                    continue;
+                };
+                if piece.user_data != TAG_DEBRIS {
+                    continue;
+                }
+                let active = pair.has_any_active_contact();
+                n += usize::from(active);
+                let overlap = contact(
+                    cart.position(),
+                    cart.shape(),
+                    piece.position(),
+                    piece.shape(),
+                    0.0,
+                );
+                let depth = match overlap {
+                    Ok(Some(touch)) => -touch.dist,
+                    _ => f64::NEG_INFINITY,
+                };
+                deepest = deepest.max(depth);
+                if let (Some(skid), Some(body)) = (i.checked_sub(1), piece.parent()) {
+                    if active || depth >= 0.0 {
+                        by_skid[skid].push(body);
+                    }
                 }
             }
         }
-        n
+        (n, deepest, by_skid)
     }
+
+    /// Counts the skids' crossings of pieces in this substep, and those
+    /// without a contact since the last (see [`DebrisTouch`]); keeps each
+    /// live piece's side of each skid for the next substep.
+    fn track_crossings(&mut self, by_skid: &[Vec<RigidBodyHandle>; 2], touch: &mut DebrisTouch) {
+        let skids = [self.cart_colliders[1], self.cart_colliders[2]]
+            .map(|c| self.physics.colliders[c].position().translation);
+        let live = self
+            .field
+            .as_ref()
+            .map_or(&[][..], DebrisField::live_handles);
+        let half = 0.5 * self.debris_side;
+        let mut next = std::mem::take(&mut self.sides_spare);
+        next.clear();
+        for &h in self.debris.iter().chain(live) {
+            let body = &self.physics.bodies[h];
+            let t = body.translation();
+            // The square's highest and lowest corners at its rotation.
+            let (sin, cos) = body.rotation().angle().sin_cos();
+            let extent = half * (sin.abs() + cos.abs());
+            let (bottom, top) = (t.y - extent, t.y + extent);
+            let mut now = [SkidSide::default(); 2];
+            for (k, skid) in skids.iter().enumerate() {
+                let touched = by_skid[k].contains(&h);
+                // The skid's lowest point lies within the piece's height: more
+                // than the allowed penetration below its top (so the skid cannot
+                // pass over it) and less than half a side below its bottom (both
+                // sink into the ground a little; a piece higher than that rides
+                // on the skid, or flies over it).
+                let lowest = skid.y - SKID_RADIUS;
+                let within = bottom < lowest + half && lowest < top - CROSSING_DEPTH;
+                now[k] = SkidSide {
+                    ahead: t.x > skid.x,
+                    within,
+                    touched,
+                };
+                if let Some(before) = self.sides.get(&h).map(|s| s[k]) {
+                    now[k].touched |= before.touched;
+                    if before.ahead != now[k].ahead && before.within && within {
+                        touch.crossings += 1;
+                        touch.tunnelled += usize::from(!now[k].touched);
+                        now[k].touched = touched;
+                    }
+                }
+            }
+            next.insert(h, now);
+        }
+        self.sides_spare = std::mem::replace(&mut self.sides, next);
+    }
+}
+
+/// How far below a piece's top a skid's bottom must be for a crossing to
+/// count, m: rapier's allowed penetration under the "rapier" preset (0.1 mm),
+/// so that a skid sliding over a piece's top is not taken to cross it.
+const CROSSING_DEPTH: f64 = 1e-4;
+
+/// Where a piece lies relative to one skid, for counting crossings.
+#[derive(Debug, Clone, Copy, Default)]
+struct SkidSide {
+    /// The piece's centre is ahead of the skid's (greater x).
+    ahead: bool,
+    /// The skid's lowest point lies within the piece's height: it cannot pass
+    /// without a contact.
+    within: bool,
+    /// The skid has touched the piece since it last crossed it.
+    touched: bool,
 }
 
 /// The engine: gravity and the preset's solver settings (the time step is
@@ -569,7 +715,11 @@ fn cart(
             .translation(Vector::new(x0, CART_REST_HEIGHT))
             .linvel(Vector::new(v0, 0.0))
             .additional_mass_properties(MassProperties::new(Vector::ZERO, p.cart_mass, inertia))
-            .soft_ccd_prediction(b.soft_ccd)
+            .soft_ccd_prediction(match b.ccd {
+                CartCcd::Soft => b.soft_ccd.max(SOFT_CCD_REACH),
+                _ => b.soft_ccd,
+            })
+            .ccd_enabled(b.ccd == CartCcd::Full)
             .can_sleep(false),
         preset,
     ));
@@ -707,7 +857,7 @@ impl Plant for World {
     fn step(&mut self, force: f64, dt: f64) {
         self.physics.integration_parameters.dt = dt / self.substeps as f64;
         let damping = self.params.cart_damping;
-        let mut contacts = 0;
+        let mut touch = DebrisTouch::default();
         let h = self.physics.integration_parameters.dt;
         for _ in 0..self.substeps {
             if let Some(field) = &mut self.field {
@@ -723,14 +873,18 @@ impl Plant for World {
             if let Some(most) = self.max_angular_velocity {
                 self.limit_angular_velocity(most);
             }
-            contacts = contacts.max(self.count_contacts());
+            let (n, depth, by_skid) = self.debris_contact();
+            touch.contacts = touch.contacts.max(n);
+            touch.penetration = touch.penetration.max(depth);
+            self.track_crossings(&by_skid, &mut touch);
         }
-        self.contacts = contacts;
+        self.touch = touch;
     }
 
-    /// The most cart-debris collider pairs in contact at any substep of the last step.
-    fn debris_contacts(&self) -> usize {
-        self.contacts
+    /// The most cart-debris collider pairs in contact at any substep of the
+    /// last step, the deepest overlap, and the skids' crossings of pieces.
+    fn debris_touch(&self) -> DebrisTouch {
+        self.touch
     }
 
     fn params(&self) -> &CartPoleParams {

@@ -22,7 +22,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// ``cart_velocity`` (m/s), ``angle`` (rad), ``angular_velocity`` (rad/s),
 /// ``observed_angle`` (the sensor's φ), ``force`` (N, held over [t_k, t_k + dt)),
 /// ``angle_estimate`` and ``force_estimate`` (the filter's φ̂ and f̂; NaN without
-/// a filter), and ``debris_contacts`` (int64, cart-debris pairs in contact). The
+/// a filter), ``debris_penetration`` (m, the cart's deepest overlap with a piece
+/// at the end of any rapier substep of the step; 0 without debris), and the
+/// int64 counts ``debris_contacts`` (cart-debris pairs in contact),
+/// ``debris_crossings`` (the skids' crossings of pieces within their reach) and
+/// ``debris_tunnelled`` (those crossings without a contact, speculative ones
+/// included: pieces that passed through a skid, a lower bound). The
 /// last row is the state the episode ended in; its force and estimates are NaN.
 /// ``end_reason`` is one of ``END_REASONS``; ``fallen`` and ``fall_time`` (s,
 /// None unless fallen) follow from it. ``scenario`` is the configuration that
@@ -49,6 +54,17 @@ impl Episode {
             inner: e,
             scenario: Py::new(py, scenario)?,
         })
+    }
+
+    /// Count array `i` of `COUNT_ARRAYS` as int64 (the core counts in u32): a copy.
+    fn count_array<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let name = episode::Episode::COUNT_ARRAYS[i];
+        let c = self.inner.count_arrays()[i];
+        let mut v = convert::try_with_capacity(name, c.len())?;
+        v.extend(c.iter().map(|&x| i64::from(x)));
+        let array = v.into_pyarray(py);
+        convert::set_read_only(&array);
+        Ok(array)
     }
 
     fn end_reason(&self) -> &'static str {
@@ -186,15 +202,24 @@ impl Episode {
         float_array(slf, 8)
     }
 
-    /// int64 (the core counts in u32): a copy.
+    #[getter]
+    fn debris_penetration<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
+        float_array(slf, 9)
+    }
+
     #[getter]
     fn debris_contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        let c = &self.inner.debris_contacts;
-        let mut v = convert::try_with_capacity("debris_contacts", c.len())?;
-        v.extend(c.iter().map(|&x| i64::from(x)));
-        let array = v.into_pyarray(py);
-        convert::set_read_only(&array);
-        Ok(array)
+        self.count_array(py, 0)
+    }
+
+    #[getter]
+    fn debris_crossings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        self.count_array(py, 1)
+    }
+
+    #[getter]
+    fn debris_tunnelled<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        self.count_array(py, 2)
     }
 
     #[getter]
@@ -276,7 +301,9 @@ impl Episode {
         for (i, name) in episode::Episode::FLOAT_ARRAYS.iter().enumerate() {
             d.set_item(name, float_array(slf, i))?;
         }
-        d.set_item("debris_contacts", e.debris_contacts(py)?)?;
+        for (i, name) in episode::Episode::COUNT_ARRAYS.iter().enumerate() {
+            d.set_item(name, e.count_array(py, i)?)?;
+        }
         d.set_item("end_reason", e.end_reason())?;
         d.set_item("fallen", e.fallen())?;
         d.set_item("fall_time", e.fall_time())?;
@@ -311,14 +338,19 @@ impl Episode {
         {
             *array = stored_floats(d, name)?;
         }
-        let contacts: Vec<i64> = item(d, "debris_contacts")?
-            .extract()
-            .map_err(|_| error::type_error("debris_contacts: must be a sequence of ints"))?;
-        e.debris_contacts = contacts
-            .into_iter()
-            .map(u32::try_from)
-            .collect::<Result<_, _>>()
-            .map_err(|_| error::value_error("debris_contacts: must lie in [0, 2**32)"))?;
+        for (name, array) in episode::Episode::COUNT_ARRAYS
+            .iter()
+            .zip(e.count_arrays_mut())
+        {
+            let counts: Vec<i64> = item(d, name)?
+                .extract()
+                .map_err(|_| error::type_error(format!("{name}: must be a sequence of ints")))?;
+            *array = counts
+                .into_iter()
+                .map(u32::try_from)
+                .collect::<Result<_, _>>()
+                .map_err(|_| error::value_error(format!("{name}: must lie in [0, 2**32)")))?;
+        }
         e.end_reason = Some(
             EndReason::parse_named(
                 "end_reason",

@@ -17,13 +17,14 @@ use super::field::PyField;
 use crate::control::{AngleInput, ForceSign, PositionSignal};
 use crate::episode::{self, scenario_fields, ControllerKind, EndReason, PlantKind};
 use crate::filter::Scheme;
-use crate::plant::{DebrisLayout, Integrator, WorldPreset};
+use crate::plant::{CartCcd, DebrisLayout, Integrator, WorldPreset};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add("PLANTS", PlantKind::NAMES.to_vec())?;
     m.add("DEBRIS_LAYOUTS", DebrisLayout::NAMES.to_vec())?;
     m.add("WORLD_PRESETS", WorldPreset::NAMES.to_vec())?;
+    m.add("CART_CCDS", CartCcd::NAMES.to_vec())?;
     m.add("CONTROLLERS", ControllerKind::NAMES.to_vec())?;
     m.add("POSITION_SIGNALS", PositionSignal::NAMES.to_vec())?;
     m.add("ANGLE_INPUTS", AngleInput::NAMES.to_vec())?;

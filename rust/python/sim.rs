@@ -144,6 +144,25 @@ impl Simulator {
         self.inner.get().debris_contacts()
     }
 
+    /// The cart's deepest overlap with a piece of debris at the end of any
+    /// rapier substep of the last step, m (0 without debris).
+    #[getter]
+    fn debris_penetration(&self) -> f64 {
+        self.inner.get().debris_touch().penetration
+    }
+
+    /// The skids' crossings of pieces within their reach during the last step.
+    #[getter]
+    fn debris_crossings(&self) -> usize {
+        self.inner.get().debris_touch().crossings
+    }
+
+    /// Of those, the crossings without a contact (pieces through a skid).
+    #[getter]
+    fn debris_tunnelled(&self) -> usize {
+        self.inner.get().debris_touch().tunnelled
+    }
+
     /// The fall angle, rad.
     #[getter]
     fn fall_angle(&self) -> f64 {
