@@ -70,6 +70,39 @@ def bootstrap_median_interval(
     return float(lo), float(hi)
 
 
+def bootstrap_ratio_interval(
+    numerators: np.ndarray, denominators: np.ndarray, resamples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """The percentile-bootstrap 95 % interval of the pooled ratio
+    ``sum(numerators) / sum(denominators)`` over units (episodes) resampled
+    with replacement, ``resamples`` times from ``default_rng(seed)``; a
+    resample whose denominators sum to 0 counts as a ratio of 0."""
+    num = np.asarray(numerators, dtype=float)
+    den = np.asarray(denominators, dtype=float)
+    if num.shape != den.shape or num.ndim != 1 or num.size == 0:
+        raise ValueError("numerators and denominators must be 1-D, non-empty and of one length")
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, num.size, size=(resamples, num.size))
+    n, d = num[idx].sum(axis=1), den[idx].sum(axis=1)
+    boot = np.divide(n, d, out=np.zeros_like(n), where=d > 0)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def rate_tolerance(n: int, z: float = Z95) -> float:
+    """What two independent survival rates of ``n`` episodes each differ by at
+    the two-sided level of ``z`` in the worst case, a rate of one half:
+    ``z sqrt(2 · 0.25 / n)`` (0.219 at 40, 0.127 at 120)."""
+    if n <= 0:
+        raise ValueError(f"n: must be positive, got {n}")
+    return z * math.sqrt(0.5 / n)
+
+
+def overlap(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether the closed intervals ``a`` and ``b`` meet."""
+    return a[0] <= b[1] and b[0] <= a[1]
+
+
 @dataclass(frozen=True)
 class Survival:
     """Survival of a set of episodes: rate with Wilson CI, median time to failure
