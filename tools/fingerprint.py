@@ -5,6 +5,11 @@ dependency upgrade) leaves the digest unchanged.
 
     python tools/fingerprint.py            # the digest, and one line a part
     python tools/fingerprint.py --verbose  # also each run's own digest
+    python tools/fingerprint.py --without debris_tunnelled cart_ccd  # leave keys out
+
+``--without`` leaves the named keys out of every episode and scenario before
+hashing: a change that adds a recorded array or a Scenario field (and must
+keep every other bit) then gives the digest from before it.
 
 The parts are printed with their own digests, so that a change names what it
 moved. Runs on the installed extension; about 20 s on 2 cores.
@@ -43,9 +48,13 @@ def _feed(h, value) -> None:
         _feed(h, repr(value))
 
 
+WITHOUT: set[str] = set()
+"""The keys left out of episodes and scenarios (--without)."""
+
+
 def episode_value(ep) -> dict:
-    d = dict(ep.to_dict())
-    d["scenario"] = ep.scenario.to_dict()
+    d = {k: v for k, v in ep.to_dict().items() if k not in WITHOUT}
+    d["scenario"] = {k: v for k, v in ep.scenario.to_dict().items() if k not in WITHOUT}
     return d
 
 
@@ -174,7 +183,9 @@ PARTS = {"episodes": episodes, "stepping": stepping, "vector": vector, "filters"
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--verbose", action="store_true", help="each run's digest too")
+    parser.add_argument("--without", nargs="*", default=[], help="keys to leave out")
     args = parser.parse_args(argv)
+    WITHOUT.update(args.without)
     total = hashlib.sha256()
     for name, make in PARTS.items():
         values = make()
