@@ -225,3 +225,33 @@ def test_weights_that_numpy_would_coerce_are_type_errors(weights):
     parsed strings, took booleans as 0/1 and ignored masks, silently."""
     with pytest.raises(TypeError, match=r"^weights"):
         pf.resample(weights)
+
+
+def _model(**changes):
+    eye = [[1.0]]
+    fields = {"F": eye, "G": eye, "H": eye, "Q": eye, "R": eye, "m0": [0.0], "P0": eye}
+    return pf.LinearGaussianModel(**{**fields, **changes})
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
+        (lambda: pf.effective_sample_size([1.0, True]), "weights"),
+        (lambda: pf.resample([0.5, np.True_]), "weights"),
+        (lambda: pf.Scenario(lqr_q=(1, 1, True, 1)), "lqr_q"),
+        (lambda: pf.Scenario(pf_angle_range=[0.0, np.bool_(True)]), "pf_angle_range"),
+        (lambda: _model(F=[[True]]), "F"),
+        (lambda: _model(m0=[0.0, True]), "m0"),
+        (lambda: pf.kalman_filter(_model(), [0.1, [True]]), "ys"),
+    ],
+    ids=["ess", "resample", "lqr_q", "range", "matrix", "vector", "ys"],
+)
+def test_a_bool_among_numbers_is_refused_like_a_bare_one(call, name):
+    """Regression (issue 21): numpy read [1.0, True] as [1.0, 1.0], so a bool
+    inside a list or tuple passed where a bare True was refused; now each
+    entry point refuses it by name."""
+    with pytest.raises(TypeError, match=f"^{name}: .*bool"):
+        call()
+    # The same values without the bool are accepted (the refusal is the bool's).
+    assert pf.effective_sample_size([1.0, 1.0]) == pytest.approx(2.0)
+    assert pf.Scenario(lqr_q=(1, 1, 1, 1)).lqr_q == (1.0, 1.0, 1.0, 1.0)

@@ -4,9 +4,10 @@
 //! Every argument is converted here rather than by pyo3's own extraction,
 //! whose errors name the argument only in `__notes__`: each error message
 //! here starts with the argument's name. One rule for booleans holds
-//! throughout: `True`, `numpy.True_` and boolean arrays are refused
-//! (`TypeError`) wherever a number is expected, even though Python counts
-//! `bool` as an `int` and numpy would read it as 0 or 1.
+//! throughout: `True`, `numpy.True_`, boolean arrays and lists or tuples that
+//! hold a boolean among numbers are refused (`TypeError`) wherever a number is
+//! expected, even though Python counts `bool` as an `int` and numpy would read
+//! it as 0 or 1.
 
 use nalgebra::{DMatrix, DVector};
 use numpy::{
@@ -16,7 +17,7 @@ use numpy::{
 use pyo3::exceptions::{PyMemoryError, PyOverflowError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyBool, PyInt, PyType};
+use pyo3::types::{PyBool, PyInt, PyList, PyTuple, PyType};
 
 use super::error::{self, IntoPy};
 use crate::rng;
@@ -37,6 +38,30 @@ fn is_bool(value: &Bound<'_, PyAny>) -> PyResult<bool> {
     value.is_instance(NUMPY_BOOL.import(value.py(), "numpy", "bool_")?)
 }
 
+/// Whether a list or tuple holds a boolean (a Python `bool`, a numpy `bool_`
+/// or a boolean array) at any depth up to [`MAX_NESTING`]; anything else is
+/// left to numpy. An array's own dtype is checked after the conversion.
+fn holds_bool(value: &Bound<'_, PyAny>, depth: usize) -> PyResult<bool> {
+    if depth > 0 && is_bool(value)? {
+        return Ok(true);
+    }
+    if depth >= MAX_NESTING
+        || !(value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>())
+    {
+        return Ok(false);
+    }
+    for item in value.try_iter()? {
+        if holds_bool(&item?, depth + 1)? {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
+
+/// How deep [`holds_bool`] looks into nested lists: deeper than any array
+/// argument here (the deepest is a 2-D matrix).
+const MAX_NESTING: usize = 8;
+
 /// The TypeError for a boolean given where a number is expected.
 fn refuse_bool(argument: &str, what: &str) -> PyErr {
     error::type_error(format!(
@@ -55,6 +80,13 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
     let np = py.import("numpy")?;
     let array = match value.cast::<PyUntypedArray>() {
         Ok(array) => array.clone(),
+        Err(_) if holds_bool(value, 0)? => {
+            // numpy reads [1.0, True] as [1.0, 1.0]: a bool among numbers
+            // is refused like a bare one.
+            return Err(error::type_error(format!(
+                "{argument}: expected real numbers, got a bool among them (booleans are not accepted as numbers)"
+            )));
+        }
         Err(_) => np
             .getattr("asarray")?
             .call1((value,))
