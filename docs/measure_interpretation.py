@@ -131,9 +131,14 @@ def occupancy():
         eps = pf.run_episodes([pf.Scenario(seed=s, **law) for s in SEEDS], threads=1)
         inside = [float(np.mean((e.cart_position > lo) & (e.cart_position < hi))) for e in eps]
         far = [float(abs(e.cart_position[-1])) for e in eps]
+        # The last time the cart was inside (it may come back before it leaves).
+        left = [
+            float(e.time[np.flatnonzero((e.cart_position > lo) & (e.cart_position < hi))[-1]])
+            for e in eps
+        ]
         print(
-            f"- {name}: {min(inside):.0%}-{max(inside):.0%} of the time inside; "
-            f"final |p| {min(far):.1f}-{max(far):.1f} m"
+            f"- {name}: {min(inside):.0%}-{max(inside):.0%} of the time inside, last inside "
+            f"at {min(left):.2f}-{max(left):.2f} s; final |p| {min(far):.1f}-{max(far):.1f} m"
         )
 
 

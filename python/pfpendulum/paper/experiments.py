@@ -14,9 +14,10 @@ its named variant and an LQR baseline (``LAWS``), on five grounds
 (``grounds.GROUNDS``): the paper's patch of debris, which the cart can drive
 out of, and an endless field of the same density (debris wherever the cart
 goes) under rapier, under the PhysX 2 and 3 presets, and on the 5 m track. The
-eom, pf and LQR laws are swept over debris sizes from 0 to 20 mm and over
-densities, on the world plant and (for the paper's settings) on the analytic
-plant.
+eom, pf and LQR laws are swept over debris sizes from 0 to 20 mm on the
+endless field; the eom and pf laws also over sizes on the patch and over
+densities (PATCH_SWEEP_LAWS and DENSITY_SWEEP_LAWS leave the LQR out), on the
+world plant and (for the paper's settings) on the analytic plant.
 
 Every experiment is a dict of batches: each ``Cell`` to its Scenarios, one a
 seed. Each claim is evaluated under the *literal* law first, and then under a
