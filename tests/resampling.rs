@@ -320,3 +320,225 @@ fn oom_child() {
     }
     println!("oom_child: ok");
 }
+
+/// Weights `m_i · 2^-60` with whole `m_i < 2^52`: every one, and their sum, is
+/// exact in f64 and in integers, so `floor(K w_i / sum w)` is known exactly:
+/// `K m_i div sum m`, in u128. Shapes: random mantissas, zeros and a spike,
+/// and counts proportional to whole numbers `d_i` (sum K) times 1, 3, 49 or
+/// 1000003, whose `K w_i / sum w` is exactly `d_i`.
+fn exact_weight_cases(k: usize, r: &mut impl Rng) -> Vec<Vec<u64>> {
+    let mut cases: Vec<Vec<u64>> = vec![
+        (0..k).map(|_| r.random_range(0..1u64 << 40)).collect(),
+        (0..k)
+            .map(|i| match i % 7 {
+                0 | 3 => 0,
+                5 => r.random_range(0..1u64 << 20),
+                _ => r.random_range(0..1000),
+            })
+            .collect(),
+        (0..k)
+            .map(|i| {
+                if i == k / 2 {
+                    1 << 45
+                } else {
+                    r.random_range(1..100)
+                }
+            })
+            .collect(),
+    ];
+    // Whole counts d_i summing to K: K balls thrown into the K particles.
+    let mut d = vec![0u64; k];
+    for _ in 0..k {
+        d[r.random_range(0..k)] += 1;
+    }
+    for m in [1u64, 3, 49, 1_000_003] {
+        cases.push(d.iter().map(|&di| di * m).collect());
+        cases.push(vec![m; k]);
+    }
+    cases
+}
+
+/// Residual resampling's deterministic part, exactly: particle i gets at least
+/// `floor(K w_i / sum w)` copies, the floor taken in exact arithmetic, and
+/// exactly that many when `K w_i / sum w` is whole (its residual is zero, so
+/// no draw of the remainder can choose it); no particle gets more than its
+/// floor plus the remainder `K - sum floor`. So weights proportional to whole
+/// counts give those counts and nothing random. This held only up to
+/// rounding: 49 equal weights of 49.0 (49 · fl(1/49) = 1 - 2^-53) got no
+/// deterministic copy, and all 49 went to the multinomial draw of the remainder.
+#[test]
+fn residual_gives_each_particle_the_exact_floor_of_k_w_copies() {
+    let mut r = rng::from_seed(17);
+    let scale = 2f64.powi(-60);
+    for &k in &[1usize, 2, 3, 10, 49, 100, 1000, 4099] {
+        for m in exact_weight_cases(k, &mut r) {
+            let sum: u128 = m.iter().map(|&v| v as u128).sum();
+            if sum == 0 {
+                continue;
+            }
+            let floors: Vec<u128> = m.iter().map(|&v| k as u128 * v as u128 / sum).collect();
+            let whole: Vec<bool> = m
+                .iter()
+                .map(|&v| (k as u128 * v as u128) % sum == 0)
+                .collect();
+            let remainder = k as u128 - floors.iter().sum::<u128>();
+            let w: Vec<f64> = m.iter().map(|&v| v as f64 * scale).collect();
+            for seed in 0..4 {
+                let mut out = vec![0usize; k];
+                if seed % 2 == 0 {
+                    resample(Scheme::Residual, &w, &mut rng::from_seed(seed), &mut out).unwrap();
+                } else {
+                    let us: Vec<f64> = (0..k).map(|_| r.random()).collect();
+                    resample_from_uniforms(Scheme::Residual, &w, &us, &mut out).unwrap();
+                }
+                let mut counts = vec![0u128; k];
+                out.iter().for_each(|&a| counts[a] += 1);
+                for i in 0..k {
+                    assert!(
+                        counts[i] >= floors[i] && counts[i] <= floors[i] + remainder,
+                        "K={k} seed={seed}: particle {i} got {} copies, floor {}",
+                        counts[i],
+                        floors[i]
+                    );
+                    if whole[i] {
+                        assert_eq!(counts[i], floors[i], "K={k}: whole count of particle {i}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Stratified resampling draws one uniform in each stratum `[j/K, (j+1)/K)`, and
+/// systematic one for all, on both paths (`resample` and the filters'
+/// `resample_with_total`). Seen directly: with M = 256 K equal weights,
+/// position s picks index floor(M s), so output j is `256 j + floor(256 u_j)`
+/// and gives its uniform back to 1/256. Each must lie in `[0, 1)` (output j in
+/// stratum j); stratified's must be iid uniform (their 16-bin χ² has 15 degrees
+/// of freedom: P(χ² > 45) ≈ 1e-4; a lag-one correlation has sd 1/sqrt(K),
+/// allowed 5), and systematic's all equal. (K a power of two, so (j + u)/K
+/// and the products by M are exact.)
+#[test]
+fn stratified_draws_one_uniform_per_stratum_and_systematic_one_for_all() {
+    let (k, sub) = (4096usize, 256usize);
+    let w = vec![1.0; k * sub];
+    let (total, last) = (w.len() as f64, w.len() - 1);
+    for scheme in [Scheme::Stratified, Scheme::Systematic] {
+        for (path, seed) in [("resample", 3u64), ("resample_with_total", 4)] {
+            let mut out = vec![0usize; k];
+            let mut r = rng::from_seed(seed);
+            if path == "resample" {
+                resample(scheme, &w, &mut r, &mut out).unwrap();
+            } else {
+                pfpendulum::filter::resample::resample_with_total(
+                    scheme, &w, total, last, &mut r, &mut out,
+                )
+                .unwrap();
+            }
+            let u: Vec<f64> = out
+                .iter()
+                .enumerate()
+                .map(|(j, &a)| {
+                    assert!(
+                        a >= j * sub && a < (j + 1) * sub,
+                        "{scheme} ({path}): output {j} = {a} is outside its stratum"
+                    );
+                    (a - j * sub) as f64 / sub as f64
+                })
+                .collect();
+            if scheme == Scheme::Systematic {
+                assert!(
+                    u.iter().all(|&v| v == u[0]),
+                    "{path}: systematic's u varies"
+                );
+                continue;
+            }
+            let mut bins = [0usize; 16];
+            u.iter().for_each(|&v| bins[(v * 16.0) as usize] += 1);
+            let e = k as f64 / 16.0;
+            let chi2: f64 = bins.iter().map(|&b| (b as f64 - e).powi(2) / e).sum();
+            assert!(chi2 < 45.0, "{path}: χ² {chi2} of stratified's uniforms");
+            let mean = u.iter().sum::<f64>() / k as f64;
+            let var = u.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / k as f64;
+            let lag1 = u
+                .windows(2)
+                .map(|p| (p[0] - mean) * (p[1] - mean))
+                .sum::<f64>()
+                / ((k - 1) as f64 * var);
+            assert!(
+                lag1.abs() < 5.0 / (k as f64).sqrt(),
+                "{path}: lag-one correlation {lag1}"
+            );
+        }
+    }
+}
+
+/// The same per-stratum property on any weights, and the count bounds that
+/// follow from it: output j is an index whose share of the cumulative weight
+/// `[C_{i-1}, C_i)` meets stratum j, so (positions scaled by the sum as the
+/// walk does, in its order of summation) `C_{a_j} > (j/K)·T` and
+/// `C_{a_j - 1} <= ((j+1)/K)·T`. A particle then has more copies than the
+/// strata inside its share (at least K w_i - 1, less one) and fewer than the
+/// strata its share meets (at most K w_i + 1, plus one): |N_i - K w_i| < 2.
+/// Systematic, whose positions are 1/K apart, gives floor or ceil of K w_i.
+#[test]
+fn stratified_picks_in_each_stratum_for_any_weights() {
+    let mut r = rng::from_seed(23);
+    for &k in &[1usize, 2, 7, 100, 1001, 5000] {
+        let shapes: Vec<Vec<f64>> = vec![
+            (0..k).map(|_| r.random::<f64>()).collect(),
+            (0..k).map(|_| r.random::<f64>().powi(8) * 1e-200).collect(),
+            (0..k)
+                .map(|i| {
+                    if i % 5 == 0 {
+                        r.random::<f64>() * 30.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+        ];
+        for w in shapes {
+            if w.iter().all(|&v| v == 0.0) {
+                continue;
+            }
+            let cdf: Vec<f64> = w
+                .iter()
+                .scan(0.0, |acc, v| {
+                    *acc += v;
+                    Some(*acc)
+                })
+                .collect();
+            let total = cdf[k - 1];
+            for seed in 0..5 {
+                for scheme in [Scheme::Stratified, Scheme::Systematic] {
+                    let mut out = vec![0usize; k];
+                    resample(scheme, &w, &mut rng::from_seed(seed), &mut out).unwrap();
+                    for (j, &a) in out.iter().enumerate() {
+                        let low = j as f64 / k as f64 * total;
+                        let high = (j + 1) as f64 / k as f64 * total;
+                        assert!(
+                            cdf[a] > low && (a == 0 || cdf[a - 1] <= high),
+                            "{scheme} K={k}: output {j} = {a} outside its stratum"
+                        );
+                    }
+                    let mut counts = vec![0usize; k];
+                    out.iter().for_each(|&a| counts[a] += 1);
+                    let bound = if scheme == Scheme::Stratified {
+                        2.0
+                    } else {
+                        1.0
+                    };
+                    for i in 0..k {
+                        let expected = k as f64 * w[i] / total;
+                        assert!(
+                            (counts[i] as f64 - expected).abs() < bound + 1e-9,
+                            "{scheme} K={k}: particle {i} has {} copies for K w = {expected}",
+                            counts[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

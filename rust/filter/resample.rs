@@ -12,6 +12,11 @@
 //! * [`Scheme::Residual`]: `floor(K w_k)` copies of particle k, then the
 //!   remaining `R` draws multinomially from the residual weights
 //!   `K w_k - floor(K w_k)` (Liu & Chen 1998). The expected count is exactly `K w_k`.
+//!   The floor is never below the exact one, `K w_k / sum(w)` in exact
+//!   arithmetic: a count within rounding of a whole number `n` is taken as `n`
+//!   copies and no residual (off from the exact count by at most 6 ε of it),
+//!   so equal weights, or weights proportional to whole counts, give exactly
+//!   those copies and nothing random.
 //!
 //! The selection rule, shared by every scheme: for position `s` in `[0, 1)` the
 //! chosen index is the first `j` whose cumulative weight exceeds `s · sum(w)`.
@@ -200,6 +205,36 @@ fn buffer<T: Clone>(n: usize, value: T) -> Result<Vec<T>> {
     crate::error::try_vec("weights", n, value)
 }
 
+/// The largest relative error of residual resampling's expected counts
+/// `K w_k / sum(w)` as computed: the sum's (compensated: 2u), `K / sum`'s
+/// rounding (u) and the product's (u), with u = 2^-53 and the second-order
+/// terms (n u², below 2^-74 for n <= 2^32) well inside the margin of 2
+/// allowed here: 8u = 4 ε.
+const COUNT_ROUNDING: f64 = 4.0 * f64::EPSILON;
+
+/// The sum of the non-negative `weights`, compensated (Neumaier's variant of
+/// Kahan summation): within 2u (u = 2^-53) of the exact sum, relative, for any
+/// number of terms, where the plain sum's error grows with their number. A sum
+/// that overflows is the plain one (inf).
+fn compensated_sum(weights: &[f64]) -> f64 {
+    let (mut sum, mut compensation) = (0.0f64, 0.0f64);
+    for &w in weights {
+        let t = sum + w;
+        compensation += if sum >= w {
+            (sum - t) + w
+        } else {
+            (w - t) + sum
+        };
+        sum = t;
+    }
+    let total = sum + compensation;
+    if total.is_finite() {
+        total
+    } else {
+        sum
+    }
+}
+
 /// Residual resampling. `residual_positions(r, buf)` fills `buf` (length `r`) with
 /// sorted positions in `[0, 1)` for the `r` multinomial draws of the remainder.
 fn residual<A: Ancestor>(
@@ -209,7 +244,7 @@ fn residual<A: Ancestor>(
 ) -> Result<()> {
     check_fits::<A>(weights);
     let k = out.len();
-    let (total, _) = total_and_last_positive(weights);
+    let total = compensated_sum(weights);
     let scale = k as f64 / total;
     // K / total overflows for a sum of weights below about K · 1e-308; then
     // each weight is divided by the sum first (w / total <= 1, so K w / total
@@ -224,13 +259,29 @@ fn residual<A: Ancestor>(
         } else {
             w / total * k as f64
         };
-        let whole = expected.floor();
+        // The computed count is within 4u of the exact K w / sum(w), relative
+        // (u = 2^-53; see `COUNT_ROUNDING`). One that close to a whole number
+        // n may lie on either side of it in exact arithmetic, so its floor is
+        // not to be trusted: it is taken as n copies and no residual. (Floored,
+        // 49 equal weights of 49.0 gave 49 · fl(1/49) = 1 - 2^-53, no
+        // deterministic copy at all, and all K draws went to the multinomial.)
+        // Any other count's floor is the exact one.
+        let nearest = expected.round();
+        let (whole, rest) = if (expected - nearest).abs() <= COUNT_ROUNDING * expected {
+            (nearest, 0.0)
+        } else {
+            let whole = expected.floor();
+            (whole, expected - whole)
+        };
         *c = whole as usize;
-        *r = expected - whole;
+        *r = rest;
         assigned += *c;
     }
-    // Rounding can push the sum of floors past K by at most a few; trim from the
-    // largest counts so the total is exactly K.
+    // Each count is at most the exact K w / sum(w) times 1 + 6 ε (4 ε to the
+    // computed count, which is within 2 ε of it), so together they exceed K
+    // by at most 6 ε K, less than one copy for any K below 2^49: as whole
+    // numbers, not at all. A safety net all the same: trim from the largest
+    // counts down to K.
     while assigned > k {
         let (j, _) = counts
             .iter()
