@@ -66,23 +66,57 @@ fn eq9_switches_on_the_sign_of_p() {
 }
 
 /// The pf law: force = ±r f̂ with f̂ the filter's estimate of the hidden set.
-/// Its first step starts from the uniform ranges of eqs (7)-(8), so with an
-/// observation in mid-range (0.25 rad) f̂ lies near the middle of [0, 10]: with
-/// K = 500 the rank-matched quantile has a standard error of about
-/// 10·sqrt(0.25/500) ≈ 0.22 plus the weighting spread; we allow ±1.5.
+/// Its first step starts from the uniform ranges of eqs (7)-(8). An angle of
+/// 0.45 rad sits at rank r = 0.9 of φ̂ ~ U[0, 0.5], so the shared weights give
+/// f̂ the 0.9 quantile of U[0, 10]: 9 (without the sharing, f̂ would be the
+/// plain mean, 5; in mid-range, 0.25 rad, the two coincide and cannot be told
+/// apart). The error: the rank where φ̂ meets y and f̂'s value at a rank each
+/// fluctuate by the order statistics' sd sqrt(r (1 - r) / K), independently,
+/// so f̂'s sd is at most 10 sqrt(2 · 0.9 · 0.1 / 500) = 0.19 at K = 500
+/// (measured over 2000 seeds: 0.155). Each of 20 seeds must lie within 5 of
+/// those of 9, and their mean within 5 / sqrt(20). The weights' window (σ_y =
+/// 0.02, 2.5 σ_y from the end of φ̂'s range) is cut by that end, which moves
+/// f̂ by -0.02 (measured), well inside.
+///
+/// The angle estimate, the weighted mean of the φ̂ set, is the posterior mean
+/// of the angle: y, less σ_y φ(2.5)/Φ(2.5) = 0.0004 for the cut window, with
+/// Monte Carlo sd σ_y / sqrt(ESS) (0.0024 at the ESS of about 70); within 5
+/// of those.
 #[test]
 fn pf_controller_outputs_r_times_its_force_estimate() {
     let params = CartPoleParams::default();
-    let mut c = PfController::new(params, LawOptions::default(), PfConfig::default(), 11).unwrap();
-    // p = l sin(0.25) > 0, so f = −r f̂.
-    let f = c.force(&obs(0.25, [0.0, 0.0, 0.25, 0.0]));
-    let f_hat = c.force_estimate();
-    assert_eq!(f, -5.0 * f_hat);
-    assert!((f_hat - 5.0).abs() < 1.5, "{f_hat}");
-    assert!((c.angle_estimate() - 0.25).abs() < 0.05);
-    // The same seed gives the same estimate.
-    let mut d = PfController::new(params, LawOptions::default(), PfConfig::default(), 11).unwrap();
-    assert_eq!(d.force(&obs(0.25, [0.0, 0.0, 0.25, 0.0])), f);
+    let k = PfConfig::default().filter.n_particles as f64;
+    let (r, y) = (0.9, 0.45);
+    let sd = 10.0 * (2.0 * r * (1.0 - r) / k).sqrt();
+    let seeds = 20;
+    let mut sum = 0.0;
+    for seed in 0..seeds {
+        let mut c =
+            PfController::new(params, LawOptions::default(), PfConfig::default(), seed).unwrap();
+        // p = l sin(0.45) > 0, so f = −r f̂.
+        let f = c.force(&obs(y, [0.0, 0.0, y, 0.0]));
+        let f_hat = c.force_estimate();
+        assert_eq!(f, -5.0 * f_hat);
+        assert!((f_hat - 9.0).abs() < 5.0 * sd, "seed {seed}: f̂ = {f_hat}");
+        sum += f_hat;
+        let w = c.filter().weights();
+        let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
+        let angle_sd = PfConfig::default().filter.observation_std / ess.sqrt();
+        assert!(
+            (c.angle_estimate() - y).abs() < 5.0 * angle_sd,
+            "seed {seed}: φ̂ = {} (ESS {ess})",
+            c.angle_estimate()
+        );
+        // The same seed gives the same estimate.
+        let mut d =
+            PfController::new(params, LawOptions::default(), PfConfig::default(), seed).unwrap();
+        assert_eq!(d.force(&obs(y, [0.0, 0.0, y, 0.0])), f);
+    }
+    let mean = sum / seeds as f64;
+    assert!(
+        (mean - 9.0).abs() < 5.0 * sd / (seeds as f64).sqrt(),
+        "mean f̂ {mean}"
+    );
 }
 
 /// The linearisation is the Jacobian of eqs (3)-(4) at upright (central

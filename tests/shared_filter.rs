@@ -193,23 +193,219 @@ fn determinism() {
     assert_ne!(a, c);
 }
 
-/// Several hidden sets share the one likelihood.
+/// Several hidden sets share the one likelihood, each through its own ranks
+/// (the loop for more than one hidden set, apart from the two-set one).
+///
+/// What section IV makes of it: after the first step every set is its own
+/// sorted sample, the weights `N(y; x̂_k, σ_y²)` peak at the rank r of y among
+/// the observed set, and the same weights on the same ranks of set s give set
+/// s's quantile at r. Here set 0 is uniform on [0, 1] (noise 0.02: its
+/// density is flat 10 σ inside the ends), so r = y; hidden set s, uniform on
+/// [a_s, b_s] with noise σ_s (every quantile used lies 6.7 σ_s or more inside
+/// the ends), is expected at `a_s + r (b_s - a_s)`, whatever its noise; the
+/// constant set stays 2 exactly. The weights' window (ranks within a few
+/// σ_y = 0.02 of r, 10 σ_y from either end) averages a linear quantile
+/// function, so it adds no bias.
+///
+/// The error: the rank at which set 0 meets y, and set s's value at a rank,
+/// each fluctuate by the order statistics' sd `sqrt(r (1 - r) / K)` (in
+/// units of the range), independently (the sets are independent samples); so
+/// the estimate's sd is at most `(b_s - a_s) sqrt(2 r (1 - r) / K)` (the
+/// window's averaging only lowers it). Each of 8 seeds must lie within 5 of
+/// those, and their mean within 5 / sqrt(8).
 #[test]
 fn more_than_one_hidden_set() {
+    let k = 4000;
+    let ranges = vec![
+        (0.0, 1.0),
+        (0.0, 10.0),
+        (-5.0, 5.0),
+        (2.0, 2.0),
+        (100.0, 300.0),
+    ];
+    let config = SharedConfig {
+        n_particles: k,
+        ranges: ranges.clone(),
+        process_std: vec![0.02, 0.1, 0.3, 0.0, 2.0],
+        ..SharedConfig::default()
+    };
+    let seeds = 8;
+    for y in [0.2, 0.7] {
+        let mut z_sums = vec![0.0; ranges.len()];
+        for seed in 0..seeds {
+            let mut f = SharedLikelihoodFilter::new(config.clone(), 4 + seed).unwrap();
+            let est = f.step(y).unwrap().to_vec();
+            assert_eq!(est.len(), 5);
+            assert!(f.particles().iter().all(|s| sorted(s)));
+            // Step 6 literally: each estimate is the shared weights on its set.
+            let w = f.weights();
+            for (s, set) in f.particles().iter().enumerate() {
+                let mean: f64 = w.iter().zip(set).map(|(a, b)| a * b).sum();
+                assert!(
+                    (mean - est[s]).abs() <= 1e-12 * (1.0 + mean.abs()),
+                    "set {s}"
+                );
+            }
+            assert_eq!(est[3], 2.0);
+            for s in [1, 2, 4] {
+                let (a, b) = ranges[s];
+                let expected = a + y * (b - a);
+                let sd = (b - a) * (2.0 * y * (1.0 - y) / k as f64).sqrt();
+                let z = (est[s] - expected) / sd;
+                assert!(
+                    z.abs() < 5.0,
+                    "y={y} seed={seed} set {s}: {} vs {expected}",
+                    est[s]
+                );
+                z_sums[s] += z;
+            }
+        }
+        for s in [1, 2, 4] {
+            let mean_z = z_sums[s] / seeds as f64;
+            assert!(
+                mean_z.abs() < 5.0 / (seeds as f64).sqrt(),
+                "y={y} set {s}: mean z {mean_z}"
+            );
+        }
+    }
+}
+
+/// Missing observations (NaN) only predict: no weighting, no resampling. So
+/// each set is a random walk of its own noise from its uniform start, and
+/// after n steps its K particles have variance `w²/12 + n σ²` (w its range's
+/// width) and mean the range's middle. Nothing bounds the walk (the ranges
+/// are only where it starts), so that holds exactly, not only away from the
+/// ends. Tolerance: the sample variance of K iid values has variance
+/// `(μ4 - σ⁴ (K - 3)/(K - 1)) / K`, with the fourth central moment of
+/// uniform plus normal `μ4 = w⁴/80 + 6 (w²/12)(n σ²) + 3 (n σ²)²`; each of
+/// the 40 steps and every set must be within 5 of its sd (the mean within 5
+/// of sqrt(σ_tot² / K)). With K = 10^5 the 40 σ² = 1.6 that the default
+/// hidden noise (0.2) adds is resolved to 2 % (one sd).
+#[test]
+fn hidden_sets_spread_by_their_own_noise_under_missing_observations() {
+    let k = 100_000;
+    let ranges = vec![(0.0, 0.5), (0.0, 10.0), (-5.0, 5.0), (1.0, 1.0)];
+    let stds = vec![0.01, 0.2, 0.5, 0.3];
     let mut f = SharedLikelihoodFilter::new(
         SharedConfig {
-            n_particles: 300,
-            ranges: vec![(0.0, 1.0), (0.0, 10.0), (-5.0, 5.0), (2.0, 2.0)],
-            process_std: vec![0.02, 0.1, 0.1, 0.0],
+            n_particles: k,
+            ranges: ranges.clone(),
+            process_std: stds.clone(),
             ..SharedConfig::default()
         },
-        4,
+        12,
     )
     .unwrap();
-    let est = f.step(0.5).unwrap().to_vec();
-    assert_eq!(est.len(), 4);
-    assert_eq!(est[3], 2.0);
-    assert!(f.particles().iter().all(|s| sorted(s)));
+    let kf = k as f64;
+    for n in 1..=40 {
+        let est = f.step(f64::NAN).unwrap().to_vec();
+        assert!(f.weights().iter().all(|&w| w == 1.0 / kf));
+        for (s, set) in f.particles().iter().enumerate() {
+            let (a, b) = ranges[s];
+            let (w, walk) = (b - a, n as f64 * stds[s].powi(2));
+            let mean = set.iter().sum::<f64>() / kf;
+            let var = set.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (kf - 1.0);
+            assert!((est[s] - mean).abs() <= 1e-12 * (1.0 + mean.abs()));
+            let sigma2 = w * w / 12.0 + walk;
+            let mu4 = w.powi(4) / 80.0 + 6.0 * (w * w / 12.0) * walk + 3.0 * walk * walk;
+            let var_sd = ((mu4 - sigma2 * sigma2 * (kf - 3.0) / (kf - 1.0)) / kf).sqrt();
+            assert!(
+                (var - sigma2).abs() < 5.0 * var_sd,
+                "step {n}, set {s}: variance {var}, expected {sigma2} ± {}",
+                5.0 * var_sd
+            );
+            assert!((mean - (a + b) / 2.0).abs() < 5.0 * (sigma2 / kf).sqrt());
+        }
+    }
+}
+
+/// The log-likelihood estimate, `sum_t log (1/K) sum_k N(y_t; x̂_t^k, σ_y²)`
+/// over the observed steps, against the exact one. The observed set alone is
+/// a bootstrap filter (sorting permutes it, sharing does not touch it) for
+/// `u ~ U[a, b]`, `x_0 = u + σ_p ε_0` (the first step predicts too),
+/// `x_t = x_{t-1} + σ_p ε_t`, `y_t = x_t + σ_y η_t`; a NaN row skips the
+/// update and adds no term, as in the Kalman filter.
+///
+/// The exact reference: given u the model is linear-Gaussian, `y ~ N(u 1, Σ)`,
+/// so `p(y) = (1/(b - a)) ∫_a^b N(y; u 1, Σ) du`. The Kalman filter from a
+/// Gaussian prior `u ~ N(c, V)` (so `x_0 ~ N(c, V + σ_p²)`) gives
+/// `p_V(y) = ∫ N(u; c, V) N(y; u 1, Σ) du`; with the likelihood in u a
+/// Gaussian of precision λ = 1ᵀΣ⁻¹1 about û, the two differ by
+///
+/// ```text
+/// log p(y) = log p_V(y) + ½ log(2π (V + 1/λ)) + (û - c)² / (2 (V + 1/λ))
+///            + log[Φ(√λ (b - û)) - Φ(√λ (a - û))] - log(b - a).
+/// ```
+///
+/// Here 1/λ <= σ_p² + σ_y² = 0.02 (y_0 alone pins u that well) and the data
+/// stay inside [-3, 3] (asserted), so û does too: with [a, b] = [-5, 5] the Φ
+/// terms are 1 within Φ(-2/√0.02) = 1e-45, and at V = 1e8, c = 0 the rest is
+/// `½ log(2π V)` within 1e-7: far inside the Monte Carlo error below.
+///
+/// The estimate of the likelihood (not of its log) is unbiased, so with
+/// `L_r` approximately normal the mean of R = 16 runs sits `var/2` below the
+/// exact log-likelihood; `mean + var/2 - exact` has a standard error of
+/// `sqrt(var/R + var²/(2 (R - 1)))` and must lie within 5 of them.
+#[test]
+fn loglik_matches_the_kalman_log_likelihood_of_the_random_walk() {
+    use rand::Rng;
+    use rand_distr::StandardNormal;
+    let (a, b, sp, sy) = (-5.0, 5.0, 0.1, 0.1);
+    let steps = 50;
+    let mut r = pfpendulum::rng::from_seed(99);
+    let mut x: f64 = r.random_range(-1.0..1.0);
+    let ys: Vec<f64> = (0..steps)
+        .map(|t| {
+            x += sp * r.sample::<f64, _>(StandardNormal);
+            if t == 20 {
+                f64::NAN
+            } else {
+                x + sy * r.sample::<f64, _>(StandardNormal)
+            }
+        })
+        .collect();
+    assert!(ys.iter().all(|y| y.is_nan() || y.abs() < 3.0));
+    let v = 1e8;
+    let diffuse = LinearGaussianModel::new(
+        DMatrix::identity(1, 1),
+        DMatrix::identity(1, 1),
+        DMatrix::identity(1, 1),
+        DMatrix::from_element(1, 1, sp * sp),
+        DMatrix::from_element(1, 1, sy * sy),
+        DVector::from_element(1, (a + b) / 2.0),
+        DMatrix::from_element(1, 1, v + sp * sp),
+    )
+    .unwrap();
+    let exact = kalman_filter(&diffuse, &ys).unwrap().loglik
+        + 0.5 * (2.0 * std::f64::consts::PI * v).ln()
+        - (b - a).ln();
+    let runs = 16;
+    let lls: Vec<f64> = (0..runs)
+        .map(|seed| {
+            let mut f = SharedLikelihoodFilter::new(
+                SharedConfig {
+                    n_particles: 2000,
+                    ranges: vec![(a, b), (0.0, 10.0)],
+                    process_std: vec![sp, 0.2],
+                    observation_std: sy,
+                    scheme: Scheme::Systematic,
+                },
+                200 + seed,
+            )
+            .unwrap();
+            f.run(&ys).unwrap();
+            f.loglik()
+        })
+        .collect();
+    let rf = runs as f64;
+    let mean = lls.iter().sum::<f64>() / rf;
+    let var = lls.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / (rf - 1.0);
+    let se = (var / rf + var * var / (2.0 * (rf - 1.0))).sqrt();
+    let gap = mean + var / 2.0 - exact;
+    assert!(
+        gap.abs() < 5.0 * se,
+        "loglik {mean} (var {var}) against exact {exact}: gap {gap}, se {se}"
+    );
 }
 
 /// Bad settings are errors that name the field.

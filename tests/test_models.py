@@ -18,26 +18,29 @@ def model():
     return pf.LinearGaussianModel(F, G, H, Q, R, M0, P0)
 
 
-def joint_loglik(ys):
+def joint_loglik(ys, F=F, G=G, H=H, Q=Q, R=R, m0=M0, P0=P0):
     """log p(y_0..y_{T-1}) from the joint Gaussian law of all observations,
-    built directly from eqs (1)-(2): an independent check of the Kalman filter."""
-    Fm, Hm, Qm = np.array(F), np.array(H), np.array(Q)
-    T = len(ys)
-    # x_t = F^t x_0 + sum_{s<=t} F^{t-s} v_s, with v_0 = 0.
+    built directly from eqs (1)-(2): an independent check of the Kalman filter.
+    The noise enters through G: x_t = F x_{t-1} + G v_t, so its covariance is
+    G Q Gᵀ (G of any shape (n, q))."""
+    Fm, Gm, Hm = np.array(F, float), np.array(G, float), np.array(H, float)
+    GQG = Gm @ np.array(Q, float) @ Gm.T
+    ys = np.asarray(ys, float).reshape(len(ys), -1)
+    T, d = ys.shape
+    # x_t = F^t x_0 + sum_{s<=t} F^{t-s} G v_s, with v_0 = 0.
     powers = [np.linalg.matrix_power(Fm, t) for t in range(T)]
-    cov_x = np.zeros((T, T, 2, 2))
+    cov_y = np.zeros((T * d, T * d))
     for t in range(T):
         for u in range(T):
-            c = powers[t] @ P0 @ powers[u].T
+            c = powers[t] @ np.array(P0, float) @ powers[u].T
             for s in range(1, min(t, u) + 1):
-                c = c + powers[t - s] @ Qm @ powers[u - s].T
-            cov_x[t, u] = c
-    mean_y = np.array([(Hm @ powers[t] @ M0)[0] for t in range(T)])
-    cov_y = np.array([[(Hm @ cov_x[t, u] @ Hm.T)[0, 0] for u in range(T)] for t in range(T)])
-    cov_y += R[0][0] * np.eye(T)
-    d = ys[:, 0] - mean_y
+                c = c + powers[t - s] @ GQG @ powers[u - s].T
+            cov_y[t * d : (t + 1) * d, u * d : (u + 1) * d] = Hm @ c @ Hm.T
+    cov_y += np.kron(np.eye(T), np.array(R, float))
+    mean_y = np.concatenate([Hm @ powers[t] @ np.array(m0, float) for t in range(T)])
+    r = ys.ravel() - mean_y
     _, logdet = np.linalg.slogdet(cov_y)
-    return -0.5 * (T * np.log(2 * np.pi) + logdet + d @ np.linalg.solve(cov_y, d))
+    return -0.5 * (T * d * np.log(2 * np.pi) + logdet + r @ np.linalg.solve(cov_y, r))
 
 
 def test_model_properties_round_trip():
@@ -59,6 +62,70 @@ def test_kalman_loglik_matches_the_joint_gaussian_density():
     kf = pf.kalman_filter(model(), ys)
     assert kf.mean.shape == (25, 2) and kf.cov.shape == (25, 2, 2) and kf.ess is None
     assert kf.loglik == pytest.approx(joint_loglik(ys), rel=1e-10)
+
+
+# A model whose noise is not one per state: G of shape (n, q), q != n. With
+# q = 1 < n = 2 (a constant-velocity model driven by one acceleration, G = (dt²/2,
+# dt)), G Q Gᵀ is singular: the noise moves the state along G's column only.
+# With q = 3 > n = 2, three noise inputs mix into two states.
+NON_SQUARE_G = {
+    "q1": {
+        "F": [[1.0, 0.1], [0.0, 1.0]],
+        "G": [[0.005], [0.1]],
+        "H": [[1.0, 0.0]],
+        "Q": [[4.0]],
+        "R": [[0.01]],
+        "m0": [0.0, 1.0],
+        "P0": np.diag([0.1, 0.5]),
+    },
+    "q3": {
+        "F": [[0.9, 0.2], [-0.1, 0.7]],
+        "G": [[1.0, 0.0, 0.5], [0.0, 2.0, -1.0]],
+        "H": [[1.0, 1.0], [0.0, 1.0]],
+        "Q": np.diag([0.05, 0.02, 0.1]),
+        "R": [[0.2, 0.05], [0.05, 0.1]],
+        "m0": [1.0, -1.0],
+        "P0": np.eye(2),
+    },
+}
+
+
+@pytest.mark.parametrize("name", sorted(NON_SQUARE_G))
+def test_a_non_square_G_is_filtered_as_G_Q_G_transposed(name):
+    """The Kalman filter's log-likelihood equals the joint Gaussian density of
+    eqs (1)-(2) built with G Q Gᵀ (it differs from Q itself, or the shapes
+    would not even match). simulate moves the state by G v: with q = 1 every
+    step's x_t - F x_{t-1} lies along G's one column. And the bootstrap filter
+    agrees with the Kalman filter within its Monte Carlo error: over R = 8
+    seeds, (mean over runs - exact) / (sd over runs / sqrt(R)) is Student-t
+    with 7 degrees of freedom at each step and component; every one of the
+    2 T = 60 must stay below the 1 - 0.001 / 120 quantile of t7, 10.4 (a
+    correct filter fails with probability below 0.001, by Bonferroni, whatever
+    the correlation between steps). A filter that ignored G (noise Q, or
+    G Gᵀ) misses by far more: checked against the Kalman filter of the model
+    with G Q Gᵀ replaced by Q (q = 3 cannot: its Q is 3 x 3)."""
+    spec = NON_SQUARE_G[name]
+    m = pf.LinearGaussianModel(*(spec[k] for k in ("F", "G", "H", "Q", "R", "m0", "P0")))
+    xs, ys = m.simulate(30, seed=2)
+    kf = pf.kalman_filter(m, ys)
+    assert kf.loglik == pytest.approx(joint_loglik(ys, **spec), rel=1e-10)
+    if name == "q1":
+        step = xs[1:] - xs[:-1] @ np.array(spec["F"]).T
+        g = np.array(spec["G"])[:, 0]
+        assert np.allclose(step[:, 0] * g[1] - step[:, 1] * g[0], 0.0, atol=1e-12)
+        assert np.std(step @ g / (g @ g)) > 1.0  # and moves along it: v has sd 2
+    runs = [pf.BootstrapFilter(m, n_particles=2000, seed=s).run(ys) for s in range(8)]
+    means = np.array([r.mean for r in runs])
+    t_stat = (means.mean(0) - kf.mean) / (means.std(0, ddof=1) / np.sqrt(len(runs)))
+    assert np.all(np.abs(t_stat) < 10.4), t_stat
+    if name == "q1":
+        spec_q = {**spec, "G": np.eye(2), "Q": np.array(spec["Q"]) * np.eye(2)}
+        wrong = pf.kalman_filter(
+            pf.LinearGaussianModel(*(spec_q[k] for k in ("F", "G", "H", "Q", "R", "m0", "P0"))),
+            ys,
+        )
+        wrong_t = (means.mean(0) - wrong.mean) / (means.std(0, ddof=1) / np.sqrt(len(runs)))
+        assert np.max(np.abs(wrong_t)) > 10.4
 
 
 def test_kalman_first_step_is_the_conditional_of_x0_given_y0():

@@ -107,6 +107,71 @@ def test_every_scheme_is_unbiased(scheme):
     assert np.all(np.abs(mean - k * w) <= 5 * se + 1.0 / draws)
 
 
+def test_residual_gives_each_particle_the_exact_floor_of_k_w_copies():
+    """Residual resampling's deterministic part, in exact arithmetic: particle i
+    gets at least floor(K w_i / sum w) copies (the floor of the exact rational
+    value of the float weights, by fractions.Fraction), exactly that many when
+    K w_i / sum w is whole (zero residual, so the remainder's draws never choose
+    it), and at most its floor plus the remainder K - sum floor. Regression:
+    counts were floored as computed, so 49 equal weights of 49.0 (49 · fl(1/49)
+    = 1 - 2^-53) or of 1/49 got no deterministic copy, and every copy was drawn
+    at random."""
+    from fractions import Fraction
+
+    rng = np.random.default_rng(12)
+    cases = [np.full(49, 49.0), np.full(49, 1 / 49), np.full(10, 0.1), np.full(3, 1 / 3)]
+    for k in (1, 2, 7, 49, 100, 1000):
+        d = np.bincount(rng.integers(0, k, k), minlength=k)  # whole counts, sum k
+        w = rng.random(k) ** 3
+        w[:: max(2, k // 5)] = 0.0
+        cases += [d / k, d * 0.3, rng.random(k), w, rng.random(k) * 1e-250]
+    for w in cases:
+        if not w.any():
+            continue
+        k = len(w)
+        total = sum(Fraction(v) for v in w)
+        exact = [k * Fraction(v) / total for v in w]
+        floors = np.array([e.numerator // e.denominator for e in exact])
+        whole = np.array([e.denominator == 1 for e in exact])
+        remainder = k - floors.sum()
+        for seed in range(3):
+            counts = np.bincount(pf.resample(w, "residual", seed=seed), minlength=k)
+            assert np.all(counts >= floors), (w, counts, floors)
+            assert np.all(counts <= floors + remainder)
+            assert np.array_equal(counts[whole], floors[whole]), (w, counts)
+
+
+@pytest.mark.parametrize("scheme", ["stratified", "systematic"])
+def test_stratified_and_systematic_pick_one_position_per_stratum(scheme):
+    """One position in each stratum [j/K, (j+1)/K): output j is an index whose
+    share [C_{i-1}, C_i) of the cumulative weights meets stratum j. With the
+    positions scaled by the sum as the walk does (in its order of summation,
+    np.cumsum's), that is C_{a_j} > (j/K) T and C_{a_j - 1} <= ((j+1)/K) T,
+    exactly. Counts follow: stratified's strata inside a share always pick it
+    and only those meeting it can, so |N_i - K w_i| < 2; systematic's positions
+    are 1/K apart, so N_i is floor or ceil of K w_i: |N_i - K w_i| < 1."""
+    rng = np.random.default_rng(5)
+    bound = 2.0 if scheme == "stratified" else 1.0
+    for k in (1, 3, 100, 1001):
+        for w in (
+            rng.random(k),
+            rng.random(k) ** 8,
+            np.where(rng.random(k) < 0.3, rng.random(k), 0),
+        ):
+            if not w.any():
+                continue
+            cdf = np.cumsum(w)
+            total = cdf[-1]
+            j = np.arange(k)
+            for seed in range(4):
+                a = pf.resample(w, scheme, seed=seed)
+                assert np.all(cdf[a] > j / k * total)
+                below = np.where(a > 0, cdf[np.maximum(a - 1, 0)], 0.0)
+                assert np.all(below <= (j + 1) / k * total)
+                counts = np.bincount(a, minlength=k)
+                assert np.all(np.abs(counts - k * w / total) < bound + 1e-9)
+
+
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_seeded_is_reproducible_and_sorted(scheme):
     w = np.linspace(0.0, 1.0, 200)

@@ -15,6 +15,37 @@ def test_defaults_are_the_papers_setting():
     assert 0.0 <= p[:, 0].min() and p[:, 0].max() <= 0.5
     assert 0.0 <= p[:, 1].min() and p[:, 1].max() <= 10.0
     assert np.allclose(f.weights, 1 / 500)
+    # Step 1 draws them uniformly over the whole of each range: the Kolmogorov-
+    # Smirnov distance to U(0, 0.5) and U(0, 10) of 500 draws exceeds 0.1 with
+    # probability 1e-4 (2 exp(-2 · 500 · 0.1²)), while a range a fifth too short
+    # (or shifted by a fifth) is 0.2 away. Fixed seeds: the check cannot flake.
+    for seed in range(3):
+        p = pf.SharedLikelihoodFilter(seed=seed).particles
+        for column, high in [(0, 0.5), (1, 10.0)]:
+            u = np.sort(p[:, column]) / high
+            i = np.arange(1, 501)
+            assert max(np.max(i / 500 - u), np.max(u - (i - 1) / 500)) < 0.1, (seed, column)
+    # The rest of the setting, as the paper (K, r's ranges) and the docstring
+    # (the noise it leaves open, systematic resampling) give it: a filter given
+    # these values runs as the default one, bit for bit; changing any one changes it.
+    stated = {
+        "n_particles": 500,
+        "ranges": [(0.0, 0.5), (0.0, 10.0)],
+        "process_std": (0.01, 0.2),
+        "observation_std": 0.02,
+        "resampling": "systematic",
+    }
+    ys = 0.2 + 0.05 * np.sin(np.arange(40) * 0.3)
+    default = pf.SharedLikelihoodFilter(seed=6).run(ys)
+    assert np.array_equal(default, pf.SharedLikelihoodFilter(**stated, seed=6).run(ys))
+    for name, value in [
+        ("ranges", [(0.0, 0.5), (0.0, 9.0)]),
+        ("process_std", (0.01, 0.3)),
+        ("observation_std", 0.03),
+        ("resampling", "stratified"),
+    ]:
+        changed = pf.SharedLikelihoodFilter(**{**stated, name: value}, seed=6).run(ys)
+        assert not np.array_equal(default, changed), name
 
 
 def test_step_and_run_shapes_and_equivalence():
@@ -96,11 +127,135 @@ def test_determinism_and_seeds():
 
 
 def test_more_hidden_sets():
-    f = pf.SharedLikelihoodFilter(
-        n_particles=200, ranges=[(0, 1), (0, 10), (-1, 1)], process_std=[0.01, 0.1, 0.1]
+    """Each hidden set is weighted through its own ranks (the loop for more than
+    one hidden set). After the first step the weights peak at y's rank r among
+    the observed set, uniform on [0, 1] (so r = y, 10 σ_y from either end), and
+    hidden set s, uniform on [a, b] with its own noise (every quantile used
+    lies 8 σ_s or more inside its ends), is expected at its quantile
+    a + r (b - a). In mid-range (y = 0.5) that is also the plain mean, so
+    y = 0.8 and 0.3. The error: the rank where set 0 meets y and set s's value
+    at a rank each fluctuate by the order statistics' sd sqrt(r (1 - r) / K),
+    independently, so the estimate's sd is at most (b - a) sqrt(2 r (1 - r) / K)
+    (0.97 of it measured over 300 seeds). Each of 8 seeds within 5 of those,
+    their mean within 5 / sqrt(8); and each estimate is weights @ its column."""
+    k, seeds = 4000, 8
+    ranges = [(0, 1), (0, 10), (-1, 1), (100, 300)]
+    for y in (0.8, 0.3):
+        expected = np.array([a + y * (b - a) for a, b in ranges])
+        sd = np.array([(b - a) * np.sqrt(2 * y * (1 - y) / k) for a, b in ranges])
+        z = []
+        for seed in range(seeds):
+            f = pf.SharedLikelihoodFilter(
+                n_particles=k, ranges=ranges, process_std=[0.01, 0.1, 0.05, 2.0], seed=seed
+            )
+            est = f.step(y)
+            assert est.shape == (4,) and f.particles.shape == (k, 4)
+            assert np.allclose(f.weights @ f.particles, est, rtol=1e-12)
+            z.append((est[1:] - expected[1:]) / sd[1:])
+        z = np.array(z)
+        assert np.all(np.abs(z) < 5), (y, z)
+        assert np.all(np.abs(z.mean(axis=0)) < 5 / np.sqrt(seeds)), (y, z.mean(axis=0))
+
+
+def test_hidden_sets_spread_by_their_own_noise_under_missing_observations():
+    """NaN observations only predict (no weighting, no resampling), and nothing
+    bounds the walk, so after n steps each set's K particles have variance
+    w²/12 + n σ² exactly in law (w its range's width, σ its own noise): for the
+    paper's setting 0.5²/12 + n 0.01² and 100/12 + n 0.2², and their mean is
+    the range's middle. Tolerance: the sample variance of K iid values has sd
+    sqrt((μ4 - σ⁴ (K - 3)/(K - 1)) / K), with uniform-plus-normal
+    μ4 = w⁴/80 + 6 (w²/12)(n σ²) + 3 (n σ²)²; within 5 of it at each of
+    n = 10, ..., 50 (for the hidden set at K = 10^5, an sd of 0.036 against
+    the 2.0 that 50 steps add)."""
+    k = 100_000
+    f = pf.SharedLikelihoodFilter(n_particles=k, seed=3)
+    for n in range(10, 51, 10):
+        est = f.run(np.full(10, np.nan))[-1]
+        assert np.all(f.weights == 1 / k)
+        p = f.particles
+        for s, (width, sigma) in enumerate([(0.5, 0.01), (10.0, 0.2)]):
+            walk = n * sigma**2
+            var = width**2 / 12 + walk
+            mu4 = width**4 / 80 + 6 * (width**2 / 12) * walk + 3 * walk**2
+            var_sd = np.sqrt((mu4 - var**2 * (k - 3) / (k - 1)) / k)
+            assert abs(p[:, s].var(ddof=1) - var) < 5 * var_sd, (n, s, p[:, s].var(ddof=1), var)
+            assert abs(p[:, s].mean() - width / 2) < 5 * np.sqrt(var / k)
+            assert est[s] == pytest.approx(p[:, s].mean(), rel=1e-12)
+
+
+def _uniform_start_loglik(ys, a, b, sp, sy):
+    """The exact log p(y) of the shared filter's observed set: u ~ U[a, b],
+    x_0 = u + sp ε_0 (its first step predicts), x_t = x_{t-1} + sp ε_t,
+    y_t = x_t + sy η_t, NaN rows missing. Given u, y ~ N(u 1, Σ) with
+    Σ_ts = sp² (min(t, s) + 1) + sy² [t = s]; in u that is a Gaussian of
+    precision λ = 1ᵀΣ⁻¹1 about û = 1ᵀΣ⁻¹y / λ, so
+    p(y) = N(y; û 1, Σ) sqrt(2π/λ) [Φ(√λ (b - û)) - Φ(√λ (a - û))] / (b - a)."""
+    import math
+
+    seen = ~np.isnan(ys)
+    t, y = np.arange(len(ys))[seen], ys[seen]
+    cov = sp**2 * (np.minimum.outer(t, t) + 1) + sy**2 * np.eye(len(t))
+    inv_ones = np.linalg.solve(cov, np.ones(len(t)))
+    lam = inv_ones.sum()
+    u_hat = inv_ones @ y / lam
+    d = y - u_hat
+    _, logdet = np.linalg.slogdet(cov)
+    gauss = -0.5 * (len(t) * np.log(2 * np.pi) + logdet + d @ np.linalg.solve(cov, d))
+
+    def phi(z):
+        return 0.5 * (1 + math.erf(z / math.sqrt(2)))
+
+    mass = phi(math.sqrt(lam) * (b - u_hat)) - phi(math.sqrt(lam) * (a - u_hat))
+    return gauss + 0.5 * np.log(2 * np.pi / lam) + np.log(mass) - np.log(b - a)
+
+
+@pytest.mark.parametrize(
+    "a, b, sp, sy, u, bounds_matter",
+    [(-5.0, 5.0, 0.1, 0.1, 0.3, False), (0.0, 0.5, 0.01, 0.02, 0.49, True)],
+)
+def test_loglik_is_the_exact_log_likelihood_of_the_random_walk(a, b, sp, sy, u, bounds_matter):
+    """loglik = sum over observed t of log (1/K) sum_k N(y_t; x̂_t^k, sy²): the
+    bootstrap estimate for the observed set alone (sorting permutes it, sharing
+    leaves it alone), whose model starts uniform on set 0's range. Its exact
+    log-likelihood is _uniform_start_loglik. On [-5, 5] with the data near 0
+    the range's ends do not matter, and that equals the Kalman log-likelihood
+    from a diffuse prior N(0, V), plus ½ log(2π V) - log(b - a) (within 1e-6
+    at V = 1e8); in the paper's setting, the walk starting at 0.49 of [0, 0.5],
+    they do (the Kalman value is off by many standard errors) and only the
+    exact one fits.
+
+    The likelihood estimate is unbiased, so with the R = 16 runs' L_r about
+    normal, their mean sits var/2 below the exact value: mean + var/2 - exact
+    has standard error sqrt(var/R + var²/(2 (R - 1))), and must be within 5."""
+    rng = np.random.default_rng(1)
+    x = u + np.cumsum(sp * rng.standard_normal(60))
+    ys = x + sy * rng.standard_normal(60)
+    ys[25] = np.nan  # missing: no update, no term
+    exact = _uniform_start_loglik(ys, a, b, sp, sy)
+    v = 1e8
+    diffuse = pf.LinearGaussianModel(
+        [[1.0]], [[1.0]], [[1.0]], [[sp**2]], [[sy**2]], [(a + b) / 2], [[v + sp**2]]
     )
-    assert f.step(0.5).shape == (3,)
-    assert f.particles.shape == (200, 3)
+    kalman = pf.kalman_filter(diffuse, ys).loglik + 0.5 * np.log(2 * np.pi * v) - np.log(b - a)
+    lls = []
+    for seed in range(16):
+        f = pf.SharedLikelihoodFilter(
+            n_particles=2000,
+            ranges=[(a, b), (0, 10)],
+            process_std=[sp, 0.2],
+            observation_std=sy,
+            seed=seed,
+        )
+        f.run(ys)
+        lls.append(f.loglik)
+    lls = np.array(lls)
+    runs, var = len(lls), lls.var(ddof=1)
+    se = np.sqrt(var / runs + var**2 / (2 * (runs - 1)))
+    assert abs(lls.mean() + var / 2 - exact) < 5 * se, (lls.mean(), var, exact)
+    if bounds_matter:
+        assert abs(lls.mean() + var / 2 - kalman) > 5 * se
+    else:
+        assert abs(kalman - exact) < 1e-6
 
 
 @pytest.mark.parametrize(
