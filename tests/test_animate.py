@@ -3,6 +3,7 @@ function the environments render with; bad input refused by name."""
 
 import numpy as np
 import pytest
+from _reach import reached, reaches
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
@@ -92,6 +93,9 @@ def test_the_cli_writes_an_animation_of_the_options_scenario(tmp_path, capsys):
     )
 
 
+# No branch: every passing example draws an image; the floor is nine tenths
+# of the 60.
+@reaches(drawn=54)
 @settings(max_examples=60, deadline=None)
 @given(
     values=st.lists(
@@ -106,3 +110,4 @@ def test_any_poses_draw_an_image_of_the_asked_size(values, size):
     poses = np.array(values).reshape(3, 5)
     image = draw_frame(poses, ["cart", "pole", "debris"], width=size[0], height=size[1])
     assert image.shape == (size[1], size[0], 3) and image.dtype == np.uint8
+    reached("drawn")

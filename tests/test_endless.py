@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from _reach import reached, reaches
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -23,6 +24,9 @@ def test_layout_is_an_n_by_2_float_array_of_resting_centres():
     assert np.all((xy[:, 0] >= -10) & (xy[:, 0] < 10))
 
 
+# No branch: every passing example compares the pieces; the floor is nine
+# tenths of the 40.
+@reaches(same=36)
 @settings(max_examples=40, deadline=None)
 @given(
     cuts=st.lists(st.floats(-200, 200, allow_nan=False), min_size=1, max_size=5),
@@ -34,6 +38,7 @@ def test_split_intervals_give_the_same_pieces(cuts, seed):
     whole = pf.debris_layout(s, edges[0], edges[-1])
     parts = [pf.debris_layout(s, a, b) for a, b in itertools.pairwise(edges)]
     assert np.array_equal(whole, np.concatenate(parts))
+    reached("same")
 
 
 def test_the_patch_is_laid_out_too_and_the_analytic_plant_has_none():
@@ -141,14 +146,61 @@ def test_presets_resolve_the_unset_fields_and_change_the_run():
     assert np.array_equal(explicit.cart_position, runs["physx2"].cart_position)
 
 
+LAYOUT = ["debris_per_metre", "debris_size", "debris_count", "x_min", "x_max"]
+
+
+@st.composite
+def layouts(draw):
+    """A valid layout (a density up to the densest that fits the size, over an
+    interval within 1e9 m that holds 1e4 pieces at most on average) and the same with one
+    of debris_per_metre, x_min and x_max made wrong: (valid, (wrong, name))."""
+    size = draw(st.floats(1e-4, 0.3))
+    per_metre = draw(st.floats(0, 0.999)) / (3 * size)
+    width = draw(st.floats(0, 1)) * min(1e3, 1e4 / per_metre if per_metre else 1e3)
+    lo = draw(st.floats(-1e9, 1e9 - 1e3))
+    valid = (per_metre, size, lo, lo + width)
+    wrong = draw(st.sampled_from(["debris_per_metre", "x_min", "x_max"]))
+    if wrong == "debris_per_metre":
+        bad = draw(st.sampled_from([-1.0, math.nan, math.inf, 1.01 / (3 * size)]))
+        made_wrong = (bad, size, lo, lo + width)
+    elif wrong == "x_min":
+        bad = draw(st.sampled_from([math.nan, -math.inf, -1.1e9, lo + width + 1.0]))
+        made_wrong = (per_metre, size, bad, lo + width)
+    else:
+        # Beyond 1e9 m, or more than 1e7 pieces: 1e8 m at 11 a metre of 5 mm.
+        bad = draw(st.sampled_from([math.nan, math.inf, 1.1e9, "pieces"]))
+        made_wrong = (per_metre, size, lo, bad) if bad != "pieces" else (11.0, 0.005, 0.0, 1e8)
+    return valid, (made_wrong, wrong)
+
+
+def lay_out(per_metre, size, lo, hi):
+    return pf.debris_layout(ENDLESS.replace(debris_per_metre=per_metre, debris_size=size), lo, hi)
+
+
+# Every example lays a valid field out (about 1e4 pieces at most, finite) and
+# refuses the same with one argument made wrong, by that name, besides the
+# unconstrained draw: both branches in each passing example; the floors are
+# nine tenths of the 60.
+@reaches(laid=54, refused=54)
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
+    layout=layouts(),
     lo=st.floats(allow_nan=True, allow_infinity=True),
     width=st.floats(allow_nan=True, allow_infinity=True),
     per_metre=st.floats(allow_nan=True, allow_infinity=True),
     size=st.floats(1e-4, 0.3),
 )
-def test_any_interval_and_density_is_laid_out_or_refused_by_name(lo, width, per_metre, size):
+def test_any_interval_and_density_is_laid_out_or_refused_by_name(
+    layout, lo, width, per_metre, size
+):
+    (good, (bad, name)) = layout
+    xy = lay_out(*good)
+    assert xy.shape[1] == 2 and np.all(np.isfinite(xy)) and len(xy) <= 1e7
+    assert np.all((xy[:, 0] >= good[2]) & (xy[:, 0] < good[3]))
+    reached("laid")
+    with pytest.raises(ValueError, match=rf"^{name}: "):
+        lay_out(*bad)
+    reached("refused")
     try:
         s = ENDLESS.replace(debris_per_metre=per_metre, debris_size=size)
         xy = pf.debris_layout(s, lo, lo + width)

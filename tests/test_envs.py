@@ -9,6 +9,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from _reach import reached, reaches
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 from hypothesis import HealthCheck, given, settings
@@ -229,30 +230,57 @@ def test_every_scenario_field_is_a_make_keyword():
     assert env.scenario == pf.Scenario(**defaults)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    actions=st.lists(
-        st.floats(allow_nan=True, allow_infinity=True, width=32)
-        | st.sampled_from([-1.0, 1.0, 0.0, 1.0000001]),
-        min_size=1,
-        max_size=30,
-    )
-)
-def test_no_action_sequence_yields_a_nan_observation(actions):
+def step_through(actions):
+    """Steps a fresh environment through ``actions`` (resetting it whenever
+    an episode ends): an action in [-1, 1] steps to a finite observation,
+    any other is refused, naming action. Returns the branches reached."""
     env = DebrisCartPole(**QUICK, observation="angle")
     obs, _ = env.reset(seed=2)
-    done = False
+    done, branches = False, set()
     for a in actions:
         if done:
             obs, _ = env.reset()
             done = False
         try:
             obs, _, term, trunc, _ = env.step(np.array([a], dtype=np.float32))
-        except ValueError:
+        except ValueError as e:
             assert not (math.isfinite(a) and abs(a) <= 1.0)
+            assert str(e).startswith("action: "), e
+            branches.add("refused")
             continue
         done = term or trunc
         assert np.all(np.isfinite(obs))
+        branches.add("stepped")
+    return branches
+
+
+# Every example steps through actions in [-1, 1] (each must step), then the
+# same with one made a float32 outside it or not finite (it alone refused),
+# besides the unconstrained sequence: both branches in each passing example;
+# the floors are nine tenths of the 40.
+@reaches(stepped=36, refused=36)
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    good=st.lists(st.floats(-1, 1, width=32), min_size=1, max_size=30),
+    bad=st.tuples(
+        st.integers(0, 29),
+        st.sampled_from([np.nan, np.inf, -np.inf, 1.0000001, -1.0000001, 2.0, 3e38]),
+    ),
+    actions=st.lists(
+        st.floats(allow_nan=True, allow_infinity=True, width=32)
+        | st.sampled_from([-1.0, 1.0, 0.0, 1.0000001]),
+        min_size=1,
+        max_size=30,
+    ),
+)
+def test_no_action_sequence_yields_a_nan_observation(good, bad, actions):
+    assert step_through(good) == {"stepped"}
+    reached("stepped")
+    i, value = bad
+    i %= len(good)
+    assert step_through([*good[:i], value, *good[i + 1 :]]) >= {"refused"}
+    reached("refused")
+    step_through(actions)
 
 
 def test_a_vector_reset_takes_one_seed_per_sub_env():

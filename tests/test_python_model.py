@@ -8,6 +8,7 @@ import traceback
 
 import numpy as np
 import pytest
+from _reach import reached, reaches
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -292,15 +293,46 @@ def test_native_normal_weighs_as_scipy_does():
 
 @needs_particles
 def test_from_particles_multivariate_states():
-    """A model whose states are (n, d) arrays (MvNormal): seen as they are."""
-    from particles import kalman
+    """A model whose states are (n, d) arrays (MvNormal), seen as they are, is
+    filtered as the same model written as a LinearGaussianModel, whose exact
+    filter is kalman_filter. particles' MVLinearGauss is x_0 ~ N(mu0, cov0),
+    x_t = F x_{t-1} + N(0, covX), y_t = G x_t + N(0, covY) (its G is our H, our
+    G is I); here with coupled states, correlated noise (ρ = 0.85) and a
+    hidden second state: against a reference with F transposed, covX's
+    off-diagonal dropped or cov0 = covX, the worst statistic below is 1300, 25
+    and 74 (measured), against 7.4 allowed.
 
-    lg = kalman.MVLinearGauss(
-        F=np.eye(2), G=np.array([[1.0, 0.0]]), covX=0.1 * np.eye(2), covY=np.array([[R]])
-    )
-    ys = observations(8)
-    res = pf.BootstrapFilter(pf.from_particles(lg), n_particles=200, seed=1).run(ys[:, None])
-    assert res.mean.shape == (8, 2) and np.all(np.isfinite(res.cov))
+    Over R = 10 seeds, (mean over runs - exact) / (sd over runs / sqrt(R)) is
+    Student-t with R - 1 = 9 degrees of freedom at each step and component, if
+    the filter is unbiased (its O(1/K) bias is negligible at K = 1000). Every
+    one of the 2 T = 24 statistics must stay below t_9's 1 - 0.001 / (2 · 24)
+    quantile (7.4): by Bonferroni, a correct filter fails with probability
+    below 0.001, whatever the correlation between steps. The log-likelihood:
+    mean + var/2 - exact (the estimate of the likelihood is unbiased), over its
+    standard error, must stay below t_9's 1 - 0.0005 quantile (4.8)."""
+    from particles import kalman
+    from scipy import stats
+
+    F = np.array([[0.9, 0.5], [0.0, 0.8]])
+    H = np.array([[1.0, 0.0]])
+    cov_x = np.array([[0.1, 0.12], [0.12, 0.2]])
+    mu0, cov0 = np.array([0.5, -1.0]), np.array([[1.0, 0.3], [0.3, 0.5]])
+    lg = kalman.MVLinearGauss(F=F, G=H, covX=cov_x, covY=np.array([[R]]), mu0=mu0, cov0=cov0)
+    same = pf.LinearGaussianModel(F, np.eye(2), H, cov_x, [[R]], mu0, cov0)
+    _, ys = same.simulate(12, seed=3)
+    exact = pf.kalman_filter(same, ys)
+    model = pf.from_particles(lg)
+    runs = [pf.BootstrapFilter(model, n_particles=1000, seed=s).run(ys) for s in range(10)]
+    assert runs[0].mean.shape == (12, 2) and runs[0].cov.shape == (12, 2, 2)
+    r = len(runs)
+    means = np.array([res.mean for res in runs])
+    t_stat = (means.mean(0) - exact.mean) / (means.std(0, ddof=1) / np.sqrt(r))
+    assert np.all(np.abs(t_stat) < stats.t.ppf(1 - 0.001 / (2 * t_stat.size), r - 1)), t_stat
+    ll = np.array([res.loglik for res in runs])
+    var = ll.var(ddof=1)
+    gap = ll.mean() + var / 2 - exact.loglik
+    se = np.sqrt(var / r + var**2 / (2 * (r - 1)))
+    assert abs(gap) < stats.t.ppf(1 - 0.0005, r - 1) * se, (ll, exact.loglik)
 
 
 @needs_particles
@@ -355,17 +387,41 @@ def test_bad_returns_are_errors_that_name_the_callback(name, fn, error, words):
 
 
 def test_minus_inf_for_some_particles_is_weight_zero():
-    def ll(self, t, x, y):
-        out = RandomWalk.log_likelihood(self, t, x, y)
-        out[x[:, 0] < 0] = -np.inf  # half the particles are impossible
-        return out
+    """Particles given -inf weigh exactly nothing, at every step: the filtered
+    mean and variance are those of the finite subset alone, to rounding; the
+    log-likelihood estimate is sum_t log (1/K) sum_k exp(ll_k) with exp(-inf)
+    = 0; and no such particle survives resampling (every parent handed to the
+    next transition is one of the finite ones). The observations lie near 0,
+    so a tenth to a half of the particles are below 0 (impossible) each step."""
+    seen, parents = [], []
 
-    res = pf.BootstrapFilter(with_method("log_likelihood", ll), n_particles=400, seed=1).run(
-        np.abs(observations(10)) + 0.5
-    )
-    assert np.all(np.isfinite(res.mean)) and np.isfinite(res.loglik)
-    # Every particle with weight is positive, so is every weighted mean.
-    assert np.all(res.mean[:, 0] > 0)
+    class Truncated(RandomWalk):
+        def transition(self, t, x, rng):
+            parents.append(x[:, 0].copy())
+            return super().transition(t, x, rng)
+
+        def log_likelihood(self, t, x, y):
+            out = super().log_likelihood(t, x, y)
+            out[x[:, 0] < 0] = -np.inf
+            seen.append((x[:, 0].copy(), out.copy()))
+            return out
+
+    ys = 0.1 * np.abs(observations(10))
+    res = pf.BootstrapFilter(Truncated(), n_particles=400, seed=1).run(ys)
+    assert np.all(res.resampled[1:])  # ess_threshold 1: after every step
+    loglik = 0.0
+    for t, (x, ll) in enumerate(seen):
+        finite = np.isfinite(ll)
+        assert 40 <= np.sum(~finite) <= 300, t  # many are impossible, not all
+        w = np.exp(ll[finite] - ll[finite].max())
+        w /= w.sum()
+        mean = w @ x[finite]
+        assert res.mean[t, 0] == pytest.approx(mean, rel=1e-12, abs=1e-15)
+        assert res.cov[t, 0, 0] == pytest.approx(w @ (x[finite] - mean) ** 2, rel=1e-9)
+        loglik += np.log(np.exp(ll[finite]).sum() / len(x))
+        if t + 1 < len(seen):
+            assert np.all(np.isin(parents[t], x[finite])), t
+    assert res.loglik == pytest.approx(loglik, rel=1e-12)
 
 
 class Boom(Exception):
@@ -513,10 +569,104 @@ class Scripted:
 
 
 SHAPES = st.sampled_from([None, ("n",), ("n", 1), ("n", 2), (1,), (), ("n", "n"), (0, 1)])
+NAMES = r"^(n_particles|ess_threshold|ys|model(\.(initial|transition|log_likelihood))?)\b"
+FINITE_VALUES = st.sampled_from([0.0, -1.0, 0.5])
+# Observations the Scripted model weighs finitely (its -(x - mean y)**2 is
+# -inf for every particle at y = 1e300); NaN marks a missing one.
+OBSERVATIONS = st.lists(st.sampled_from([0.1, -2.0, 1e3, np.nan]), max_size=8) | st.integers(
+    0, 6
+).map(lambda t: np.full((t, 2), 0.3))
+# A wrong return of each callback: a shape it must not have, or values it
+# must not give (filled into a right shape).
+WRONG_RETURNS = {
+    "model.initial": st.sampled_from([("n",), (1,), (), (0, 1)]).map(lambda s: (s, 0.0))
+    | st.sampled_from([np.nan, np.inf, -np.inf]).map(lambda v: ("d", v)),
+    "model.transition": st.sampled_from([("n",), (1,), (), (0, 1), ("n", "d+1")]).map(
+        lambda s: (s, 0.0)
+    )
+    | st.sampled_from([np.nan, np.inf, -np.inf]).map(lambda v: ("d", v)),
+    "model.log_likelihood": st.sampled_from([("n", 1), (1,), (), (0, 1)]).map(lambda s: (s, 0.0))
+    | st.sampled_from([np.nan, np.inf]).map(lambda v: (("n",), v)),
+}
+WRONG_ARGUMENTS = {
+    "n_particles": st.sampled_from([0, -1, 2**64, True, 1.5, "3", np.float64(4.0)]),
+    "ess_threshold": st.sampled_from([-0.1, 2.0, np.nan, np.inf, True, "0.5"]),
+    "ys": st.sampled_from(
+        [[0.1, np.inf], [-np.inf], np.zeros((3, 2, 2)), ["a"], np.ones(2, bool), [0.1, True]]
+    ),
+}
 
 
+@st.composite
+def python_model_runs(draw):
+    """A valid run (a Scripted model of 1-3 state dimensions whose callbacks
+    return right shapes, some filled with finite values or, for the
+    log-likelihood, -inf for three particles of at least four; valid settings
+    and observations) and the same with one thing made wrong: a setting, the
+    observations or one callback's return. (valid, (made wrong, its name))."""
+    d = draw(st.integers(1, 3))
+    k = draw(st.none() | st.integers(4, 40) | st.just(np.int64(8)))
+    shapes = {}
+    if draw(st.booleans()):
+        shapes["initial"] = ("n", d)
+    if draw(st.booleans()):
+        shapes["transition"] = ("n", d)
+    if draw(st.booleans()):
+        shapes["log_likelihood"] = ("n",)
+    value = draw(FINITE_VALUES | st.sampled_from([-np.inf, -1e308, 1e300]))
+    if value in (-np.inf, -1e308, 1e300):  # only the log-likelihood may return them
+        shapes.pop("initial", None)
+        shapes.pop("transition", None)
+    valid = {
+        "d": d,
+        "shapes": shapes,
+        "value": value,
+        "n_particles": k,
+        "ess_threshold": draw(st.none() | st.sampled_from([0.0, 1.0]) | st.floats(0, 1)),
+        "ys": draw(OBSERVATIONS),
+    }
+    wrong = draw(st.sampled_from([*WRONG_ARGUMENTS, *WRONG_RETURNS]))
+    if wrong in WRONG_ARGUMENTS:
+        return valid, ({**valid, wrong: draw(WRONG_ARGUMENTS[wrong])}, wrong)
+    shape, v = draw(WRONG_RETURNS[wrong])
+    shape = {"d": ("n", d), ("n", "d+1"): ("n", d + 1)}.get(shape, shape)
+    # Two observed steps, so that every callback is called.
+    return valid, (
+        {**valid, "shapes": {wrong.split(".")[1]: shape}, "value": v, "ys": [0.1, 0.2]},
+        wrong,
+    )
+
+
+def run_python_model(d, shapes, value, n_particles, ess_threshold, ys, wrong):
+    """A run that succeeds with finite outputs of the documented shapes, or
+    (wrong is not None) raises a ValueError/TypeError that names ``wrong``
+    (ANY: an argument or the callback at fault)."""
+    model = Scripted(d, shapes, value)
+    try:
+        f = pf.BootstrapFilter(model, n_particles=n_particles, ess_threshold=ess_threshold, seed=1)
+        res = f.run(ys)
+    except (ValueError, TypeError) as e:
+        assert wrong is not None, f"a valid run refused: {type(e).__name__}: {e}"
+        pattern = NAMES if wrong == "any" else rf"^{re.escape(wrong)}\b"
+        assert re.match(pattern, str(e)), f"{wrong} is wrong, yet {type(e).__name__}: {e}"
+        return
+    assert wrong in (None, "any"), f"{wrong} is wrong, yet the run succeeded"
+    t, d = len(ys), model.drawn_shape[1]  # the state dimension is what initial drew
+    assert res.mean.shape == (t, d) and res.cov.shape == (t, d, d)
+    assert res.ess.shape == (t,) and res.resampled.shape == (t,)
+    assert np.all(np.isfinite(res.mean)) and np.all(np.isfinite(res.cov))
+    assert np.all(np.isfinite(res.ess)) and np.isfinite(res.loglik)
+    reached("filtered" if wrong is None else "unconstrained filtered")
+
+
+# Every example runs a valid model and settings (which must filter) and the
+# same with one thing made wrong (which must be refused, naming it), besides
+# the original unconstrained draw (filtered in 4-20 of the 60): each passing
+# example reaches both branches, and the floors are nine tenths of the 60.
+@reaches(filtered=54, refused=54)
 @SETTINGS
 @given(
+    run=python_model_runs(),
     d=st.integers(1, 3),
     shapes=st.fixed_dictionaries(
         {}, optional=dict.fromkeys(["initial", "transition", "log_likelihood"], SHAPES)
@@ -527,25 +677,24 @@ SHAPES = st.sampled_from([None, ("n",), ("n", 1), ("n", 2), (1,), (), ("n", "n")
     ys=st.lists(st.sampled_from([0.1, -2.0, 1e10, np.nan, np.inf]), max_size=8)
     | st.integers(0, 6).map(lambda t: np.full((t, 2), 0.3)),
 )
-def test_bootstrap_over_any_python_model_is_total(d, shapes, value, n_particles, ess_threshold, ys):
+def test_bootstrap_over_any_python_model_is_total(
+    run, d, shapes, value, n_particles, ess_threshold, ys
+):
     """Whatever the model returns and whatever the settings, a run either gives
     finite outputs of the documented shapes, or raises a ValueError/TypeError
-    that names an argument or the callback at fault."""
-    names = r"^(n_particles|ess_threshold|ys|model(\.(initial|transition|log_likelihood))?)\b"
-    model = Scripted(d, shapes, value)
-    try:
-        f = pf.BootstrapFilter(model, n_particles=n_particles, ess_threshold=ess_threshold, seed=1)
-        res = f.run(ys)
-    except (ValueError, TypeError) as e:
-        assert re.match(names, str(e)), f"{type(e).__name__}: {e}"
-        return
-    t, d = len(ys), model.drawn_shape[1]  # the state dimension is what initial drew
-    assert res.mean.shape == (t, d) and res.cov.shape == (t, d, d)
-    assert res.ess.shape == (t,) and res.resampled.shape == (t,)
-    assert np.all(np.isfinite(res.mean)) and np.all(np.isfinite(res.cov))
-    assert np.all(np.isfinite(res.ess)) and np.isfinite(res.loglik)
+    that names an argument or the callback at fault: a valid run succeeds, and
+    a run with one thing wrong is refused by its name."""
+    valid, (made_wrong, wrong) = run
+    run_python_model(**valid, wrong=None)
+    run_python_model(**made_wrong, wrong=wrong)
+    reached("refused")
+    run_python_model(d, shapes, value, n_particles, ess_threshold, ys, "any")
 
 
+# Every draw is refused: each passing example reaches "refused". The strategy
+# has 6 x 5 = 30 values, which Hypothesis runs once each and then stops:
+# the floor is nine tenths of the 30.
+@reaches(refused=27)
 @SETTINGS
 @given(
     thing=st.sampled_from([None, 3, "StochVol", object(), TwoMethods, np.zeros(3)]),
@@ -554,6 +703,7 @@ def test_bootstrap_over_any_python_model_is_total(d, shapes, value, n_particles,
 def test_from_particles_refuses_cleanly(thing, flag):
     with pytest.raises(TypeError, match=r"^(ssm|seed_global_rng)\b"):
         pf.from_particles(thing, seed_global_rng=flag)
+    reached("refused")
 
 
 class Still:

@@ -6,6 +6,7 @@ import traceback
 
 import numpy as np
 import pytest
+from _reach import reached, reaches
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -247,42 +248,145 @@ def test_the_poses_are_the_episodes_frames():
         sim.step(e.force[k])
 
 
+# Every example offers a fresh simulator a non-finite force (refused by
+# name) and steps another 0-5 times with a finite force (any, 1e308 too):
+# "refused" in every passing example, "stepped" in those of 1-5 steps (5 in
+# 6 by the strategy, fewer as Hypothesis favours 0; 36-54 of the 60 in 30
+# runs, 47 on average). Floors: nine tenths of the 60, and 24 (half the
+# expected 47).
+@reaches(refused=54, stepped=24)
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    force=st.floats(allow_nan=True, allow_infinity=True)
+    force=st.floats(allow_nan=False, allow_infinity=False)
     | st.sampled_from([1e308, -1e308, 5e-324, 0.0]),
+    bad=st.sampled_from([math.nan, math.inf, -math.inf]),
     plant=st.sampled_from(["analytic", "world"]),
     steps=st.integers(0, 5),
 )
-def test_any_force_steps_or_is_refused_and_no_state_is_nan_unless_the_end_says(force, plant, steps):
+def test_any_force_steps_or_is_refused_and_no_state_is_nan_unless_the_end_says(
+    force, bad, plant, steps
+):
+    with pytest.raises(ValueError, match=r"^force: "):
+        pf.Simulator(scenario(plant=plant, duration=0.1)).step(bad)
+    reached("refused")
     sim = pf.Simulator(scenario(plant=plant, duration=0.1))
     for _ in range(steps):
         if sim.done:
-            break
-        if not math.isfinite(force):
-            with pytest.raises(ValueError, match=r"^force: "):
-                sim.step(force)
             break
         state = sim.step(force)
         # A force that diverges the plant ends the episode on the last finite state.
         assert np.all(np.isfinite(state)) and np.all(np.isfinite(sim.state))
         assert np.isfinite(sim.observe()) or sim.done
+        reached("stepped")
+        if sim.done:
+            reached("ended by the force")
     assert sim.time <= 0.1 + 1e-12
 
 
+# Valid seeds and episodes, [0, 2**64), are drawn on purpose, as well as
+# any integers (mostly small, so valid too): in 30 runs 36-59 of the 80
+# examples were in range for both (50 on average) and 21-44 refused (30).
+# Floors: 20 and 10, about half the fewest seen.
+@reaches(derived=20, refused=10)
 @settings(max_examples=80, deadline=None)
 @given(
-    seed=st.integers(-(2**70), 2**70) | st.sampled_from([0, 2**64 - 1, 2**64, -1]),
-    episode=st.integers(-(2**70), 2**70) | st.sampled_from([0, 1, 2**64 - 1]),
+    seed=st.integers(0, 2**64 - 1)
+    | st.integers(-(2**70), 2**70)
+    | st.sampled_from([0, 2**64 - 1, 2**64, -1]),
+    episode=st.integers(0, 2**64 - 1)
+    | st.integers(-(2**70), 2**70)
+    | st.sampled_from([0, 1, 2**64 - 1]),
 )
 def test_episode_seeds_are_seeds_or_refused_by_name(seed, episode):
-    if 0 <= seed < 2**64 and 0 <= episode < 2**64:
-        s = pf.episode_seed(seed, episode)
-        assert 0 <= s < 2**64
-        assert (s == seed) == (episode == 0) or s == seed
+    """Episode 0 of a sequence is its seed; every later one is the seed that
+    rust/episode/sim.rs documents (the first draw of the generator keyed by
+    (seed, stream 3, episode)), recomputed here from the published algorithms.
+    Out of [0, 2**64), the argument refused is the one out of range (seed
+    first)."""
+    seed_ok, episode_ok = 0 <= seed < 2**64, 0 <= episode < 2**64
+    if seed_ok and episode_ok:
+        assert pf.episode_seed(seed, episode) == reference_episode_seed(seed, episode)
+        reached("derived")
     else:
-        with pytest.raises(ValueError, match=r"^(seed|episode): "):
+        name = "episode" if seed_ok else "seed"
+        with pytest.raises(ValueError, match=rf"^{name}: "):
             pf.episode_seed(seed, episode)
+        reached("refused")
+
+
+M64 = 2**64 - 1
+
+
+def splitmix64(x):
+    """One step of SplitMix64 (xoshiro.di.unimi.it/splitmix64.c): the new state and the output."""
+    x = (x + 0x9E3779B97F4A7C15) & M64
+    z = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & M64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & M64
+    return x, z ^ (z >> 31)
+
+
+def xoshiro256pp(s):
+    """One draw of xoshiro256++ (xoshiro.di.unimi.it/xoshiro256plusplus.c); ``s``, the
+    four state words, is advanced in place."""
+
+    def rotl(x, k):
+        return ((x << k) | (x >> (64 - k))) & M64
+
+    out = (rotl((s[0] + s[3]) & M64, 23) + s[0]) & M64
+    t = (s[1] << 17) & M64
+    s[2] ^= s[0]
+    s[3] ^= s[1]
+    s[1] ^= s[2]
+    s[0] ^= s[3]
+    s[2] ^= t
+    s[3] = rotl(s[3], 45)
+    return out
+
+
+def reference_episode_seed(seed, episode):
+    """episode_seed as documented: the seed itself for episode 0, else the first
+    draw of xoshiro256++ seeded (rand's seed_from_u64: four SplitMix64 outputs)
+    from rng::keyed's key, SplitMix64's finaliser applied to seed, then
+    ^ stream 3, then ^ episode."""
+    if episode == 0:
+        return seed
+    key = splitmix64(splitmix64(splitmix64(seed)[1] ^ 3)[1] ^ episode)[1]
+    state = []
+    for _ in range(4):
+        key, out = splitmix64(key)
+        state.append(out)
+    return xoshiro256pp(state)
+
+
+def test_the_reference_generators_give_the_published_sequences():
+    # The first outputs of the reference C programs, as rand_xoshiro 0.7's tests list them.
+    x, outs = 1477776061723855037, []
+    for _ in range(3):
+        x, out = splitmix64(x)
+        outs.append(out)
+    assert outs == [1985237415132408290, 2979275885539914483, 13511426838097143398]
+    state = [1, 2, 3, 4]
+    assert [xoshiro256pp(state) for _ in range(4)] == [
+        41943041,
+        58720359,
+        3588806011781223,
+        3591011842654386,
+    ]
+
+
+def test_distinct_episodes_and_seeds_get_distinct_seeds():
+    """The docstring's "a seed derived from both": 200 episodes of a seed have 200 seeds, and a
+    neighbouring seed's episodes share none of them (2**-64 a pair by chance);
+    episode 0 is the seed itself, at both ends of the range."""
+    for seed in (0, 7, 2**64 - 1):
+        seeds = [pf.episode_seed(seed, j) for j in range(200)]
+        assert seeds[0] == seed and len(set(seeds)) == 200
+        other = {pf.episode_seed((seed + 1) % 2**64, j) for j in range(1, 200)}
+        assert not other & set(seeds[1:])
+    with pytest.raises(TypeError, match=r"^seed: .*bool"):
+        pf.episode_seed(True, 1)
+    with pytest.raises(TypeError, match=r"^episode: .*float"):
+        pf.episode_seed(1, 1.0)
 
 
 extreme = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
@@ -290,13 +394,28 @@ extreme = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
 )
 
 
+# Every example acts on a valid state and angle (finite, within 10: a finite
+# force), on the same with one of the five made non-finite (refused naming
+# state or observed_angle), and on unconstrained ones: "acted" and
+# "refused" in every passing example; floors nine tenths of the 120.
+@reaches(acted=108, refused=108)
 @settings(max_examples=120, deadline=None)
 @given(
     law=st.sampled_from(["eom", "pf", "lqr", "none"]),
     state=st.lists(extreme, min_size=4, max_size=4),
     angle=extreme,
+    good=st.lists(st.floats(-10, 10), min_size=5, max_size=5),
+    bad=st.tuples(st.integers(0, 4), st.sampled_from([math.nan, math.inf, -math.inf])),
 )
-def test_any_state_and_angle_give_a_finite_force_or_an_error_by_name(law, state, angle):
+def test_any_state_and_angle_give_a_finite_force_or_an_error_by_name(law, state, angle, good, bad):
+    ctrl = pf.Controller(scenario(controller=law))
+    assert math.isfinite(ctrl.act(good[:4], good[4]))
+    reached("acted")
+    i, value = bad
+    good[i] = value
+    with pytest.raises(ValueError, match=r"^state\[" if i < 4 else r"^observed_angle: "):
+        ctrl.act(good[:4], good[4])
+    reached("refused")
     ctrl = pf.Controller(scenario(controller=law))
     try:
         force = ctrl.act(state, angle)

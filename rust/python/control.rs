@@ -72,6 +72,8 @@ fn elementwise<'py>(
         let y = finite_result(argument, what, x, f(x))?;
         return Ok(y.into_pyobject(py)?.into_any());
     }
+    // numpy would read a bool among the numbers as 0 or 1.
+    convert::refuse_bools_in(argument, value)?;
     // asanyarray keeps a masked array masked, so that `with_slice1` refuses it.
     let array = py
         .import("numpy")?

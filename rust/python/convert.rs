@@ -69,6 +69,18 @@ fn refuse_bool(argument: &str, what: &str) -> PyErr {
     ))
 }
 
+/// Refuses a list or tuple that holds a boolean among its numbers, as
+/// [`floats`] does: for the callers that convert with numpy themselves
+/// (numpy reads `[0.1, True]` as `[0.1, 1.0]`).
+pub fn refuse_bools_in(argument: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    if value.cast::<PyUntypedArray>().is_err() && holds_bool(value, 0)? {
+        return Err(error::type_error(format!(
+            "{argument}: expected real numbers, got a bool among them (booleans are not accepted as numbers)"
+        )));
+    }
+    Ok(())
+}
+
 /// Converts any float array-like (numpy array, list, ...) with numpy's
 /// `asarray(dtype=float64)`, naming `argument` in the error. A float64 array
 /// is used as it is, without a copy.
@@ -78,15 +90,11 @@ fn floats<'py>(argument: &str, value: &Bound<'py, PyAny>) -> PyResult<FloatsDyn<
     // each of those is refused, by name, instead.
     let py = value.py();
     let np = py.import("numpy")?;
+    // numpy reads [1.0, True] as [1.0, 1.0]: a bool among numbers is
+    // refused like a bare one.
+    refuse_bools_in(argument, value)?;
     let array = match value.cast::<PyUntypedArray>() {
         Ok(array) => array.clone(),
-        Err(_) if holds_bool(value, 0)? => {
-            // numpy reads [1.0, True] as [1.0, 1.0]: a bool among numbers
-            // is refused like a bare one.
-            return Err(error::type_error(format!(
-                "{argument}: expected real numbers, got a bool among them (booleans are not accepted as numbers)"
-            )));
-        }
         Err(_) => np
             .getattr("asarray")?
             .call1((value,))

@@ -76,6 +76,8 @@ pub fn check_protocol(model: &Bound<'_, PyAny>) -> PyResult<()> {
 /// float, otherwise a 1-D array of d values).
 pub fn observations(ys: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize, bool)> {
     let py = ys.py();
+    // numpy would read a bool among the observations as 0 or 1.
+    convert::refuse_bools_in("ys", ys)?;
     let array = match ys.cast::<PyUntypedArray>() {
         Ok(a) => a.clone(),
         Err(_) => py
