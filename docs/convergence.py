@@ -227,7 +227,12 @@ def converged(m: Measured, ref: Measured, seeds: int) -> bool:
 
 def _time(s: Survival) -> str:
     lo, hi = s.median_end_ci
-    median = f"> {s.duration:g}" if s.median_censored else f"{s.median_end:.2f}"
+    if not s.median_censored:
+        median = f"{s.median_end:.2f}"
+    elif 2 * s.survived == s.n:
+        median = f"≥ {s.last_failure:.2f}"
+    else:
+        median = f"> {s.duration:g}"
     return f"{median} [{lo:.2f}, {hi:.2f}]"
 
 

@@ -54,6 +54,27 @@ def test_reproduce_quick_writes_every_figure_and_the_report(tmp_path, capsys):
     claims = [r for r in rows if VERDICT.search(r.split(" | ")[5] if r.count(" | ") > 5 else "")]
     # One row per claim: Fig. 5, Figs 6-7, 8-9, 10-11, 10 (x2), 12, 15-17, 18-20, VI-A, VII.
     assert len(claims) == 11
+    cells = [r.removeprefix("| ").removesuffix(" |").split(" | ") for r in claims]
+    # Verdicts known without the run. With 2 seeds a Wilson 95 % interval always
+    # holds 1/2 ([0.34, 1] at 2/2, [0, 0.66] at 0/2), so no claim that the pole is
+    # held, or lost after being held, is reproduced on any ground, and neither is
+    # VII's "somewhere significantly better" (its sweep runs on the endless field
+    # and the patch only).
+    survival = {"Figs 6-7", "Figs 8-9", "Figs 10-11", "Figs 15-17", "Figs 18-20", "VI-A"}
+    for c in cells:
+        if c[0] in survival:
+            assert c[-5:] == ["**not reproduced**", *["not reproduced"] * 4], c[0]
+    assert cells[-1][0] == "VII"
+    assert cells[-1][-5:] == ["**not reproduced**", "not reproduced", "-", "-", "-"]
+    # Both literal laws fall in every seed, within a second (docs/reproduction.md:
+    # eom at 0.84-0.86 s, pf at 0.53-0.62 s; 20 of 20), well inside the 5 s episodes;
+    # the literal pf estimate is then 0.19 rad off, so φ̂ "tracks φ" at most under
+    # the variant.
+    for c in cells:
+        if c[0] in survival:
+            assert c[2].startswith("**0/2 up**") and "(fallen 2)" in c[2], c[0]
+    tracks = next(c for c in cells if c[1].startswith("φ̂ tracks φ"))
+    assert tracks[-5].strip("*") in {"not reproduced", "reproduced only under pf variant"}
     assert "2 seeds per setting" in report
     assert f"({figures.GIF_NAME})" in report
     for name in FIGURES:

@@ -28,11 +28,47 @@ ARRAYS = [
 
 def test_defaults_are_the_papers_setting():
     s = pf.Scenario()
+    # Section V as the paper states it: V-A's l = 0.5 m, m = 0.3 kg, m_c = 3.0 kg,
+    # g = 9.8 m/s²; V-D's K = 500, eqs (7)-(8) and r = 5.0 in eq (9); experiment 1's
+    # 22 pieces of 5.0 mm, in a physics engine; no force limit is stated.
     assert (s.plant, s.controller, s.n_particles) == ("world", "pf", 500)
     assert (s.debris_count, s.debris_size) == (22, 0.005)
     assert (s.pf_angle_range, s.pf_force_range, s.pf_gain) == ((0.0, 0.5), (0.0, 10.0), 5.0)
     assert (s.pole_half_length, s.pole_mass, s.cart_mass, s.gravity) == (0.5, 0.3, 3.0, 9.8)
     assert s.force_limit is None
+    # Where the paper says nothing, docs/interpretation.md's "Decisions" tables:
+    # the literal law (p = l sin φ, |φ| into f1 and the filter, the paper's sign,
+    # f1 in N), the filter's noise, dt 0.02 s, 20 s episodes from 0.1 rad at rest
+    # on a 5 m half-track, an exact sensor, rapier's defaults, an undamped hinge,
+    # the pieces spread over (-1, 1) m (11 a metre when the field is endless: the
+    # patch's 22 over 2 m) and RK4 for the analytic plant.
+    assert (s.position_signal, s.angle_input, s.force_sign, s.force_scale) == (
+        "pole_offset",
+        "abs",
+        "as_written",
+        1.0,
+    )
+    assert (s.pf_process_std, s.pf_observation_std) == ((0.01, 0.2), 0.02)
+    assert (s.dt, s.duration, s.initial_angle, s.initial_angular_velocity) == (0.02, 20.0, 0.1, 0)
+    assert (s.track_half_length, s.sensor_noise, s.world_preset) == (5.0, 0.0, "rapier")
+    assert (s.hinge_damping, s.cart_damping) == (0.0, 0.0)
+    assert (s.debris_layout, s.debris_spread, s.debris_per_metre) == ("patch", (-1.0, 1.0), 11)
+    # "None": the plant's own, 4 RK4 steps (analytic) or 4 rapier steps of 8 solver
+    # iterations (world) a control step; an episode at those values is the default's.
+    assert (s.integrator, s.substeps, s.solver_iterations) == ("rk4", None, None)
+    for plant, steps in [
+        ("analytic", {"substeps": 4}),
+        ("world", {"substeps": 4, "solver_iterations": 8}),
+    ]:
+        default = pf.run_episode(pf.Scenario(plant=plant, duration=1.0))
+        stated = pf.run_episode(pf.Scenario(plant=plant, duration=1.0, **steps))
+        other = pf.run_episode(pf.Scenario(plant=plant, duration=1.0, substeps=5))
+        assert np.array_equal(default.angle, stated.angle), plant
+        assert not np.array_equal(default.angle, other.angle), plant
+    # "Decisions about the world": a frictionless cart, debris of 1000 kg/m² (25 g at 5 mm).
+    assert (s.cart_friction, s.debris_density) == (0.0, 1000.0)
+    # "The LQR baseline": Q = diag(1, 1, 10, 1), R = 0.1.
+    assert (s.lqr_q, s.lqr_r) == ((1.0, 1.0, 10.0, 1.0), 0.1)
     # to_dict holds the values read above, not only the names fields() lists;
     # each field reads back as an attribute, and the dict rebuilds the Scenario.
     d = s.to_dict()

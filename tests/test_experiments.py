@@ -13,7 +13,7 @@ from pfpendulum._laws import LAWS, LITERAL, PF_VARIANT
 from pfpendulum.paper import claims, figures, report, runner
 from pfpendulum.paper import experiments as ex
 from pfpendulum.paper import grounds as gr
-from pfpendulum.paper.cells import Cell
+from pfpendulum.paper.cells import Cell, Study
 from pfpendulum.paper.config import Config
 from pfpendulum.paper.results import Results
 
@@ -96,11 +96,24 @@ def test_survival_of_hand_made_episodes():
 
 
 def test_half_surviving_gives_a_censored_median():
-    eps = [fake_episode(3.0, "fallen"), fake_episode(20.0, "duration")]
+    # Issue 21, item 6: with exactly 10 of 20 up the report printed the sample
+    # median, 15.0 s (the midpoint of the last fall and the duration), a time
+    # at which nothing ended. S(t) = 1/2 from the last fall on, so the median
+    # is censored and the report says "≥ the last fall".
+    eps = [fake_episode(10.0, "fallen")] * 10 + [fake_episode(20.0, "duration")] * 10
     s = st.survival([oc.outcome(e) for e in eps])
-    assert s.median_censored is False  # median of (3, 20) is 11.5 s
-    eps.append(fake_episode(20.0, "duration"))
-    assert st.survival([oc.outcome(e) for e in eps]).median_censored
+    assert s.median_end == pytest.approx(15.0)  # the sample median, no estimate
+    assert s.median_censored and s.last_failure == 10.0
+    assert claims.fmt_time(s) == "median end ≥ 10.00 s (half survive)"
+    # One fewer up: 11 falls, the 10th and 11th end times are 10 and 12 s.
+    eps[10] = fake_episode(12.0, "fallen")
+    s = st.survival([oc.outcome(e) for e in eps])
+    assert not s.median_censored and s.median_end == pytest.approx(11.0)
+    assert claims.fmt_time(s).startswith("median end 11.00 s [")
+    # One more up: above the duration.
+    eps[10] = eps[9] = fake_episode(20.0, "duration")
+    s = st.survival([oc.outcome(e) for e in eps])
+    assert s.median_censored and claims.fmt_time(s) == "median end > 20 s"
 
 
 def test_kaplan_meier_with_censoring_before_the_end():
@@ -342,13 +355,20 @@ def test_the_report_renders_whatever_claims_holds(monkeypatch):
     listed = claims.claims(config)
     rows = claim_rows(report.render(res, []))
     assert [r[0].removeprefix("| ") for r in rows] == [c.ref for c in listed]
-    grounds = len(gr.GROUNDS) - 1
-    assert [r[-1 - grounds] for r in rows] == [
-        f"**{report.full_verdict(c, res, gr.ENDLESS)}**" for c in listed
-    ]
-    assert [r[-1].removesuffix(" |") for r in rows] == [
-        report.full_verdict(c, res, "endless_5m") for c in listed
-    ]
+    # Every batch holds the pole 20/20 with no estimate at all: the claims that the
+    # pole is held are reproduced under the literal law, those that it is lost
+    # (or that pf beats eom) are not, and so are none of the estimate's
+    # (test_report_verdicts_where_the_answer_is_known has the worlds in between).
+    held = {"Figs 6-7", "Figs 10-11", "Figs 15-17", "Figs 18-20"}
+    for r in rows:
+        ref = r[0].removeprefix("| ")
+        expected = "reproduced" if ref in held else "not reproduced"
+        others = ["-"] * 3 if ref == "VII" else [expected] * 3
+        assert [r[-5], *r[-4:-1], r[-1].removesuffix(" |")] == [
+            f"**{expected}**",
+            expected,
+            *others,
+        ], ref
     # Adding a claim is one entry: it is rendered with its measure and verdict rule.
     extra = claims.Claim(
         "Fig. 99",
@@ -370,6 +390,179 @@ def test_the_report_renders_whatever_claims_holds(monkeypatch):
     assert rows[-1][5] == "**reproduced only under pf variant**"
     # Its verdict on the patch stands beside it.
     assert rows[-1][6] == "not reproduced"
+
+
+def results_where(config, up, error):
+    """Results of a run in which each batch is 20 episodes that all hold the pole
+    for 20 s (``up(cell)``) or all fall at 0.5 s, with |φ̂ − φ| = ``error(cell)``
+    at every step (|φ| = 0.1 rad throughout: never near 0) and no force estimate."""
+    made = {}
+
+    def survival(cell):
+        key = (up(cell), error(cell))
+        if key not in made:
+            end, reason = (20.0, "duration") if key[0] else (0.5, "fallen")
+            e = fake_episode(end, reason, angle=0.1, estimate=0.1 + key[1])
+            made[key] = st.survival([oc.outcome(e)] * 20)
+        return made[key]
+
+    return Results(
+        config=config,
+        settings=ex.paper_settings(config),
+        survival={cell: survival(cell) for cell in runner.batches(config)},
+        curves={},
+        episodes={},
+    )
+
+
+def literal_falls(cell):
+    """The literal laws fall everywhere, the variants and the LQR hold, and the
+    pf variant falls without any one of its fixes (every ablation falls)."""
+    return cell.study is not Study.ABLATION and cell.law.interpretation != LITERAL
+
+
+def debris_fells_every_law(cell):
+    """Every law holds the pole where there is no debris, and falls where there is."""
+    if cell.plant == "analytic":
+        return True
+    if cell.study is Study.SWEEP:
+        return cell.debris_size == 0
+    if cell.study is Study.DENSITY:
+        return cell.debris_per_metre == 0
+    return cell.setting == "eom_no_debris"  # Fig. 5's K study runs over 22 x 5 mm
+
+
+def pf_holds_up_to_10_mm(cell):
+    """Only the pf laws hold, literal or not, and only over pieces up to 10 mm
+    (the "> 10 mm" setting is 15 mm)."""
+    if cell.law.controller != "pf":
+        return False
+    if cell.study is Study.SWEEP:
+        return cell.debris_size <= 0.010
+    return cell.setting != "pf_large"
+
+
+NEEDS = " (needs: sign flip, hinge damping, unbounded track)"
+ONLY_PF, ONLY_EOM, NO, YES = (
+    "reproduced only under pf variant",
+    "reproduced only under eom variant",
+    "not reproduced",
+    "reproduced",
+)
+
+
+@pytest.mark.parametrize(
+    "up, falls_with_k, expected",
+    [
+        # Fig. 5 and the estimate hold only where the pole is up (error 0.005 rad,
+        # falling with K; 0.2 rad where it falls); no run is near φ = 0 and none
+        # estimates the force, so those two claims never hold. The fixes that the
+        # pf variant needs are listed where its ablation ran (endless, patch).
+        (
+            literal_falls,
+            True,
+            {
+                "Fig. 5": [ONLY_PF] * 5,
+                "Figs 6-7": [ONLY_EOM] * 5,
+                "Figs 8-9": [NO] * 5,  # the variant holds over debris too
+                "Figs 10-11": [ONLY_PF + NEEDS] * 2 + [ONLY_PF] * 3,
+                "Fig. 10 tracks": [ONLY_PF] * 5,
+                "Fig. 10 near 0": [NO] * 5,
+                "Fig. 12, V-D": [NO] * 5,
+                "Figs 15-17": [ONLY_PF + NEEDS] * 2 + [ONLY_PF] * 3,
+                "Figs 18-20": [ONLY_PF + NEEDS] * 2 + [ONLY_PF] * 3,
+                "VI-A": [NO] * 5,  # nothing held over 10 mm is lost over 15 mm
+                "VII": [NO] * 2 + ["-"] * 3,  # pf and eom variants alike everywhere
+            },
+        ),
+        (
+            debris_fells_every_law,
+            False,
+            {
+                "Fig. 5": [NO] * 5,  # over debris: every K falls, same error
+                "Figs 6-7": [YES] * 5,
+                "Figs 8-9": [YES] * 5,  # lost over 22 pieces, held without
+                "Figs 10-11": [NO] * 5,
+                "Fig. 10 tracks": [NO] * 5,
+                "Fig. 10 near 0": [NO] * 5,
+                "Fig. 12, V-D": [NO] * 5,
+                "Figs 15-17": [NO] * 5,
+                "Figs 18-20": [NO] * 5,
+                "VI-A": [NO] * 5,  # never held over 10 mm
+                "VII": [NO] * 2 + ["-"] * 3,  # alike at every size
+            },
+        ),
+        (
+            pf_holds_up_to_10_mm,
+            True,
+            {
+                "Fig. 5": [YES] * 5,
+                "Figs 6-7": [NO] * 5,
+                "Figs 8-9": [NO] * 5,  # never held
+                "Figs 10-11": [YES] * 5,
+                "Fig. 10 tracks": [YES] * 5,
+                "Fig. 10 near 0": [NO] * 5,
+                "Fig. 12, V-D": [NO] * 5,
+                "Figs 15-17": [YES] * 5,
+                "Figs 18-20": [YES] * 5,
+                "VI-A": [YES] * 5,  # held over 10 mm, lost over 15 mm
+                "VII": [YES] * 2 + ["-"] * 3,  # 20/20 against 0/20 up to 10 mm
+            },
+        ),
+    ],
+)
+def test_report_verdicts_where_the_answer_is_known(up, falls_with_k, expected):
+    """Each claim's verdict on the five grounds (endless, patch, physx2, physx3,
+    5 m track) of runs whose outcome is set by construction."""
+
+    def error(cell):
+        if not up(cell):
+            return 0.2
+        if cell.study is Study.PARTICLES and falls_with_k:
+            return 0.5 / cell.particles  # 0.01, 0.005, 0.001 rad
+        return 0.005
+
+    res = results_where(Config(seeds=2), up, error)
+    rows = claim_rows(report.render(res, []))
+    names = [*expected]
+    assert [r[0].removeprefix("| ") for r in rows] == [
+        n.removesuffix(" tracks").removesuffix(" near 0") for n in names
+    ]
+    for name, r in zip(names, rows, strict=True):
+        got = [r[-5].strip("*"), *r[-4:-1], r[-1].removesuffix(" |")]
+        assert got == expected[name], name
+    # The analytic plant's column: literal / variant survivors of the setting.
+    analytic = {r[0].removeprefix("| "): r[-6] for r in rows}
+    if up is literal_falls:
+        assert analytic["Figs 10-11"] == analytic["Figs 6-7"] == "0/20 / 20/20"
+    if up is debris_fells_every_law:
+        assert analytic["VI-A"] == "20/20 / 20/20"
+    assert analytic["Fig. 5"] == analytic["VII"] == "-"
+
+
+def test_the_runners_progress_counts_each_episode_once_as_it_finishes():
+    """run_batches calls ``progress(n)`` with the episodes finished since its
+    last call: here, once an episode (run_episodes reports each), or once a
+    chunk on an executor; the increments add up to the run's episodes, and the
+    outcomes are the same either way."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    cells = [Cell.paper("eom_no_debris", LAWS[name], "analytic") for name in ("eom", "pf")]
+    batches = {
+        cell: [
+            pf.Scenario(plant="analytic", controller=cell.law.controller, seed=s) for s in range(3)
+        ]
+        for cell in cells
+    }
+    here: list[int] = []
+    outcomes, kept = runner.run_batches(batches, threads=2, progress=here.append)
+    assert here == [1] * 6 and kept == {}
+    assert [len(v) for v in outcomes.values()] == [3, 3]
+    chunked: list[int] = []
+    with ThreadPoolExecutor(2) as pool:
+        again, _ = runner.run_batches(batches, progress=chunked.append, executor=pool)
+    assert sum(chunked) == 6 and all(n >= 1 for n in chunked)
+    assert again == outcomes
 
 
 def test_every_claim_reads_a_run_that_exists():

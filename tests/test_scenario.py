@@ -7,6 +7,7 @@ import pydoc
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -168,11 +169,28 @@ def test_scenarios_that_would_run_for_hours_are_refused_at_construction():
 
 
 def test_progress_reports_every_finished_episode_in_order():
+    """``progress(done)`` once each episode finishes, with the count so far:
+    1, 2, ..., n, and while the rest still run, not all at the end."""
     scenarios = [pf.Scenario(plant="analytic", duration=0.2, seed=s) for s in range(5)]
     seen = []
     eps = pf.run_episodes(scenarios, threads=2, progress=seen.append)
     assert len(eps) == 5
-    assert seen == sorted(seen) and seen[-1] == 5
+    assert seen == [1, 2, 3, 4, 5]
+    # On one thread six equal episodes (about 40 ms each) finish one after
+    # another: the first is reported after about a sixth of the batch's time.
+    # Reports held back to the end would all come at its close; 0.6 of it
+    # leaves room for a busy machine.
+    world = [pf.Scenario(controller="lqr", duration=2.0, seed=s) for s in range(6)]
+    start, at, seen = time.perf_counter(), [], []
+
+    def record(done):
+        at.append(time.perf_counter() - start)
+        seen.append(done)
+
+    pf.run_episodes(world, threads=1, progress=record)
+    total = time.perf_counter() - start
+    assert seen == [1, 2, 3, 4, 5, 6]
+    assert at == sorted(at) and at[0] < 0.6 * total, (at, total)
 
 
 def test_an_exception_in_progress_reaches_the_caller():

@@ -98,12 +98,66 @@ def test_local_and_concurrent_futures_equal_local_run(reference):
         assert pf.sweep(scenarios, executor=ex, chunk_size=4, progress=False) == episodes
 
 
-def test_progress_bar_counts_every_chunk(reference, capsys):
+class _Bar:
+    """tqdm's part that sweep uses, recording into ``log``."""
+
+    def __init__(self, log, total, **_):
+        self.log, self.total, self.n = log, total, 0
+        log.append(("start", total))
+
+    def update(self, n=1):
+        self.n += n
+        self.log.append(("update", n))
+
+    def close(self):
+        self.log.append(("close", self.n))
+
+
+class _LazyExecutor:
+    """Runs a chunk when its result is asked for, and logs it: each chunk's
+    results then arrive one at a time, in submission order."""
+
+    def __init__(self, log):
+        self.log = log
+
+    def submit(self, fn, *args):
+        log = self.log
+
+        class Lazy:
+            def result(self):
+                log.append(("chunk", len(args[0])))
+                return fn(*args)
+
+            def cancel(self):
+                return False
+
+        return Lazy()
+
+
+def test_progress_bar_counts_every_chunk(reference, capsys, monkeypatch):
+    """The bar's total is the number of chunks, and it moves by one as each
+    chunk's results arrive, before the next chunk is waited for."""
     scenarios, episodes = reference
-    assert pf.sweep(scenarios, progress=True) == episodes
+    log: list = []
+    monkeypatch.setattr("tqdm.tqdm", lambda **kw: _Bar(log, **kw))
+    got = pf.sweep(scenarios, executor=_LazyExecutor(log), chunk_size=5, progress=True)
+    assert got == episodes
+    # 12 scenarios in chunks of 5: 5, 5 and 2.
+    assert log == [
+        ("start", 3),
+        ("chunk", 5),
+        ("update", 1),
+        ("chunk", 5),
+        ("update", 1),
+        ("chunk", 2),
+        ("update", 1),
+        ("close", 3),
+    ]
+    monkeypatch.undo()
+    # The real bar, on stderr, ends at 3 of 3 chunks.
+    assert pf.sweep(scenarios, chunk_size=5, progress=True) == episodes
     counts = re.findall(r"(\d+)/(\d+) \[", capsys.readouterr().err)
-    done, total = counts[-1]
-    assert done == total and int(total) >= 1
+    assert counts[0] == ("0", "3") and counts[-1] == ("3", "3")
 
 
 def test_mappings_are_built_like_scenarios(reference):

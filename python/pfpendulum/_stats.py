@@ -9,8 +9,12 @@ Chosen here (docs/reproduction.md):
 - time to failure: every survivor is censored at the same time (the episode's
   duration), so the Kaplan-Meier estimate (Kaplan & Meier 1958) is the
   empirical survival function; its median is the sample median of end times
-  with survivors at the duration ("> duration" when half or more survive),
-  with a percentile-bootstrap 95 % interval (Efron 1979; 2000 resamples, seeded).
+  with survivors at the duration, with a percentile-bootstrap 95 % interval
+  (Efron 1979; 2000 resamples, seeded). When half or more survive the median
+  is censored: with more than half it exceeds the duration; with exactly half
+  S(t) = 1/2 from the last failure to the duration, so every time from the
+  last failure on is a median, and the sample median (the midpoint of that
+  failure and the duration) is no estimate.
 """
 
 from __future__ import annotations
@@ -138,8 +142,15 @@ class Survival:
 
     @property
     def median_censored(self) -> bool:
-        """True when half or more survive: the median time to failure exceeds the duration."""
-        return self.median_end >= self.duration
+        """True when half or more survive, so the median time to failure is not
+        estimated: above the duration when more than half survive, anywhere from
+        the last failure on when exactly half do (S(t) = 1/2 from there)."""
+        return 2 * self.survived >= self.n
+
+    @property
+    def last_failure(self) -> float:
+        """The time of the last failure (0 when none failed)."""
+        return float(self.km_time[-1])
 
 
 def _mean_of(outcomes: Sequence[Outcome], name: str) -> float:

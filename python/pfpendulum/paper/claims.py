@@ -116,8 +116,11 @@ def _sweep_pair(interp: str) -> tuple[Law, Law]:
 
 
 def fmt_time(s: Survival) -> str:
-    """Median end time with its bootstrap CI, or "> duration" when half survive."""
+    """Median end time with its bootstrap CI; "> duration" when more than half
+    survive, and "≥ the last failure" when exactly half do (_stats.Survival)."""
     if s.median_censored:
+        if 2 * s.survived == s.n:
+            return f"median end ≥ {s.last_failure:.2f} s (half survive)"
         return f"median end > {s.duration:g} s"
     lo, hi = s.median_end_ci
     hi_text = f"> {s.duration:g}" if hi >= s.duration else f"{hi:.2f}"
