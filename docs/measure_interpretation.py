@@ -303,7 +303,8 @@ def occupancy() -> dict[str, str]:
         eps = measure(**law).episodes
         return eps, [(e.cart_position > lo) & (e.cart_position < hi) for e in eps]
 
-    eps, on = inside(PF_VARIANT)
+    # Frames at the start and the end (every 1000th step): where the pieces are.
+    eps, on = inside({**PF_VARIANT, "pose_every": 1000})
     _, lqr_on = inside({"controller": "lqr"})
     # The last time the cart was inside (it may come back before it leaves).
     left = [float(e.time[np.flatnonzero(o)[-1]]) for e, o in zip(eps, on, strict=True)]
@@ -312,7 +313,21 @@ def occupancy() -> dict[str, str]:
         "pf_left": span(left, ".2f") + " s",
         "pf_far": span((float(abs(e.cart_position[-1])) for e in eps), ".1f") + " m",
         "lqr_inside": span((100 * float(np.mean(o)) for o in lqr_on), ".0f") + " %",
+        "carried": carried(eps, hi - lo),
     }
+
+
+def carried(eps: tuple[pf.Episode, ...], width: float) -> str:
+    """The seeds whose cart pushes pieces along, far beyond the patch: at the
+    end, pieces more than a patch's width beyond its edge."""
+    counts = []
+    for e in eps:
+        debris = e.poses[-1][2:, 0]
+        counts.append(int(np.count_nonzero(np.abs(debris) > 1.5 * width)))
+    pushing = [n for n in counts if n > 0]
+    if not pushing:
+        return "none of the 10 seeds"
+    return f"{len(pushing)} of the 10 seeds ({span(pushing, 'd')} of the 22 pieces)"
 
 
 def estimation() -> dict[str, str]:
