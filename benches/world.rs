@@ -54,6 +54,7 @@ fn world_step(c: &mut Criterion) {
                         let state = world.state();
                         let f = lqr.force(&Observation {
                             angle: state[2],
+                            position: state[0],
                             state,
                         });
                         world.step(f, DT);

@@ -28,7 +28,11 @@ fn eq6_takes_its_four_cases() {
 }
 
 fn obs(angle: f64, state: [f64; 4]) -> Observation {
-    Observation { angle, state }
+    Observation {
+        angle,
+        position: state[0],
+        state,
+    }
 }
 
 #[test]

@@ -15,9 +15,11 @@ particles and time steps; this package re-exports it.
 - ``Scenario``, ``run_episode``, ``run_episodes`` and ``Episode``: closed-loop
   episodes of the paper's controllers (and an LQR baseline) on the analytic
   plant or the rapier2d world with debris (section V; docs/interpretation.md);
-- ``Simulator`` and ``Controller``: the step API (a scenario's plant, sensor
-  and end, and its law, as objects); ``run_episode(scenario, controller=f)``
-  puts a Python controller in the loop;
+- ``Simulator``, ``Estimator`` and ``Controller``: the step API (a scenario's
+  plant, sensors and end, its state estimator, and its law, as objects);
+  ``run_episode(scenario, controller=f)`` puts a Python controller in the
+  loop, reading the true state or, with ``Scenario(estimator="kalman")``, the
+  estimate and the measurements alone;
 - ``sweep(scenarios, executor=...)``: many episodes in chunks, on this
   machine's cores, a Dask cluster or any ``concurrent.futures`` executor,
   returning the same episodes (or a summary DataFrame, ``SUMMARY_COLUMNS``)
@@ -42,6 +44,7 @@ from ._core import (
     CONTROLLERS,
     DEBRIS_LAYOUTS,
     END_REASONS,
+    ESTIMATORS,
     FORCE_SIGNS,
     INTEGRATORS,
     MAX_DEBRIS,
@@ -53,6 +56,7 @@ from ._core import (
     CartPole,
     Controller,
     Episode,
+    Estimator,
     FilterResult,
     LinearGaussianModel,
     Scenario,
@@ -78,6 +82,7 @@ __all__ = [
     "CONTROLLERS",
     "DEBRIS_LAYOUTS",
     "END_REASONS",
+    "ESTIMATORS",
     "FORCE_SIGNS",
     "INTEGRATORS",
     "MAX_DEBRIS",
@@ -90,6 +95,7 @@ __all__ = [
     "CartPole",
     "Controller",
     "Episode",
+    "Estimator",
     "FilterResult",
     "LinearGaussianModel",
     "Scenario",

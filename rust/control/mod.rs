@@ -6,15 +6,19 @@
 //! * [`lqr`]: a full-state linear-quadratic regulator, the textbook baseline;
 //! * [`Zero`]: no force at all.
 //!
+//! [`estimate`] holds the state estimators an output-feedback LQR reads.
+//!
 //! The paper leaves several readings of eqs (6) and (9) open. Each one is a
 //! [`LawOptions`] field, so that the literal law and every variant run side by
 //! side; docs/interpretation.md measures them.
 
 pub mod eom;
+pub mod estimate;
 pub mod lqr;
 pub mod pf;
 
 pub use eom::EomController;
+pub use estimate::{Estimator, KalmanConfig, KalmanEstimator, ParticleConfig, ParticleEstimator};
 pub use lqr::LqrController;
 pub use pf::{PfConfig, PfController};
 
@@ -29,9 +33,13 @@ use crate::Result;
 pub struct Observation {
     /// The sensor's reading of φ, rad (noisy when the sensor is).
     pub angle: f64,
-    /// The plant's true state `[p, ṗ, φ, φ̇]`. Only the parts that a law's
-    /// specification names may be read: eq (6) reads p and φ̇, eq (9) reads p,
-    /// the LQR reads everything.
+    /// The position sensor's reading of p, m (noisy when it is): with
+    /// `angle`, the measurement `y = [p̃, φ̃]`.
+    pub position: f64,
+    /// The plant's true state `[p, ṗ, φ, φ̇]`, or with an estimator in the
+    /// loop its estimate `x̂`. Only the parts that a law's specification names
+    /// may be read: eq (6) reads p and φ̇, eq (9) reads p, the LQR reads
+    /// everything.
     pub state: State,
 }
 

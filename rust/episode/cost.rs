@@ -10,6 +10,7 @@
 //! plant      = substeps · T_substep                                   (analytic)
 //!            = substeps · (T_world + solver_iterations · bodies · T_contact)   (world)
 //! controller = n_particles · T_particle                               (pf law)
+//!            + estimator_particles · estimator_substeps · T_estimator  (bootstrap estimator)
 //! ```
 //!
 //! with N = duration / dt control steps and `bodies` = cart + pole + every
@@ -22,7 +23,7 @@
 //! A run that is long but accepted can still be interrupted: the loop polls a
 //! cancel flag ([`super::run_episode_cancellable`]).
 
-use super::kinds::{ControllerKind, PlantKind};
+use super::kinds::{ControllerKind, EstimatorKind, PlantKind};
 use super::Scenario;
 use crate::check::Short;
 use crate::plant::debris::DebrisLayout;
@@ -51,6 +52,10 @@ const T_CONTACT: f64 = 1.5e-6;
 const T_BUILD: f64 = 1e-3;
 /// One particle of the pf law's filter, per control step, s.
 const T_PARTICLE: f64 = 150e-9;
+/// One particle of the bootstrap estimator, per integration step of its
+/// model (RK4's four evaluations of eqs (3)-(4), its noise draws, weights and
+/// resampling), s.
+const T_ESTIMATOR: f64 = 400e-9;
 
 /// How many debris pieces take part in a world step, and how many the world
 /// builds at the start. A patch: all of them, from the start. An endless
@@ -100,6 +105,11 @@ pub fn estimated_seconds(s: &Scenario) -> f64 {
     let controller = match s.controller {
         ControllerKind::Pf => s.n_particles as f64 * T_PARTICLE,
         _ => 0.0,
+    } + match s.estimator {
+        EstimatorKind::Bootstrap => {
+            s.estimator_particles as f64 * s.estimator_substeps as f64 * T_ESTIMATOR
+        }
+        _ => 0.0,
     };
     build + steps * (T_STEP + plant + controller)
 }
@@ -139,6 +149,11 @@ pub fn check(s: &Scenario) -> Result<()> {
             }
             (PlantKind::Analytic, ControllerKind::Pf) => "substeps or n_particles",
             (PlantKind::Analytic, _) => "substeps",
+        };
+        let drivers = if s.estimator == EstimatorKind::Bootstrap {
+            format!("{drivers}, estimator_particles or estimator_substeps")
+        } else {
+            drivers.to_string()
         };
         return Err(Error::invalid(
             "duration",

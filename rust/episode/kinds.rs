@@ -44,3 +44,18 @@ named_enum! {
         EnginePanic = "engine_panic",
     }
 }
+
+named_enum! {
+    /// What the controller reads: the true state, or an estimate of it from
+    /// the measurements `y = [p̃, φ̃]`.
+    pub enum EstimatorKind ("estimator") {
+        /// The true state `[p, ṗ, φ, φ̇]` (the LQR as a full-state baseline).
+        None = "none",
+        /// A Kalman filter on the linearised plant:
+        /// [`KalmanEstimator`](crate::control::KalmanEstimator).
+        Kalman = "kalman",
+        /// A bootstrap particle filter on the nonlinear eqs (3)-(4):
+        /// [`ParticleEstimator`](crate::control::ParticleEstimator).
+        Bootstrap = "bootstrap",
+    }
+}

@@ -25,12 +25,15 @@ pub mod vector;
 pub use batch::{run_episodes, run_episodes_polling, MAX_THREADS};
 pub use cost::MAX_STEPS;
 pub use field::{Check, Field, FieldInfo};
-pub use kinds::{ControllerKind, EndReason, PlantKind};
+pub use kinds::{ControllerKind, EndReason, EstimatorKind, PlantKind};
 pub use recorder::Episode;
 pub use run::{run_episode, run_episode_cancellable, run_episode_with};
 // The bindings expand the declaration too; without them only scenario.rs does.
 #[cfg(feature = "python")]
 pub(crate) use scenario::scenario_fields;
-pub use scenario::{Scenario, MAX_SENSOR_NOISE, MAX_SOLVER_ITERATIONS, MAX_SUBSTEPS};
+pub use scenario::{
+    Scenario, ESTIMATOR_STREAM, MAX_ESTIMATOR_PARTICLES, MAX_POSITION_NOISE, MAX_SENSOR_NOISE,
+    MAX_SOLVER_ITERATIONS, MAX_SUBSTEPS,
+};
 pub use sim::{episode_seed, Simulator};
 pub use vector::{ActionKind, EnvBatch, ObservationMode, MAX_ENVS};

@@ -42,6 +42,21 @@ pub struct Episode {
     /// Of those, the crossings without a contact: pieces that passed through
     /// a skid ([`DebrisTouch::tunnelled`]).
     pub debris_tunnelled: Vec<u32>,
+    /// The position sensor's reading of p, m (`y = [p̃, φ̃]` with
+    /// `observed_angle`).
+    pub measured_position: Vec<f64>,
+    /// The estimator's p̂, m (NaN without an estimator).
+    pub estimated_cart_position: Vec<f64>,
+    /// The estimator's ṗ̂, m/s (NaN without an estimator).
+    pub estimated_cart_velocity: Vec<f64>,
+    /// The estimator's φ̂ of the state estimate, rad (NaN without an
+    /// estimator; the pf law's own φ̂ is `angle_estimate`).
+    pub estimated_angle: Vec<f64>,
+    /// The estimator's φ̇̂, rad/s (NaN without an estimator).
+    pub estimated_angular_velocity: Vec<f64>,
+    /// The estimator's effective sample size after its update (NaN without
+    /// particles).
+    pub estimator_ess: Vec<f64>,
     /// Why the episode ended.
     pub end_reason: Option<EndReason>,
     /// The times (s) of the recorded frames
@@ -84,7 +99,7 @@ impl Episode {
     /// The names of the float arrays of one value a row, in the order of
     /// [`Self::float_arrays`]: the one list the bindings' `to_dict`, pickling
     /// and equality are written from.
-    pub const FLOAT_ARRAYS: [&'static str; 10] = [
+    pub const FLOAT_ARRAYS: [&'static str; 16] = [
         "time",
         "cart_position",
         "cart_velocity",
@@ -95,6 +110,12 @@ impl Episode {
         "angle_estimate",
         "force_estimate",
         "debris_penetration",
+        "measured_position",
+        "estimated_cart_position",
+        "estimated_cart_velocity",
+        "estimated_angle",
+        "estimated_angular_velocity",
+        "estimator_ess",
     ];
 
     /// The names of the count arrays of one value a row, in the order of
@@ -121,7 +142,7 @@ impl Episode {
     }
 
     /// The float arrays, in the order of [`Self::FLOAT_ARRAYS`].
-    pub fn float_arrays(&self) -> [&[f64]; 10] {
+    pub fn float_arrays(&self) -> [&[f64]; 16] {
         [
             &self.time,
             &self.cart_position,
@@ -133,11 +154,17 @@ impl Episode {
             &self.angle_estimate,
             &self.force_estimate,
             &self.debris_penetration,
+            &self.measured_position,
+            &self.estimated_cart_position,
+            &self.estimated_cart_velocity,
+            &self.estimated_angle,
+            &self.estimated_angular_velocity,
+            &self.estimator_ess,
         ]
     }
 
     /// The float arrays, mutable, in the order of [`Self::FLOAT_ARRAYS`].
-    pub fn float_arrays_mut(&mut self) -> [&mut Vec<f64>; 10] {
+    pub fn float_arrays_mut(&mut self) -> [&mut Vec<f64>; 16] {
         [
             &mut self.time,
             &mut self.cart_position,
@@ -149,6 +176,12 @@ impl Episode {
             &mut self.angle_estimate,
             &mut self.force_estimate,
             &mut self.debris_penetration,
+            &mut self.measured_position,
+            &mut self.estimated_cart_position,
+            &mut self.estimated_cart_velocity,
+            &mut self.estimated_angle,
+            &mut self.estimated_angular_velocity,
+            &mut self.estimator_ess,
         ]
     }
 
@@ -319,23 +352,66 @@ impl Episode {
         self.debris_contacts.push(count(touch.contacts));
     }
 
-    pub(super) fn push_control(&mut self, observed: f64, force: f64, phi_hat: f64, f_hat: f64) {
-        self.observed_angle.push(observed);
-        self.force.push(force);
-        self.angle_estimate.push(phi_hat);
-        self.force_estimate.push(f_hat);
+    pub(super) fn push_control(&mut self, row: &ControlRow) {
+        self.observed_angle.push(row.measurement[1]);
+        self.measured_position.push(row.measurement[0]);
+        self.force.push(row.force);
+        self.angle_estimate.push(row.angle_estimate);
+        self.force_estimate.push(row.force_estimate);
+        self.estimated_cart_position.push(row.state_estimate[P]);
+        self.estimated_cart_velocity.push(row.state_estimate[P_DOT]);
+        self.estimated_angle.push(row.state_estimate[PHI]);
+        self.estimated_angular_velocity
+            .push(row.state_estimate[PHI_DOT]);
+        self.estimator_ess.push(row.estimator_ess);
     }
 
     /// Squares the rows after a run that may have stopped between a state and
     /// its control (an engine panic): the missing controls are NaN.
     pub(super) fn finish(&mut self, reason: EndReason) {
         let n = self.time.len();
-        self.observed_angle.resize(n, f64::NAN);
-        self.force.resize(n, f64::NAN);
-        self.angle_estimate.resize(n, f64::NAN);
-        self.force_estimate.resize(n, f64::NAN);
+        for a in [
+            &mut self.observed_angle,
+            &mut self.measured_position,
+            &mut self.force,
+            &mut self.angle_estimate,
+            &mut self.force_estimate,
+            &mut self.estimated_cart_position,
+            &mut self.estimated_cart_velocity,
+            &mut self.estimated_angle,
+            &mut self.estimated_angular_velocity,
+            &mut self.estimator_ess,
+        ] {
+            a.resize(n, f64::NAN);
+        }
         self.end_reason = Some(reason);
     }
+}
+
+/// What a control step records beside its state.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ControlRow {
+    /// `[p̃, φ̃]`.
+    pub measurement: [f64; 2],
+    pub force: f64,
+    /// The pf law's φ̂ and f̂.
+    pub angle_estimate: f64,
+    pub force_estimate: f64,
+    /// The estimator's `x̂` and ESS.
+    pub state_estimate: State,
+    pub estimator_ess: f64,
+}
+
+impl ControlRow {
+    /// The row of the step the episode ended at: nothing measured or applied.
+    pub const NONE: Self = Self {
+        measurement: [f64::NAN; 2],
+        force: f64::NAN,
+        angle_estimate: f64::NAN,
+        force_estimate: f64::NAN,
+        state_estimate: [f64::NAN; 4],
+        estimator_ess: f64::NAN,
+    };
 }
 
 /// The sum of |x_{k+1} − x_k|, leaving out non-finite terms.

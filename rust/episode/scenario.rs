@@ -18,12 +18,13 @@ use rand::RngCore;
 
 use super::cost;
 use super::field::{Check, Field, FieldInfo};
-use super::kinds::{ControllerKind, PlantKind};
+use super::kinds::{ControllerKind, EstimatorKind, PlantKind};
 use crate::control::lqr::LqrConfig;
 use crate::control::pf::PfConfig;
 use crate::control::{
-    AngleInput, Controller, EomController, ForceSign, LawOptions, LqrController, PfController,
-    PositionSignal, Zero,
+    AngleInput, Controller, EomController, Estimator, ForceSign, KalmanConfig, KalmanEstimator,
+    LawOptions, LqrController, ParticleConfig, ParticleEstimator, PfController, PositionSignal,
+    Zero,
 };
 use crate::filter::{Scheme, SharedConfig};
 use crate::plant::{
@@ -40,6 +41,15 @@ pub const MAX_SOLVER_ITERATIONS: usize = 1000;
 
 /// The largest sensor noise standard deviation, rad.
 pub const MAX_SENSOR_NOISE: f64 = PI;
+
+/// The largest position sensor noise standard deviation, m.
+pub const MAX_POSITION_NOISE: f64 = 1000.0;
+
+/// The stream of a seed the estimator draws from (a particle filter's draws).
+pub const ESTIMATOR_STREAM: u32 = 5;
+
+/// The most particles the bootstrap estimator may have.
+pub const MAX_ESTIMATOR_PARTICLES: usize = 10_000_000;
 
 /// Calls `$callback!` with every field of [`Scenario`], one entry a field:
 ///
@@ -85,6 +95,9 @@ macro_rules! scenario_fields {
             /// Standard deviation of the sensor's Gaussian noise on φ (0: PhysX reads
             /// φ exactly).
             sensor_noise: f64 = 0.0, unit "rad", check Check::Within(0.0, MAX_SENSOR_NOISE);
+            /// Standard deviation of the position sensor's Gaussian noise on the cart's
+            /// p (0: read exactly); its own seeded stream, so 0 changes nothing.
+            position_noise: f64 = 0.0, unit "m", check Check::Within(0.0, MAX_POSITION_NOISE);
             /// The seed of every random stream (debris layout, sensor, filter); None
             /// in Python draws one from the OS.
             seed: u64 = 0, unit "", check Check::Any;
@@ -119,6 +132,41 @@ macro_rules! scenario_fields {
             lqr_q: (f64, f64, f64, f64) = (1.0, 1.0, 10.0, 1.0), unit "1/m², s²/m², 1/rad², s²/rad²", check Check::NonNegative;
             /// The LQR's force weight R.
             lqr_r: f64 = 0.1, unit "1/N²", check Check::Positive;
+            /// What the LQR reads: "none" (the true state), "kalman" (the Kalman
+            /// filter's estimate from the measurements [p̃, φ̃]: LQG) or "bootstrap" (a
+            /// bootstrap particle filter's, on the nonlinear eqs (3)-(4)). The eom and
+            /// pf laws read their own inputs and refuse an estimator.
+            estimator: EstimatorKind = "none", unit "", check Check::Any;
+            /// The estimator's process-noise standard deviations on [p, ṗ, φ, φ̇] over
+            /// one control period: the undisturbed world's one-step error of the
+            /// linear model, `python docs/estimator_noise.py`.
+            estimator_process_std: (f64, f64, f64, f64) = (2e-6, 2e-6, 1e-6, 3e-5), unit "m, m/s, rad, rad/s", check Check::NonNegative;
+            /// The estimator's measurement-noise standard deviation on p̃; None: the
+            /// position sensor's (position_noise), which must then be > 0.
+            estimator_position_std: Option<f64> = None, unit "m", check Check::Positive;
+            /// The estimator's measurement-noise standard deviation on φ̃; None: the
+            /// angle sensor's (sensor_noise), which must then be > 0.
+            estimator_angle_std: Option<f64> = None, unit "rad", check Check::Positive;
+            /// The standard deviations of the estimator's initial error on [p, ṗ, φ,
+            /// φ̇]; it starts from the initial state.
+            estimator_initial_std: (f64, f64, f64, f64) = (0.01, 0.01, 0.01, 0.01), unit "m, m/s, rad, rad/s", check Check::NonNegative;
+            /// K, the bootstrap estimator's particles.
+            estimator_particles: usize = 1000, unit "", check Check::Count(1, MAX_ESTIMATOR_PARTICLES);
+            /// The bootstrap estimator's integrator of eqs (3)-(4): "euler",
+            /// "semi-implicit" or "rk4" (it does not know the plant's).
+            estimator_integrator: Integrator = "rk4", unit "", check Check::Any;
+            /// The bootstrap estimator's integration steps a control period.
+            estimator_substeps: usize = 1, unit "", check Check::Count(1, MAX_SUBSTEPS);
+            /// The bootstrap estimator's per-step probability of a jump in ṗ and φ̇
+            /// (a debris hit); 0: a Gaussian filter.
+            estimator_jump_probability: f64 = 0.0, unit "", check Check::Within(0.0, 1.0);
+            /// The standard deviations of the jump on [ṗ, φ̇].
+            estimator_jump_std: (f64, f64) = (0.1, 1.0), unit "m/s, rad/s", check Check::NonNegative;
+            /// The bootstrap estimator's resampling scheme.
+            estimator_resampling: Scheme = "systematic", unit "", check Check::Any;
+            /// The bootstrap estimator resamples when its ESS falls below this
+            /// fraction of K (1: every step, 0: never).
+            estimator_ess_threshold: f64 = 0.5, unit "", check Check::Within(0.0, 1.0);
             /// l, the pivot to the pole's centre of mass (half the rod).
             pole_half_length: f64 = 0.5, unit "m", check CartPoleParams::POLE_HALF_LENGTH;
             /// m, the pole's mass.
@@ -245,6 +293,7 @@ impl Scenario {
             .filter
             .validate()
             .map_err(rename_pf_error)?;
+        self.check_estimator()?;
         cost::check(self)?;
         if self.controller == ControllerKind::Lqr {
             // The Riccati solution exists or not for the whole run: find out now.
@@ -393,6 +442,121 @@ impl Scenario {
         let keep_out = skid_keep_out(d.side, self.initial_state()[0]);
         let xs = d.pieces_in(self.seed, &keep_out, x_min, x_max)?;
         Ok(xs.into_iter().map(|x| [x, 0.5 * d.side]).collect())
+    }
+
+    /// The estimator's measurement-noise standard deviations `[p̃, φ̃]`: the
+    /// named fields where given, else the sensors'.
+    ///
+    /// # Errors
+    /// Naming the field, when neither gives a positive value: an estimator
+    /// with a noiseless sensor has a degenerate likelihood.
+    pub fn estimator_measurement_std(&self) -> Result<[f64; 2]> {
+        let pick = |field: Option<f64>, sensor: f64, name: &str, sensor_name: &str| match field {
+            Some(v) => Ok(v),
+            None if sensor > 0.0 => Ok(sensor),
+            None => Err(Error::invalid(
+                name,
+                format!(
+                    "the estimator needs a positive measurement noise: {sensor_name} is 0 \
+                         (the sensor reads exactly), so give {name}"
+                ),
+            )),
+        };
+        Ok([
+            pick(
+                self.estimator_position_std,
+                self.position_noise,
+                "estimator_position_std",
+                "position_noise",
+            )?,
+            pick(
+                self.estimator_angle_std,
+                self.sensor_noise,
+                "estimator_angle_std",
+                "sensor_noise",
+            )?,
+        ])
+    }
+
+    /// The Kalman estimator's noise model.
+    ///
+    /// # Errors
+    /// As [`Self::estimator_measurement_std`].
+    pub fn kalman_config(&self) -> Result<KalmanConfig> {
+        let four = |(a, b, c, d): (f64, f64, f64, f64)| [a, b, c, d];
+        Ok(KalmanConfig {
+            process_std: four(self.estimator_process_std),
+            measurement_std: self.estimator_measurement_std()?,
+            initial_std: four(self.estimator_initial_std),
+        })
+    }
+
+    /// The rules of an estimator: only the LQR reads one, and it needs a
+    /// positive measurement noise.
+    fn check_estimator(&self) -> Result<()> {
+        if self.estimator == EstimatorKind::None {
+            return Ok(());
+        }
+        if matches!(self.controller, ControllerKind::Eom | ControllerKind::Pf) {
+            return Err(Error::invalid(
+                "estimator",
+                format!(
+                    "the {} law reads the paper's inputs (the sensed angle, and p and φ̇ from the \
+                     plant), not a state estimate: estimator {:?} is for controller \"lqr\" (or \
+                     a controller of your own)",
+                    self.controller.name(),
+                    self.estimator.name()
+                ),
+            ));
+        }
+        match self.estimator {
+            EstimatorKind::Kalman => self.kalman_config()?.validate(),
+            _ => self.particle_config()?.validate(),
+        }
+    }
+
+    /// The bootstrap estimator's settings.
+    ///
+    /// # Errors
+    /// As [`Self::estimator_measurement_std`].
+    pub fn particle_config(&self) -> Result<ParticleConfig> {
+        let four = |(a, b, c, d): (f64, f64, f64, f64)| [a, b, c, d];
+        Ok(ParticleConfig {
+            n_particles: self.estimator_particles,
+            integrator: self.estimator_integrator,
+            substeps: self.estimator_substeps,
+            process_std: four(self.estimator_process_std),
+            measurement_std: self.estimator_measurement_std()?,
+            initial_std: four(self.estimator_initial_std),
+            jump_probability: self.estimator_jump_probability,
+            jump_std: [self.estimator_jump_std.0, self.estimator_jump_std.1],
+            scheme: self.estimator_resampling,
+            ess_threshold: self.estimator_ess_threshold,
+        })
+    }
+
+    /// The estimator this scenario's controller reads, built afresh (None for
+    /// `estimator = "none"`: the true state).
+    ///
+    /// # Errors
+    /// As [`Self::validate`] for the estimator's fields.
+    pub fn build_estimator(&self) -> Result<Option<Box<dyn Estimator + Send>>> {
+        Ok(match self.estimator {
+            EstimatorKind::None => None,
+            EstimatorKind::Kalman => Some(Box::new(KalmanEstimator::new(
+                &self.params(),
+                self.dt,
+                self.initial_state(),
+                &self.kalman_config()?,
+            )?)),
+            EstimatorKind::Bootstrap => Some(Box::new(ParticleEstimator::new(
+                &self.params(),
+                self.dt,
+                self.initial_state(),
+                &self.particle_config()?,
+                rng::stream(self.seed, ESTIMATOR_STREAM).next_u64(),
+            )?)),
+        })
     }
 
     /// The controller this scenario runs, built afresh.

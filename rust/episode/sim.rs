@@ -8,7 +8,8 @@
 //! ```text
 //! let mut sim = Simulator::new(&scenario)?;
 //! while !sim.done() {
-//!     let force = controller.force(&Observation { angle: sim.observe(), state: sim.state() });
+//!     let [position, angle] = sim.measure();
+//!     let force = controller.force(&Observation { angle, position, state: sim.state() });
 //!     sim.step(force)?;
 //! }
 //! ```
@@ -18,12 +19,13 @@
 //! angle (π/2 unless [`Simulator::with_fall_angle`] says otherwise), |p| beyond
 //! the track, or k reaching `duration / dt`, checked in that order.
 //!
-//! **The sensor draws once per control step.** Reading k is drawn the first
-//! time it is asked for ([`Simulator::observe`]) and cached: asking twice gives
-//! the same reading, and [`Simulator::step`] draws it if nobody asked. So the
-//! sensor's stream (stream 1 of the seed) advances exactly once per step, and
-//! reading k is the one `run_episode` records at row k, whether or not the
-//! caller looks at it.
+//! **The sensors draw once per control step.** Reading k is drawn the first
+//! time it is asked for ([`Simulator::observe`] for φ, [`Simulator::measure`]
+//! for `[p̃, φ̃]`) and cached: asking twice gives the same reading, and
+//! [`Simulator::step`] draws it if nobody asked. So each sensor's stream (the
+//! angle's is stream 1 of the seed, the position's stream 4) advances exactly
+//! once per step (not at all without noise), and reading k is the one
+//! `run_episode` records at row k, whether or not the caller looks at it.
 //!
 //! A panic inside the physics engine (building the world, or a step) is
 //! caught: building fails with an error naming `scenario`, and a step ends
@@ -44,8 +46,12 @@ use crate::plant::{BodyPose, DebrisTouch, Plant, Sensor, State, P, PHI};
 use crate::{rng, Error, Result};
 
 /// The stream of a seed that [`episode_seed`] derives later episodes' seeds
-/// from (streams 0, 1 and 2 are the debris, the sensor and the filter).
+/// from (streams 0, 1 and 2 are the debris, the angle sensor and the pf
+/// law's filter; 4 is the position sensor, 5 the estimator).
 const EPISODE_STREAM: u32 = 3;
+
+/// The stream of a seed the position sensor draws from.
+pub const POSITION_SENSOR_STREAM: u32 = 4;
 
 /// The seed of episode `episode` of a sequence started from `seed`: `seed`
 /// itself for episode 0, and for each later one a seed drawn from the keyed
@@ -72,8 +78,10 @@ pub struct Simulator {
     state: State,
     /// Debris contacts during the step that led to `state`.
     touch: DebrisTouch,
-    /// The sensor's reading of step `k`, once drawn.
+    /// The angle sensor's reading of step `k`, once drawn.
     reading: Option<f64>,
+    /// The position sensor's reading of step `k`, once drawn.
+    position_reading: Option<f64>,
     end: Option<EndReason>,
 }
 
@@ -121,6 +129,7 @@ impl Simulator {
             k: 0,
             touch: DebrisTouch::default(),
             reading: None,
+            position_reading: None,
             end: None,
         };
         sim.end = sim.end_here();
@@ -145,6 +154,7 @@ impl Simulator {
         self.state = self.plant.state();
         self.touch = DebrisTouch::default();
         self.reading = None;
+        self.position_reading = None;
         self.end = self.end_here();
         Ok(self.state)
     }
@@ -218,6 +228,22 @@ impl Simulator {
         }
     }
 
+    /// The measurement of this control step, `y = [p̃, φ̃]` (m, rad): the
+    /// position sensor's reading of p and the angle sensor's of φ (the
+    /// reading [`Self::observe`] gives), each drawn on the first call of the
+    /// step and the same on every later one.
+    pub fn measure(&mut self) -> [f64; 2] {
+        let p = match self.position_reading {
+            Some(r) => r,
+            None => {
+                let r = self.sensor.read_position(self.state[P]);
+                self.position_reading = Some(r);
+                r
+            }
+        };
+        [p, self.observe()]
+    }
+
     /// Holds `force` (N, +x positive) on the cart for one control step `dt`
     /// and returns the state at the next step.
     ///
@@ -236,8 +262,8 @@ impl Simulator {
                 ),
             ));
         }
-        // The reading of this step is drawn whether or not it was asked for.
-        self.observe();
+        // The readings of this step are drawn whether or not they were asked for.
+        self.measure();
         let dt = self.scenario.dt;
         let plant = &mut self.plant;
         if catch_unwind(AssertUnwindSafe(|| plant.step(force, dt))).is_err() {
@@ -257,6 +283,7 @@ impl Simulator {
         self.state = next;
         self.touch = self.plant.debris_touch();
         self.reading = None;
+        self.position_reading = None;
         self.end = self.end_here();
         Ok(self.state)
     }
@@ -285,7 +312,12 @@ fn build(scenario: &Scenario) -> Result<(Box<dyn Plant + Send>, Sensor)> {
             "the physics engine panicked while building the plant",
         ))
     })?;
-    let sensor = Sensor::new(scenario.sensor_noise, rng::stream(scenario.seed, 1))?;
+    let sensor = Sensor::with_position(
+        scenario.sensor_noise,
+        rng::stream(scenario.seed, 1),
+        scenario.position_noise,
+        rng::stream(scenario.seed, POSITION_SENSOR_STREAM),
+    )?;
     Ok((plant, sensor))
 }
 
@@ -323,6 +355,7 @@ mod tests {
                     assert_eq!(y.to_bits(), sim.observe().to_bits());
                     let f = c.force(&Observation {
                         angle: y,
+                        position: sim.measure()[0],
                         state: sim.state(),
                     });
                     forces.push(f);

@@ -144,24 +144,9 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
 ) -> Result<BootstrapOutput> {
     config.check()?;
     let d = model.observation_dim();
-    let k = config.n_particles;
     let steps = check_observations("ys", ys, d)?;
-    let (mut x, n) = model.initial(k, rng)?;
-    if n == 0 || Some(x.len()) != k.checked_mul(n) {
-        return Err(Error::shape(
-            "model",
-            format!(
-                "the initial draw must be {k} particles of n >= 1 values, got {} values with n = {n}",
-                x.len()
-            ),
-        ));
-    }
-    let kn = x.len();
-    let mut x_prev = error::try_vec("n_particles", kn, 0.0)?;
-    let mut log_w = error::try_vec("n_particles", k, 0.0)?;
-    let mut w = error::try_vec("n_particles", k, 1.0 / k as f64)?;
-    let mut loglik_t = error::try_vec("n_particles", k, 0.0)?;
-    let mut ancestors = error::try_vec("n_particles", k, 0usize)?;
+    let mut particles = BootstrapState::start(config, model, rng)?;
+    let n = particles.state_dim();
     let cov_len = error::checked_size("ys", steps, n * n)?;
     let mut out = BootstrapOutput {
         moments: FilterOutput {
@@ -175,69 +160,12 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
         resampled: Vec::with_capacity(steps),
     };
     out.moments.cov.clear();
-    let ln_k = (k as f64).ln();
     for t in 0..steps {
-        let mut did_resample = false;
-        if t == 0 {
-            log_w.fill(-ln_k);
-        } else {
-            if config.resamples_after(out.ess[t - 1]) {
-                resample(config.scheme, &w, rng, &mut ancestors)
-                    .map_err(|e| e.renamed("n_particles"))?;
-                gather_rows(&x, &ancestors, n, &mut x_prev);
-                log_w.fill(-ln_k);
-                did_resample = true;
-            } else {
-                x_prev.copy_from_slice(&x);
-                // log_w already holds log W_{t-1}, normalised.
-            }
-            model.transition(t, &x_prev, rng, &mut x)?;
-        }
-        if let Some(bad) = first_non_finite(&x) {
-            // An explosive model (|F| ~ 1e308) overflows its particles; say so
-            // rather than return NaN moments.
-            return Err(Error::invalid(
-                "model",
-                format!(
-                    "particle {} became non-finite at step {t}: the model's states overflow",
-                    bad / n
-                ),
-            ));
-        }
         let y = &ys[t * d..(t + 1) * d];
-        if !y.iter().any(|v| v.is_nan()) {
-            model.log_likelihood(t, y, &x, &mut loglik_t)?;
-            // -inf is an impossible particle (weight 0); NaN or +inf is no
-            // density, and normalise would quietly read NaN as weight 0.
-            if let Some(bad) = first_nan_or_plus_inf(&loglik_t) {
-                return Err(Error::invalid(
-                    "model",
-                    format!(
-                        "the log-likelihood of particle {bad} is {} at step {t}; \
-                         it must be finite or -inf",
-                        loglik_t[bad]
-                    ),
-                ));
-            }
-            for (lw, ll) in log_w.iter_mut().zip(&loglik_t) {
-                *lw += ll;
-            }
-        }
-        let norm = normalise(&log_w, &mut w);
-        // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
-        out.moments.loglik += norm.log_total;
-        let ess = norm.ess;
-        out.ess.push(ess);
-        // The next step carries log W_t unless it resamples (then log_w is
-        // reset to -ln K): a logarithm per particle is skipped when it would
-        // be overwritten, and after the last step.
-        if t + 1 < steps && !config.resamples_after(ess) {
-            for (lw, &wk) in log_w.iter_mut().zip(&w) {
-                *lw = wk.ln();
-            }
-        }
-        out.resampled.push(did_resample);
-        push_moments(&x, &w, n, &mut out.moments);
+        let step = particles.step(config, model, y, rng)?;
+        out.ess.push(step.ess);
+        out.resampled.push(step.resampled);
+        push_moments(&particles.x, &particles.w, n, &mut out.moments);
         // Finite particles can still overflow their moments: a covariance
         // of states near 1e200 is near 1e400. And an observation far
         // beyond every particle (±1e308) underflows every likelihood, so
@@ -256,7 +184,35 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
                 ),
             ));
         }
-        if norm.degenerate {
+        step.check(t, y)?;
+    }
+    out.moments.loglik = particles.loglik;
+    Ok(out)
+}
+
+/// What one step of a [`BootstrapState`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepReport {
+    /// The ESS after weighting.
+    pub ess: f64,
+    /// Whether the particles were resampled before the prediction.
+    pub resampled: bool,
+    /// No weight is left: every particle carrying weight was given -inf (or
+    /// a density that underflows).
+    pub degenerate: bool,
+    /// The log-likelihood estimate so far (`sum_t log sum_k W_{t-1}^k p(y_t|x_t^k)`).
+    pub loglik: f64,
+}
+
+impl StepReport {
+    /// The step's failures as errors: no weight left, or a log-likelihood
+    /// estimate that overflowed (both named `ys`; `t` is the step, `y` its
+    /// observation).
+    ///
+    /// # Errors
+    /// As said.
+    pub fn check(&self, t: usize, y: &[f64]) -> Result<()> {
+        if self.degenerate {
             // Every particle still carrying weight was given -inf (those
             // given a finite value had weight 0 already), or a density that
             // underflows: no weight is left.
@@ -269,7 +225,7 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
                 ),
             ));
         }
-        if !out.moments.loglik.is_finite() {
+        if !self.loglik.is_finite() {
             return Err(Error::invalid(
                 "ys",
                 format!(
@@ -278,8 +234,185 @@ pub fn run_batched<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
                 ),
             ));
         }
+        Ok(())
     }
-    Ok(out)
+}
+
+/// A bootstrap filter's particles and weights between steps: what
+/// [`run_batched`] loops over, and what an online estimator steps one
+/// observation at a time (the observation of step t known only once step
+/// t - 1 is done). [`Self::start`] draws `x_0`; each [`Self::step`] runs the
+/// module's steps 2-4 for one observation, with the same code, draws and bits
+/// as [`run_batched`].
+#[derive(Debug, Clone)]
+pub struct BootstrapState {
+    n: usize,
+    x: Vec<f64>,
+    x_prev: Vec<f64>,
+    log_w: Vec<f64>,
+    w: Vec<f64>,
+    loglik_t: Vec<f64>,
+    ancestors: Vec<usize>,
+    /// The step the next [`Self::step`] runs.
+    t: usize,
+    /// The ESS after the last step's weighting (NaN before the first).
+    ess: f64,
+    loglik: f64,
+}
+
+impl BootstrapState {
+    /// Draws `x_0` for `config.n_particles` particles from `model`.
+    ///
+    /// # Errors
+    /// If the settings are invalid, the model fails, or it draws no state or
+    /// the wrong number of values (named `model`).
+    pub fn start<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
+        config: &BootstrapConfig,
+        model: &mut B,
+        rng: &mut R,
+    ) -> Result<Self> {
+        config.check()?;
+        let k = config.n_particles;
+        let (x, n) = model.initial(k, rng)?;
+        if n == 0 || Some(x.len()) != k.checked_mul(n) {
+            return Err(Error::shape(
+                "model",
+                format!(
+                    "the initial draw must be {k} particles of n >= 1 values, got {} values with n = {n}",
+                    x.len()
+                ),
+            ));
+        }
+        let kn = x.len();
+        Ok(Self {
+            n,
+            x,
+            x_prev: error::try_vec("n_particles", kn, 0.0)?,
+            log_w: error::try_vec("n_particles", k, 0.0)?,
+            w: error::try_vec("n_particles", k, 1.0 / k as f64)?,
+            loglik_t: error::try_vec("n_particles", k, 0.0)?,
+            ancestors: error::try_vec("n_particles", k, 0usize)?,
+            t: 0,
+            ess: f64::NAN,
+            loglik: 0.0,
+        })
+    }
+
+    /// The state dimension n.
+    pub fn state_dim(&self) -> usize {
+        self.n
+    }
+
+    /// The particles, row-major `(K, n)`.
+    pub fn particles(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The normalised weights after the last step (uniform before the first).
+    pub fn weights(&self) -> &[f64] {
+        &self.w
+    }
+
+    /// The step the next [`Self::step`] runs (the steps run so far).
+    pub fn steps(&self) -> usize {
+        self.t
+    }
+
+    /// The log-likelihood estimate so far.
+    pub fn loglik(&self) -> f64 {
+        self.loglik
+    }
+
+    /// The weighted mean of the particles into `out` (length n).
+    pub fn mean_into(&self, out: &mut [f64]) {
+        let n = self.n;
+        out.fill(0.0);
+        for (row, &wk) in self.x.chunks_exact(n).zip(&self.w) {
+            for (m, v) in out.iter_mut().zip(row) {
+                *m += wk * v;
+            }
+        }
+    }
+
+    /// One step for observation `y` (a NaN in it: missing, predict only):
+    /// resample if the last step's ESS asks for it, predict through the
+    /// model's transition (not at step 0), weigh by the observation density,
+    /// normalise. A step whose report is degenerate or whose log-likelihood
+    /// overflowed is reported, not refused ([`StepReport::check`]).
+    ///
+    /// # Errors
+    /// The model's own errors; a particle that became non-finite, or a
+    /// log-density that is NaN or +inf (named `model`); a resampling that
+    /// cannot allocate (named `n_particles`).
+    pub fn step<B: BatchedModel + ?Sized, R: Rng + ?Sized>(
+        &mut self,
+        config: &BootstrapConfig,
+        model: &mut B,
+        y: &[f64],
+        rng: &mut R,
+    ) -> Result<StepReport> {
+        let (t, n) = (self.t, self.n);
+        let ln_k = (config.n_particles as f64).ln();
+        let mut did_resample = false;
+        if t == 0 {
+            self.log_w.fill(-ln_k);
+        } else {
+            if config.resamples_after(self.ess) {
+                resample(config.scheme, &self.w, rng, &mut self.ancestors)
+                    .map_err(|e| e.renamed("n_particles"))?;
+                gather_rows(&self.x, &self.ancestors, n, &mut self.x_prev);
+                self.log_w.fill(-ln_k);
+                did_resample = true;
+            } else {
+                self.x_prev.copy_from_slice(&self.x);
+                // The last step's normalised weights, as log W_{t-1}.
+                for (lw, &wk) in self.log_w.iter_mut().zip(&self.w) {
+                    *lw = wk.ln();
+                }
+            }
+            model.transition(t, &self.x_prev, rng, &mut self.x)?;
+        }
+        if let Some(bad) = first_non_finite(&self.x) {
+            // An explosive model (|F| ~ 1e308) overflows its particles; say so
+            // rather than return NaN moments.
+            return Err(Error::invalid(
+                "model",
+                format!(
+                    "particle {} became non-finite at step {t}: the model's states overflow",
+                    bad / n
+                ),
+            ));
+        }
+        if !y.iter().any(|v| v.is_nan()) {
+            model.log_likelihood(t, y, &self.x, &mut self.loglik_t)?;
+            // -inf is an impossible particle (weight 0); NaN or +inf is no
+            // density, and normalise would quietly read NaN as weight 0.
+            if let Some(bad) = first_nan_or_plus_inf(&self.loglik_t) {
+                return Err(Error::invalid(
+                    "model",
+                    format!(
+                        "the log-likelihood of particle {bad} is {} at step {t}; \
+                         it must be finite or -inf",
+                        self.loglik_t[bad]
+                    ),
+                ));
+            }
+            for (lw, ll) in self.log_w.iter_mut().zip(&self.loglik_t) {
+                *lw += ll;
+            }
+        }
+        let norm = normalise(&self.log_w, &mut self.w);
+        // log_w was normalised, so log_total is log sum_k W_{t-1}^k p(y_t|x_t^k).
+        self.loglik += norm.log_total;
+        self.ess = norm.ess;
+        self.t += 1;
+        Ok(StepReport {
+            ess: norm.ess,
+            resampled: did_resample,
+            degenerate: norm.degenerate,
+            loglik: self.loglik,
+        })
+    }
 }
 
 /// The index of the first non-finite value. The test is a branch-free pass

@@ -8,7 +8,7 @@
 //! `ValueError` naming the argument and the element's index.
 
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyUntypedArray};
+use numpy::{IntoPyArray, PyArray1, PyUntypedArray};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
@@ -25,6 +25,7 @@ use crate::plant::CartPoleParams;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Controller>()?;
+    m.add_class::<Estimator>()?;
     m.add_function(wrap_pyfunction!(f1, m)?)?;
     m.add_function(wrap_pyfunction!(pole_offset, m)?)?;
     Ok(())
@@ -158,7 +159,11 @@ impl Controller {
         let state = state4("state", state)?;
         let angle = convert::real("observed_angle", observed_angle)?;
         check_finite("observed_angle", angle).py()?;
-        let force = self.inner.get_mut().force(&Observation { angle, state });
+        let force = self.inner.get_mut().force(&Observation {
+            angle,
+            position: state[0],
+            state,
+        });
         if !force.is_finite() {
             return Err(error::value_error(format!(
                 "act: the law's force is not finite ({force}) for this state and angle"
@@ -186,21 +191,137 @@ impl Controller {
     }
 }
 
+/// `(A_d, B_d)` as numpy arrays.
+type LinearModel<'py> = (Bound<'py, numpy::PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// The state estimator of ``scenario`` (its ``estimator`` field, "kalman" or
+/// "bootstrap", with the ``estimator_*`` fields and the sensors' noises, the
+/// particles drawing from the seed's estimator stream) as an object, built as
+/// ``run_episode`` builds it. ``update(y, force)`` takes the measurement ``y =
+/// [p̃, φ̃]`` of a control step (``Simulator.measure()``) and the force held over
+/// the step before it (None at the first update after a reset), and returns
+/// the estimate ``x̂ = [p̂, ṗ̂, φ̂, φ̇̂]``, shape (4,). A loop of ``Simulator``,
+/// ``Estimator`` and ``Controller`` steps the episode ``run_episode`` records,
+/// bit for bit::
+///
+///     sim, est, law = pf.Simulator(s), pf.Estimator(s), pf.Controller(s)
+///     force = None
+///     while not sim.done:
+///         x_hat = est.update(sim.measure(), force)
+///         force = law.act(x_hat, sim.observe())
+///         sim.step(force)
+#[pyclass(module = "pfpendulum._core")]
+pub struct Estimator {
+    scenario: episode::Scenario,
+    inner: Cell<Box<dyn control::Estimator + Send>>,
+}
+
+#[pymethods]
+impl Estimator {
+    #[new]
+    fn new(scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let scenario = scenario_arg(scenario)?.inner;
+        scenario.validate().py()?;
+        let inner = scenario.build_estimator().py()?.ok_or_else(|| {
+            error::value_error(
+                "scenario: its estimator is \"none\" (the controller reads the true state); \
+                 give estimator=\"kalman\" or \"bootstrap\"",
+            )
+        })?;
+        Ok(Self {
+            scenario,
+            inner: Cell::new(inner),
+        })
+    }
+
+    /// The estimate after measuring ``y`` (shape (2,), ``[p̃, φ̃]``, finite),
+    /// ``force`` (N, finite) having been held over the last control step:
+    /// None at the first update after a reset, a float at every later one.
+    /// Shape (4,). Bad arguments raise ``ValueError``/``TypeError`` naming
+    /// them, and leave the estimator unchanged.
+    #[pyo3(signature = (y, force = None))]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        y: &Bound<'py, PyAny>,
+        force: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let v = convert::vec1("y", y)?;
+        let y = <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
+            error::value_error(format!(
+                "y: shape mismatch: expected (2,) = [p_measured, phi_measured], got ({},)",
+                v.len()
+            ))
+        })?;
+        let force = match force.filter(|f| !f.is_none()) {
+            Some(f) => Some(convert::real("force", f)?),
+            None => None,
+        };
+        let x = self.inner.get_mut().update(y, force).py()?;
+        Ok(x.to_vec().into_pyarray(py))
+    }
+
+    /// The covariance of the last estimate, shape (4, 4): the Kalman
+    /// filter's error covariance, or the particles' weighted covariance.
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
+        let c = self.inner.get().covariance();
+        numpy::ndarray::Array2::from_shape_fn((4, 4), |(i, j)| c[i][j]).into_pyarray(py)
+    }
+
+    /// The effective sample size after the last update (NaN for the Kalman
+    /// filter, which has no particles).
+    #[getter]
+    fn ess(&self) -> f64 {
+        self.inner.get().ess()
+    }
+
+    /// Back to the prior at t = 0, as built from the scenario.
+    fn reset(&mut self) {
+        self.inner.get_mut().reset();
+    }
+
+    /// ``(A_d, B_d)``, shapes (4, 4) and (4,): the discrete linear model the
+    /// Kalman filter predicts with, ``x_{k+1} = A_d x_k + B_d u_k`` (eqs
+    /// (3)-(4) linearised about upright, zero-order hold over dt).
+    #[getter]
+    fn linear_model<'py>(&self, py: Python<'py>) -> PyResult<Option<LinearModel<'py>>> {
+        let Some((a, b)) = self.inner.get().linear_model() else {
+            return Ok(None);
+        };
+        let a = numpy::ndarray::Array2::from_shape_fn((4, 4), |(i, j)| a[i][j]).into_pyarray(py);
+        Ok(Some((a, b.to_vec().into_pyarray(py))))
+    }
+
+    /// The scenario it was built from.
+    #[getter]
+    fn scenario(&self) -> super::scenario::Scenario {
+        super::scenario::Scenario {
+            inner: self.scenario.clone(),
+        }
+    }
+}
+
 /// A callable ``f(state, observed_angle) -> force`` (or an object's ``act``)
 /// as the core's controller. The first error (raised by ``f``, or a return
 /// that is not a finite float) is kept and ends the loop: it answers NaN,
 /// which ends the episode, and `run` then raises the error.
 pub(super) struct PyLaw<'py> {
     act: Bound<'py, PyAny>,
+    /// Whether it is called as ``f(estimate, y)`` (an estimator in the loop)
+    /// rather than ``f(state, observed_angle)``.
+    measurements: bool,
     /// The object, when it has ``angle_estimate`` and ``force_estimate``.
     estimates: Option<Bound<'py, PyAny>>,
     error: Option<PyErr>,
 }
 
 impl<'py> PyLaw<'py> {
-    /// `controller` (a callable, or an object with `act`) as a law; a
-    /// `TypeError` naming `controller` for anything else.
-    pub(super) fn new(controller: &Bound<'py, PyAny>) -> PyResult<Self> {
+    /// `controller` (a callable, or an object with `act`) as a law, called as
+    /// ``f(estimate, y)`` when `measurements` (an estimator in the loop), else
+    /// as ``f(state, observed_angle)``; a `TypeError` naming `controller` for
+    /// anything else.
+    pub(super) fn new(controller: &Bound<'py, PyAny>, measurements: bool) -> PyResult<Self> {
         let act = if controller.hasattr("act")? {
             controller.getattr("act")?
         } else {
@@ -217,6 +338,7 @@ impl<'py> PyLaw<'py> {
         .then(|| controller.clone());
         Ok(PyLaw {
             act,
+            measurements,
             estimates,
             error: None,
         })
@@ -234,7 +356,12 @@ impl<'py> PyLaw<'py> {
         let py = self.act.py();
         py.check_signals()?;
         let state = o.state.to_vec().into_pyarray(py);
-        let out = self.act.call1((state, o.angle))?;
+        let out = if self.measurements {
+            self.act
+                .call1((state, vec![o.position, o.angle].into_pyarray(py)))?
+        } else {
+            self.act.call1((state, o.angle))?
+        };
         // convert's errors name the controller and say what was wrong: a
         // type, an array, or an int beyond a float's range.
         let force = convert::real("controller: the force it returned", &out)?;

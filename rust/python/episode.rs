@@ -1,6 +1,6 @@
 //! Bindings of `crate::episode::recorder`: `Episode`, a recorded episode.
 
-use numpy::{IntoPyArray, PyArray1, PyArray3, PyArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use pyo3::IntoPyObjectExt;
@@ -21,8 +21,13 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// (float64 unless said, read-only): ``time`` (s), ``cart_position`` (m),
 /// ``cart_velocity`` (m/s), ``angle`` (rad), ``angular_velocity`` (rad/s),
 /// ``observed_angle`` (the sensor's φ), ``force`` (N, held over [t_k, t_k + dt)),
-/// ``angle_estimate`` and ``force_estimate`` (the filter's φ̂ and f̂; NaN without
-/// a filter), ``debris_penetration`` (m, the cart's deepest overlap with a piece
+/// ``angle_estimate`` and ``force_estimate`` (the pf law's filter's φ̂ and f̂; NaN
+/// without it), ``measured_position`` (the position sensor's p̃, m; with
+/// ``observed_angle`` the measurement ``y``, also as ``measurement`` (T, 2)),
+/// ``estimated_cart_position``, ``estimated_cart_velocity``, ``estimated_angle``
+/// and ``estimated_angular_velocity`` (the estimator's x̂, also as
+/// ``state_estimate`` (T, 4); NaN without an estimator), ``estimator_ess`` (NaN
+/// without particles), ``debris_penetration`` (m, the cart's deepest overlap with a piece
 /// at the end of any rapier substep of the step; 0 without debris), and the
 /// int64 counts ``debris_contacts`` (cart-debris pairs in contact),
 /// ``debris_crossings`` (the skids' crossings of pieces within their reach) and
@@ -89,6 +94,25 @@ fn view<'py>(owner: &Bound<'py, Episode>, data: &[f64]) -> Bound<'py, PyArray1<f
     let array = unsafe { PyArray1::borrow_from_array(&data, owner.clone().into_any()) };
     convert::set_read_only(&array);
     array
+}
+
+/// The arrays `cols` (each of one length) as the columns of a read-only
+/// (T, len(cols)) array, copied.
+fn columns<'py>(
+    py: Python<'py>,
+    name: &str,
+    cols: &[&Vec<f64>],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows = cols.first().map_or(0, |c| c.len());
+    let mut flat = convert::try_with_capacity(name, rows * cols.len())?;
+    for k in 0..rows {
+        flat.extend(cols.iter().map(|c| c[k]));
+    }
+    let array = numpy::ndarray::Array2::from_shape_vec((rows, cols.len()), flat)
+        .map_err(|e| error::value_error(format!("{name}: {e}")))?
+        .into_pyarray(py);
+    convert::set_read_only(&array);
+    Ok(array)
 }
 
 /// The float array `name` of the core value (one of `FLOAT_ARRAYS`).
@@ -205,6 +229,66 @@ impl Episode {
     #[getter]
     fn debris_penetration<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
         float_array(slf, 9)
+    }
+
+    #[getter]
+    fn measured_position<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
+        float_array(slf, 10)
+    }
+
+    #[getter]
+    fn estimated_cart_position<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
+        float_array(slf, 11)
+    }
+
+    #[getter]
+    fn estimated_cart_velocity<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
+        float_array(slf, 12)
+    }
+
+    #[getter]
+    fn estimated_angle<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
+        float_array(slf, 13)
+    }
+
+    #[getter]
+    fn estimated_angular_velocity<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
+        float_array(slf, 14)
+    }
+
+    #[getter]
+    fn estimator_ess<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
+        float_array(slf, 15)
+    }
+
+    /// The measurements ``[p̃, φ̃]`` at every row, shape (T, 2): a copy of
+    /// ``measured_position`` and ``observed_angle`` side by side.
+    #[getter]
+    fn measurement<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let e = &self.inner;
+        columns(
+            py,
+            "measurement",
+            &[&e.measured_position, &e.observed_angle],
+        )
+    }
+
+    /// The estimator's ``x̂ = [p̂, ṗ̂, φ̂, φ̇̂]`` at every row, shape (T, 4): a
+    /// copy of the four ``estimated_*`` arrays side by side (NaN without an
+    /// estimator).
+    #[getter]
+    fn state_estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let e = &self.inner;
+        columns(
+            py,
+            "state_estimate",
+            &[
+                &e.estimated_cart_position,
+                &e.estimated_cart_velocity,
+                &e.estimated_angle,
+                &e.estimated_angular_velocity,
+            ],
+        )
     }
 
     #[getter]

@@ -94,7 +94,10 @@ fn run_batch(
 /// then unused): a callable ``f(state, observed_angle) -> force`` (state a
 /// float64 array of shape (4,), the angle the sensor's reading, the force a
 /// finite float in N) or an object with such an ``act`` method, called once a
-/// control step with the GIL held. The object is used as given, not reset; if
+/// control step with the GIL held. With an estimator in the scenario
+/// (``estimator="kalman"`` or ``"bootstrap"``) it reads the measurements alone: it is called as
+/// ``f(estimate, y)``, the estimator's ``x̂`` (shape (4,)) and the measurement
+/// ``y = [p̃, φ̃]`` (shape (2,)), and never sees the true state. The object is used as given, not reset; if
 /// it has ``angle_estimate`` and ``force_estimate`` they are recorded. An
 /// exception raised by it reaches the caller as raised; a return that is not a
 /// finite float raises ``ValueError``/``TypeError`` naming ``controller``.
@@ -196,7 +199,10 @@ fn run_with_python_controller(
     scenario: &episode::Scenario,
     controller: &Bound<'_, PyAny>,
 ) -> PyResult<episode::Episode> {
-    let mut law = PyLaw::new(controller)?;
+    let mut law = PyLaw::new(
+        controller,
+        scenario.estimator != episode::EstimatorKind::None,
+    )?;
     let e = episode::run_episode_with(scenario, &mut law, &AtomicBool::new(false));
     law.finish(e)
 }

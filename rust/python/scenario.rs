@@ -15,7 +15,7 @@ use super::convert;
 use super::error::{self, IntoPy};
 use super::field::PyField;
 use crate::control::{AngleInput, ForceSign, PositionSignal};
-use crate::episode::{self, scenario_fields, ControllerKind, EndReason, PlantKind};
+use crate::episode::{self, scenario_fields, ControllerKind, EndReason, EstimatorKind, PlantKind};
 use crate::filter::Scheme;
 use crate::plant::{CartCcd, DebrisLayout, Integrator, WorldPreset};
 
@@ -26,6 +26,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("WORLD_PRESETS", WorldPreset::NAMES.to_vec())?;
     m.add("CART_CCDS", CartCcd::NAMES.to_vec())?;
     m.add("CONTROLLERS", ControllerKind::NAMES.to_vec())?;
+    m.add("ESTIMATORS", EstimatorKind::NAMES.to_vec())?;
     m.add("POSITION_SIGNALS", PositionSignal::NAMES.to_vec())?;
     m.add("ANGLE_INPUTS", AngleInput::NAMES.to_vec())?;
     m.add("FORCE_SIGNS", ForceSign::NAMES.to_vec())?;

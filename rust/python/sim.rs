@@ -90,6 +90,14 @@ impl Simulator {
         self.inner.get_mut().observe()
     }
 
+    /// The measurement of this step, ``y = [p̃, φ̃]``, shape (2,): the
+    /// position sensor's reading of p (m, with ``position_noise``) and the
+    /// angle sensor's of φ (rad, the reading ``observe()`` gives). Asking
+    /// twice in a step gives the same reading.
+    fn measure<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.get_mut().measure().to_vec().into_pyarray(py)
+    }
+
     /// Holds ``force`` (N, +x positive; a finite float) on the cart for one
     /// control step and returns the next state, shape (4,). A bad force, or a
     /// step after the end, raises ``ValueError`` and changes nothing.
