@@ -49,6 +49,9 @@ def test_the_ids_and_their_spaces():
     assert disc.action_space == gym.spaces.Discrete(2)
     assert cont.observation_space.shape == (4,)
     assert gym.make(IDS[0], observation="angle").observation_space.shape == (1,)
+    assert gym.make(IDS[0], observation="measurement").observation_space.shape == (2,)
+    with pytest.raises(ValueError, match=r"^observation: .*'measurement'"):
+        gym.make(IDS[0], observation="estimate")
     # The module prefix imports the registering module itself (in a fresh
     # interpreter, where nothing imported it before).
     code = (
@@ -78,9 +81,16 @@ def run_single(seed, actions, **kwargs):
 
 
 @pytest.mark.parametrize("plant", ["analytic", "world"])
-@pytest.mark.parametrize("observation", ["state", "angle"])
+@pytest.mark.parametrize("observation", ["state", "angle", "measurement"])
 def test_sub_env_i_seeded_seed_plus_i_is_a_single_env_bit_for_bit(plant, observation):
-    kwargs = {**QUICK, "plant": plant, "observation": observation, "action_type": "discrete"}
+    kwargs = {
+        **QUICK,
+        "plant": plant,
+        "observation": observation,
+        "action_type": "discrete",
+        "sensor_noise": 0.01,
+        "position_noise": 0.01,
+    }
     n, steps = 3, 45
     actions = np.random.default_rng(0).integers(0, 2, size=(steps, n))
     vec = DebrisCartPoleVector(n, **kwargs)
@@ -92,6 +102,20 @@ def test_sub_env_i_seeded_seed_plus_i_is_a_single_env_bit_for_bit(plant, observa
         for t, (o, r, term, trunc) in enumerate(single):
             assert o.tobytes() == log[t][0][i].tobytes(), (i, t)
             assert (r, term, trunc) == (log[t][1][i], log[t][2][i], log[t][3][i]), (i, t)
+
+
+def test_the_measurement_observation_is_the_simulators_measurement():
+    kwargs = {**QUICK, "observation": "measurement", "sensor_noise": 0.01, "position_noise": 0.002}
+    env = DebrisCartPole(**kwargs)
+    obs, _ = env.reset(seed=4)
+    sim = pf.Simulator(
+        pf.Scenario(**{k: v for k, v in kwargs.items() if k != "observation"}, seed=4)
+    )
+    assert obs.shape == (2,) and np.array_equal(obs, sim.measure())
+    # A continuous action a pushes with a * max_force newtons.
+    obs, *_ = env.step(np.array([0.5], np.float32))
+    sim.step(0.5 * env.options.max_force)
+    assert np.array_equal(obs, sim.measure())
 
 
 def test_make_vec_reaches_the_rust_batch_and_declares_next_step_autoreset():

@@ -312,3 +312,17 @@ def test_a_bootstrap_estimator_that_would_run_for_hours_is_refused_by_the_cost_m
         pf.Scenario(estimator_particles=5_000_000, duration=2000.0, **PF_LQR)
     # The same K over a short episode is accepted.
     pf.Scenario(estimator_particles=5_000_000, duration=0.1, **PF_LQR)
+
+
+def test_the_readmes_output_feedback_example_runs_and_holds(capsys):
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("### Output feedback") :]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    exec(compile(code, "README.md", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[:2] for line in lines] == [
+        ["kalman", "duration"],
+        ["bootstrap", "duration"],
+    ]

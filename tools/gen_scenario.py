@@ -34,9 +34,13 @@ def stub_block() -> str:
     def read_type(f: dict) -> str:
         return "int" if f["name"] == "seed" else f["type"]
 
-    props = "\n".join(
-        f"    @property\n    def {f['name']}(self) -> {read_type(f)}: ..." for f in info
-    )
+    def prop(f: dict) -> str:
+        line = f"    def {f['name']}(self) -> {read_type(f)}: ..."
+        if len(line) > 100:  # ruff's limit: ruff format's own wrapping
+            line = f"    def {f['name']}(\n        self,\n    ) -> {read_type(f)}: ..."
+        return f"    @property\n{line}"
+
+    props = "\n".join(prop(f) for f in info)
     return f"""{BEGIN}
 @final
 class Scenario:

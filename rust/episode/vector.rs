@@ -46,6 +46,9 @@ named_enum! {
         /// The sensor's φ alone (with the scenario's sensor noise): an
         /// estimator must do the rest, the paper's setting.
         Angle = "angle",
+        /// The measurement `[p̃, φ̃]` (with the scenario's `position_noise`
+        /// and `sensor_noise`): a partially observed cart-pole.
+        Measurement = "measurement",
     }
 }
 
@@ -55,6 +58,7 @@ impl ObservationMode {
         match self {
             ObservationMode::State => 4,
             ObservationMode::Angle => 1,
+            ObservationMode::Measurement => 2,
         }
     }
 }
@@ -127,6 +131,14 @@ impl Slot {
                     f64::NAN
                 };
                 [y, 0.0, 0.0, 0.0]
+            }
+            ObservationMode::Measurement => {
+                let [p, phi] = if s.iter().all(|v| v.is_finite()) {
+                    self.sim.measure()
+                } else {
+                    [f64::NAN; 2]
+                };
+                [p, phi, 0.0, 0.0]
             }
         };
         if obs.iter().all(|v| v.is_finite()) {

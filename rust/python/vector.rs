@@ -32,7 +32,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// (a batch of one for a single environment) one action, shape (1,) for
 /// "continuous" and a scalar for "discrete", its errors naming ``action``.
 ///
-/// ``observation`` is "state" (``[p, ṗ, φ, φ̇]``) or "angle" (the sensor's φ).
+/// ``observation`` is "state" (``[p, ṗ, φ, φ̇]``), "angle" (the sensor's φ) or
+/// "measurement" (``[p̃, φ̃]``, the position and angle sensors' readings).
 /// Each step gives reward 1 (0 for an autoreset step); an episode is
 /// terminated when the pole falls past ``fall_angle``, the cart leaves the
 /// track, the state becomes non-finite (the observation then stays the last

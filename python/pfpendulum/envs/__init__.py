@@ -18,8 +18,10 @@ vectorization_mode="vector_entry_point")``.
 Every ``Scenario`` field is a keyword of ``make`` (``plant``,
 ``debris_layout``, ``world_preset``, ``sensor_noise``, ``duration``, ...; the
 scenario's ``controller`` fields are unused), besides ``observation``
-("state": ``[p, ṗ, φ, φ̇]``, or "angle": the sensor's φ alone, the paper's
-setting), ``fall_angle`` (rad; default π/2, CartPole's is 12°),
+("state": ``[p, ṗ, φ, φ̇]``; "angle": the sensor's φ alone, the paper's
+setting; or "measurement": ``[p̃, φ̃]``, the position and angle sensors'
+readings with the scenario's ``position_noise`` and ``sensor_noise``, a
+partially observed cart-pole), ``fall_angle`` (rad; default π/2, CartPole's is 12°),
 ``max_force`` and ``render_mode`` ("rgb_array"). The reward is +1 for every
 step, the last one included; an episode terminates when the pole falls past
 ``fall_angle`` or the cart leaves the track (or an absurd force diverges the

@@ -27,7 +27,9 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
 
     ``action_type`` "continuous" (a Box of shape (1,) in [-1, 1], the force a
     fraction of ``max_force``, default 20 N) or "discrete" (0: -10 N, 1:
-    +10 N); ``observation`` "state" or "angle"; ``fall_angle`` in (0, π/2]
+    +10 N); ``observation`` "state", "angle" or "measurement" (``[p̃, φ̃]``, with the
+    scenario's ``position_noise`` and ``sensor_noise``: a partially observed
+    cart-pole); ``fall_angle`` in (0, π/2]
     rad; ``render_mode`` None or "rgb_array" (``render()`` then returns an
     image, shape (320, 640, 3), uint8)."""
 

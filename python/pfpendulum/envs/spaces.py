@@ -40,6 +40,11 @@ def check_seed(seed: Any, argument: str = "seed") -> int:
     return int(seed)
 
 
+#: The observation modes and their sizes: the true state [p, p_dot, phi,
+#: phi_dot], the sensor's angle, or the measurement [p_measured, phi_measured].
+OBSERVATION_DIMS = {"state": 4, "angle": 1, "measurement": 2}
+
+
 @dataclass(frozen=True)
 class Options:
     """The environment's options beside the scenario's fields."""
@@ -47,7 +52,7 @@ class Options:
     scenario: Scenario
     action_type: ActionType
     max_force: float
-    observation: Literal["state", "angle"]
+    observation: Literal["state", "angle", "measurement"]
     fall_angle: float
     #: The seed keyword, if one was given: the first reset() without a seed
     #: starts from it.
@@ -66,8 +71,10 @@ class Options:
             raise ValueError(
                 f"action_type: must be 'continuous' or 'discrete', got {action_type!r}"
             )
-        if observation not in ("state", "angle"):
-            raise ValueError(f"observation: must be 'state' or 'angle', got {observation!r}")
+        if observation not in OBSERVATION_DIMS:
+            raise ValueError(
+                f"observation: must be 'state', 'angle' or 'measurement', got {observation!r}"
+            )
         if max_force is None:
             max_force = DEFAULT_MAX_FORCE if action_type == "continuous" else DISCRETE_FORCE
         if isinstance(max_force, bool) or not isinstance(max_force, numbers.Real):
@@ -98,7 +105,7 @@ class Options:
         )
 
     def observation_space(self) -> spaces.Box:
-        dim = 4 if self.observation == "state" else 1
+        dim = OBSERVATION_DIMS[self.observation]
         return spaces.Box(-BIG, BIG, shape=(dim,), dtype=np.float64)
 
     def action_space(self) -> spaces.Space[Any]:

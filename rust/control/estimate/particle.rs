@@ -139,29 +139,65 @@ impl CartPoleModel {
 
     /// Integrates the particles in `self.soa` over dt with `self.force` held.
     fn integrate(&mut self) {
-        let h = self.dt / self.config.substeps as f64;
         let model = Dynamics::new(&self.params, self.force);
-        let [p, v, a, w] = &mut self.soa;
-        let wide = a.iter().fold(false, |any, x| {
-            any | x
-                .abs()
-                .partial_cmp(&REDUCED_RANGE)
-                .is_none_or(|o| o.is_gt())
-        });
-        for _ in 0..self.config.substeps {
-            match (self.config.integrator, wide) {
-                (Integrator::Rk4, false) => step_all(p, v, a, w, |s| model.rk4(s, h, sin_cos)),
-                (Integrator::Rk4, true) => step_all(p, v, a, w, |s| model.rk4(s, h, f64::sin_cos)),
-                (Integrator::Euler, false) => step_all(p, v, a, w, |s| model.euler(s, h, sin_cos)),
-                (Integrator::Euler, true) => {
-                    step_all(p, v, a, w, |s| model.euler(s, h, f64::sin_cos))
-                }
-                (Integrator::SemiImplicit, false) => {
-                    step_all(p, v, a, w, |s| model.semi_implicit(s, h, sin_cos))
-                }
-                (Integrator::SemiImplicit, true) => {
-                    step_all(p, v, a, w, |s| model.semi_implicit(s, h, f64::sin_cos))
-                }
+        let (h, n) = (self.dt / self.config.substeps as f64, self.config.substeps);
+        let integrator = self.config.integrator;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                unsafe { integrate_avx2(&model, integrator, h, n, &mut self.soa) };
+                return;
+            }
+        }
+        integrate_portable(&model, integrator, h, n, &mut self.soa);
+    }
+}
+
+/// [`integrate_portable`] compiled for AVX2 (four particles an instruction
+/// instead of SSE2's two). Rust fuses no multiply and add on its own, so
+/// both give the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn integrate_avx2(
+    model: &Dynamics,
+    integrator: Integrator,
+    h: f64,
+    substeps: usize,
+    soa: &mut [Vec<f64>; 4],
+) {
+    integrate_portable(model, integrator, h, substeps, soa);
+}
+
+/// `substeps` steps of `h` of every particle of `soa` (one array a state).
+#[inline(always)]
+fn integrate_portable(
+    model: &Dynamics,
+    integrator: Integrator,
+    h: f64,
+    substeps: usize,
+    soa: &mut [Vec<f64>; 4],
+) {
+    let [p, v, a, w] = soa;
+    // The polynomial sin_cos is accurate up to REDUCED_RANGE; a particle
+    // beyond it (a wild one) sends the whole step to the C library's.
+    let wide = a.iter().fold(false, |any, x| {
+        any | x
+            .abs()
+            .partial_cmp(&REDUCED_RANGE)
+            .is_none_or(|o| o.is_gt())
+    });
+    for _ in 0..substeps {
+        match (integrator, wide) {
+            (Integrator::Rk4, false) => step_all(p, v, a, w, |s| model.rk4(s, h, sin_cos)),
+            (Integrator::Rk4, true) => step_all(p, v, a, w, |s| model.rk4(s, h, f64::sin_cos)),
+            (Integrator::Euler, false) => step_all(p, v, a, w, |s| model.euler(s, h, sin_cos)),
+            (Integrator::Euler, true) => step_all(p, v, a, w, |s| model.euler(s, h, f64::sin_cos)),
+            (Integrator::SemiImplicit, false) => {
+                step_all(p, v, a, w, |s| model.semi_implicit(s, h, sin_cos))
+            }
+            (Integrator::SemiImplicit, true) => {
+                step_all(p, v, a, w, |s| model.semi_implicit(s, h, f64::sin_cos))
             }
         }
     }
