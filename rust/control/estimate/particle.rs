@@ -181,48 +181,38 @@ fn integrate_portable(
     let [p, v, a, w] = soa;
     // The polynomial sin_cos is accurate up to REDUCED_RANGE; a particle
     // beyond it (a wild one) sends the whole step to the C library's.
-    let wide = a.iter().fold(false, |any, x| {
-        any | x
-            .abs()
-            .partial_cmp(&REDUCED_RANGE)
-            .is_none_or(|o| o.is_gt())
-    });
+    // (NaN counts as wide.)
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let wide = a
+        .iter()
+        .fold(false, |any, x| any | !(x.abs() <= REDUCED_RANGE));
+    let n = p.len();
+    let (p, v, a, w) = (&mut p[..n], &mut v[..n], &mut a[..n], &mut w[..n]);
+    // A loop a case, its step written out in the loop's body (a closure
+    // called per particle is not inlined, and the loop would not vectorise).
+    macro_rules! each {
+        ($s:ident => $step:expr) => {
+            for i in 0..n {
+                let $s = [p[i], v[i], a[i], w[i]];
+                let [np, nv, na, nw] = $step;
+                p[i] = np;
+                v[i] = nv;
+                a[i] = na;
+                w[i] = nw;
+            }
+        };
+    }
     for _ in 0..substeps {
         match (integrator, wide) {
-            (Integrator::Rk4, false) => step_all(p, v, a, w, |s| model.rk4(s, h, sin_cos)),
-            (Integrator::Rk4, true) => step_all(p, v, a, w, |s| model.rk4(s, h, f64::sin_cos)),
-            (Integrator::Euler, false) => step_all(p, v, a, w, |s| model.euler(s, h, sin_cos)),
-            (Integrator::Euler, true) => step_all(p, v, a, w, |s| model.euler(s, h, f64::sin_cos)),
-            (Integrator::SemiImplicit, false) => {
-                step_all(p, v, a, w, |s| model.semi_implicit(s, h, sin_cos))
-            }
+            (Integrator::Rk4, false) => each!(s => model.rk4(s, h, sin_cos)),
+            (Integrator::Rk4, true) => each!(s => model.rk4(s, h, f64::sin_cos)),
+            (Integrator::Euler, false) => each!(s => model.euler(s, h, sin_cos)),
+            (Integrator::Euler, true) => each!(s => model.euler(s, h, f64::sin_cos)),
+            (Integrator::SemiImplicit, false) => each!(s => model.semi_implicit(s, h, sin_cos)),
             (Integrator::SemiImplicit, true) => {
-                step_all(p, v, a, w, |s| model.semi_implicit(s, h, f64::sin_cos))
+                each!(s => model.semi_implicit(s, h, f64::sin_cos))
             }
         }
-    }
-}
-
-/// One integration step for every particle: `f` maps a state to the next.
-#[inline(always)]
-fn step_all(
-    p: &mut [f64],
-    v: &mut [f64],
-    a: &mut [f64],
-    w: &mut [f64],
-    f: impl Fn([f64; 4]) -> [f64; 4],
-) {
-    for (((p, v), a), w) in p
-        .iter_mut()
-        .zip(v.iter_mut())
-        .zip(a.iter_mut())
-        .zip(w.iter_mut())
-    {
-        let [np, nv, na, nw] = f([*p, *v, *a, *w]);
-        *p = np;
-        *v = nv;
-        *a = na;
-        *w = nw;
     }
 }
 
