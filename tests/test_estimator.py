@@ -190,8 +190,17 @@ def test_the_default_process_noise_is_what_its_script_measures():
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)
-    assert pf.Scenario().estimator_process_std == module.default_process_std()
+    q = pf.Scenario().estimator_process_std
+    assert q == module.default_process_std()
     assert module.round_up(1.03e-4) == 2e-4 and module.round_up(9.0e-7) == 9e-7
+    # The selection's two facts, on 4 seeds (the script runs 20): at the
+    # default both filters hold the undisturbed pole at the high noise level,
+    # and a hundredth of it starves the particle filter (1 of 20 held at
+    # 10 q0 in the script's run).
+    seeds, high = range(4), module.NOISE_LEVELS["high"]
+    assert module.holds(q, "kalman", high, seeds) == 4
+    assert module.holds(q, "bootstrap", high, seeds) == 4
+    assert module.holds(module.scaled(q, 0.01), "bootstrap", high, seeds) <= 1
 
 
 # --- the bootstrap estimator ---

@@ -138,9 +138,10 @@ macro_rules! scenario_fields {
             /// pf laws read their own inputs and refuse an estimator.
             estimator: EstimatorKind = "none", unit "", check Check::Any;
             /// The estimator's process-noise standard deviations on [p, ṗ, φ, φ̇] over
-            /// one control period: the undisturbed world's one-step error of the
-            /// linear model, `python docs/estimator_noise.py`.
-            estimator_process_std: (f64, f64, f64, f64) = (2e-6, 2e-6, 1e-6, 3e-5), unit "m, m/s, rad, rad/s", check Check::NonNegative;
+            /// one control period, one for both filters: the smallest 10^k times the
+            /// undisturbed world's one-step model error at which the LQR on either
+            /// keeps the pole up undisturbed (`python docs/estimator_noise.py`).
+            estimator_process_std: (f64, f64, f64, f64) = (2e-3, 2e-3, 1e-3, 3e-2), unit "m, m/s, rad, rad/s", check Check::NonNegative;
             /// The estimator's measurement-noise standard deviation on p̃; None: the
             /// position sensor's (position_noise), which must then be > 0.
             estimator_position_std: Option<f64> = None, unit "m", check Check::Positive;
