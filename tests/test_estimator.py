@@ -335,3 +335,75 @@ def test_the_readmes_output_feedback_example_runs_and_holds(capsys):
         ["kalman", "duration"],
         ["bootstrap", "duration"],
     ]
+
+
+# --- fuzzing the estimator's API ---
+
+from _reach import reached, reaches  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+MODERATE = st.floats(-10.0, 10.0)
+WRONG_Y = st.sampled_from(
+    [
+        [np.nan, 0.0],
+        [0.0, np.inf],
+        [-np.inf, 0.0],
+        [0.0],
+        [0.0, 0.0, 0.0],
+        [[0.0, 0.0]],
+        "ab",
+        [0.0, True],
+        None,
+        1e400,
+    ]
+)
+WRONG_FORCE = st.sampled_from([np.nan, np.inf, -np.inf, "1", True, [1.0], 10**400])
+
+
+@st.composite
+def estimator_calls(draw):
+    """An estimator (either kind, K small), a valid sequence of updates, and
+    one update made wrong: a bad measurement or a bad force, or a force
+    where none may be or none where one must be."""
+    kind = draw(st.sampled_from(["kalman", "bootstrap"]))
+    s = pf.Scenario(**{**LQG, "estimator": kind, "estimator_particles": draw(st.integers(1, 64))})
+    steps = draw(
+        st.lists(st.tuples(MODERATE, st.floats(-1.0, 1.0), MODERATE), min_size=1, max_size=6)
+    )
+    how = draw(st.sampled_from(["y", "force", "first with force", "later without force"]))
+    wrong = {
+        "y": (draw(WRONG_Y), 1.0, "y"),
+        "force": ([0.0, 0.1], draw(WRONG_FORCE), "force"),
+        "first with force": ([0.0, 0.1], 1.0, "force"),
+        "later without force": ([0.0, 0.1], None, "force"),
+    }[how]
+    return s, steps, how, wrong
+
+
+@reaches(updated=180, refused=180)  # every example runs both branches: floors 9/10 of 200
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(estimator_calls())
+def test_an_estimator_updates_any_valid_sequence_and_refuses_the_wrong_argument_by_name(call):
+    s, steps, how, (y_bad, f_bad, name) = call
+    est = pf.Estimator(s)
+    force = None
+    for p, phi, f in steps:
+        x = est.update([p, phi], force)
+        assert x.shape == (4,) and np.isfinite(x).all()
+        assert np.isfinite(est.covariance).all()
+        force = f
+    reached("updated")
+    before = est.covariance.copy()
+    if how == "first with force":
+        est.reset()
+        before = est.covariance.copy()
+    args = (y_bad, f_bad if how != "later without force" else None)
+    with pytest.raises((ValueError, TypeError)) as refused:
+        est.update(*args)
+    assert str(refused.value).startswith(name), (args, refused.value)
+    # Nothing changed: the covariance is the one before, and a valid update
+    # still runs.
+    assert np.array_equal(est.covariance, before)
+    est.update([0.0, 0.1], None if how == "first with force" else 0.0)
+    reached("refused")
