@@ -18,6 +18,7 @@ import copy
 import pickle
 import re
 import resource
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -968,15 +969,12 @@ def test_f1_and_pole_offset_are_total(args, phi, pole_half_length):
     check_phi(phi, pole_half_length, ANY)
 
 
-class _Still:
-    def initial(self, rng, n):
-        return np.zeros((n, 1))
-
-    def transition(self, t, x, rng):
-        return x
-
-    def log_likelihood(self, t, x, y):
-        return np.zeros(len(x))
+# A Python model whose particles stay at 0 and weigh alike.
+_STILL = SimpleNamespace(
+    initial=lambda rng, n: np.zeros((n, 1)),
+    transition=lambda t, x, rng: x,
+    log_likelihood=lambda t, x, y: np.zeros(len(x)),
+)
 
 
 @pytest.mark.parametrize(
@@ -984,7 +982,7 @@ class _Still:
     [
         (pf.f1, "phi"),
         (lambda phi: pf.pole_offset(phi, 0.5), "phi"),
-        (lambda ys: pf.BootstrapFilter(_Still(), n_particles=4, seed=0).run(ys), "ys"),
+        (lambda ys: pf.BootstrapFilter(_STILL, n_particles=4, seed=0).run(ys), "ys"),
     ],
     ids=["f1", "pole_offset", "BootstrapFilter(python model).run"],
 )
