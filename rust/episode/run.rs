@@ -48,13 +48,7 @@ pub fn run_episode(scenario: &Scenario) -> Result<Episode> {
 pub fn run_episode_cancellable(scenario: &Scenario, cancel: &AtomicBool) -> Result<Episode> {
     let sim = Simulator::new(scenario)?;
     let mut controller = scenario.build_controller()?;
-    let mut estimator = scenario.build_estimator()?;
-    run_with(
-        sim,
-        controller.as_mut(),
-        estimator.as_deref_mut().map(|e| e as &mut dyn Estimator),
-        cancel,
-    )
+    run_with(sim, controller.as_mut(), cancel)
 }
 
 /// [`run_episode_cancellable`] with `controller` in the loop instead of the
@@ -70,21 +64,18 @@ pub fn run_episode_with(
     controller: &mut dyn Controller,
     cancel: &AtomicBool,
 ) -> Result<Episode> {
-    let mut estimator = scenario.build_estimator()?;
-    run_with(
-        Simulator::new(scenario)?,
-        controller,
-        estimator.as_deref_mut().map(|e| e as &mut dyn Estimator),
-        cancel,
-    )
+    run_with(Simulator::new(scenario)?, controller, cancel)
 }
 
+/// The loop over `sim` (its scenario validated) with `controller`, and the
+/// scenario's estimator built afresh.
 fn run_with(
     mut sim: Simulator,
     controller: &mut dyn Controller,
-    estimator: Option<&mut dyn Estimator>,
     cancel: &AtomicBool,
 ) -> Result<Episode> {
+    let mut built = sim.scenario().build_estimator()?;
+    let estimator = built.as_deref_mut().map(|e| e as &mut dyn Estimator);
     let mut episode = Episode::new();
     let pose_every = sim.scenario().pose_every;
     let outcome = catch_unwind(AssertUnwindSafe(|| {

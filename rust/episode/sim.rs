@@ -312,7 +312,7 @@ fn build(scenario: &Scenario) -> Result<(Box<dyn Plant + Send>, Sensor)> {
             "the physics engine panicked while building the plant",
         ))
     })?;
-    let sensor = Sensor::with_position(
+    let sensor = Sensor::new(
         scenario.sensor_noise,
         rng::stream(scenario.seed, 1),
         scenario.position_noise,

@@ -334,6 +334,20 @@ impl BootstrapState {
         }
     }
 
+    /// The weighted covariance of the particles, row-major `(n, n)`: the
+    /// moments' code of [`run_batched`].
+    pub fn covariance(&self) -> Vec<f64> {
+        let mut out = FilterOutput {
+            steps: 1,
+            state_dim: self.n,
+            mean: Vec::with_capacity(self.n),
+            cov: Vec::with_capacity(self.n * self.n),
+            loglik: 0.0,
+        };
+        push_moments(&self.x, &self.w, self.n, &mut out);
+        out.cov
+    }
+
     /// One step for observation `y` (a NaN in it: missing, predict only):
     /// resample if the last step's ESS asks for it, predict through the
     /// model's transition (not at step 0), weigh by the observation density,

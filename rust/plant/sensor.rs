@@ -42,17 +42,10 @@ pub struct Sensor {
 }
 
 impl Sensor {
-    /// A sensor of φ alone, p read exactly: noise standard deviation
-    /// `noise_std` (rad, >= 0; 0 reads the angle exactly and draws nothing)
-    /// drawing from `rng`.
-    pub fn new(noise_std: f64, rng: Rng) -> Result<Self> {
-        Self::with_position(noise_std, rng, 0.0, crate::rng::stream(0, 0))
-    }
-
     /// A sensor of φ (noise `angle_noise`, rad, from `angle_rng`) and of p
     /// (noise `position_noise`, m, from `position_rng`); each >= 0, and 0
     /// reads exactly and draws nothing.
-    pub fn with_position(
+    pub fn new(
         angle_noise: f64,
         angle_rng: Rng,
         position_noise: f64,

@@ -476,18 +476,7 @@ impl Estimator for ParticleEstimator {
     }
 
     fn covariance(&self) -> [[f64; 4]; 4] {
-        let (x, w) = (self.particles.particles(), self.particles.weights());
-        let mut mean = [0.0; 4];
-        self.particles.mean_into(&mut mean);
-        let mut c = [[0.0; 4]; 4];
-        for (row, &wk) in x.chunks_exact(4).zip(w) {
-            let d: [f64; 4] = std::array::from_fn(|i| row[i] - mean[i]);
-            for (ci, di) in c.iter_mut().zip(d) {
-                for (cij, dj) in ci.iter_mut().zip(d) {
-                    *cij += wk * di * dj;
-                }
-            }
-        }
-        c
+        let c = self.particles.covariance();
+        std::array::from_fn(|i| std::array::from_fn(|j| c[4 * i + j]))
     }
 }
