@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 import pfpendulum as pf
+from pfpendulum.paper.experiments import NOISE_LEVELS
 
 
 def one_step_error(scenario: pf.Scenario) -> np.ndarray:
@@ -56,11 +57,8 @@ def round_up(v: float) -> float:
     return float(f"{math.ceil(v / scale - 1e-9) * scale:.1g}")
 
 
-#: The sensor noise levels of the study (rad, m): low and high.
-NOISE_LEVELS = {
-    "low": {"sensor_noise": 0.005, "position_noise": 0.001},
-    "high": {"sensor_noise": 0.02, "position_noise": 0.005},
-}
+# The sensor noise levels (NOISE_LEVELS, rad and m) are the reproduction's:
+# pfpendulum.paper.experiments justifies them.
 #: The multiple of q0 the selection below chose (``python docs/estimator_noise.py``).
 MULTIPLE = 1000
 

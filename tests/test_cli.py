@@ -32,6 +32,7 @@ FIGURES = [
     "survival_by_density.png",
     "summary.png",
     "debris_path.png",
+    "filters_in_the_loop.png",
 ]
 VERDICT = re.compile(r"\*\*(reproduced|not reproduced|reproduced only under [a-z ]+)")
 

@@ -211,11 +211,28 @@ def test_paper_settings_and_their_scenarios():
 
 
 def test_particle_sweep_and_ablation_counts():
-    config = Config(seeds=2, particle_trials=5)
+    config = Config(seeds=2, particle_trials=5, particle_seeds=6)
     fig5 = ex.particle_scenarios(config, LAWS["pf"])
     assert sorted(cell.particles for cell in fig5) == [50, 100, 500]
-    assert all(len(v) == 5 for v in fig5.values())
-    assert [s.n_particles for s in fig5[Cell.particle_count(LAWS["pf"], 100)]] == [100] * 5
+    assert all(len(v) == 6 for v in fig5.values())
+    assert [s.n_particles for s in fig5[Cell.particle_count(LAWS["pf"], 100)]] == [100] * 6
+    # At K = 500 (the default) Fig. 5's cells are experiment 1's pf setting, on
+    # the patch and on the endless field: the runner runs those Scenarios once.
+    pf22 = next(s for s in ex.paper_settings(config) if s.key == ex.FIG5_SETTING)
+    for ground in (gr.PATCH, gr.ENDLESS):
+        for law in (LAWS["pf"], LAWS["pf-variant"]):
+            cells = ex.particle_scenarios(config, law, ground)
+            same = ex.setting_scenarios(pf22, law, config, ground=ground)
+            assert cells[Cell.particle_count(law, 500, ground)][:2] == same
+    endless = ex.particle_scenarios(config, LAWS["pf"], gr.ENDLESS)
+    first = endless[Cell.particle_count(LAWS["pf"], 50, gr.ENDLESS)][0]
+    assert (first.debris_layout, first.debris_per_metre, first.debris_size) == (
+        "endless",
+        11.0,
+        0.005,
+    )
+    with pytest.raises(ValueError, match="particle_trials"):
+        Config(particle_trials=6, particle_seeds=5)
     config = Config(seeds=2, side_seeds=3, particle_trials=5)
     sweep = ex.sweep_scenarios(config)
     laws = ex.SWEEP_LAWS + ex.PHYSX_SWEEP_LAWS
@@ -329,14 +346,19 @@ def test_force_correlation_uses_the_control_steps_only():
     assert oc.outcome(e).force_estimate_correlation == pytest.approx(1.0, abs=1e-12)
 
 
+ERROR_STUDIES = (Study.PARTICLES, Study.ESTIMATOR_PARTICLES)
+
+
 def fake_results(config):
     """Results of a run in which every batch is 20 survivors, without running it."""
     up = st.survival([oc.outcome(fake_episode(20.0, "duration")) for _ in range(20)])
+    cells = runner.batches(config)
     return Results(
         config=config,
         settings=ex.paper_settings(config),
-        survival=dict.fromkeys(runner.batches(config), up),
+        survival=dict.fromkeys(cells, up),
         curves={},
+        errors={c: np.full(20, np.nan) for c in cells if c.study in ERROR_STUDIES},
         episodes={},
     )
 
@@ -363,7 +385,8 @@ def test_the_report_renders_whatever_claims_holds(monkeypatch):
     for r in rows:
         ref = r[0].removeprefix("| ")
         expected = "reproduced" if ref in held else "not reproduced"
-        others = ["-"] * 3 if ref == "VII" else [expected] * 3
+        # The sweep and Fig. 5's study run on the endless field and the patch only.
+        others = ["-"] * 3 if ref in ("VII", "Fig. 5") else [expected] * 3
         assert [r[-5], *r[-4:-1], r[-1].removesuffix(" |")] == [
             f"**{expected}**",
             expected,
@@ -406,11 +429,13 @@ def results_where(config, up, error):
             made[key] = st.survival([oc.outcome(e)] * 20)
         return made[key]
 
+    cells = runner.batches(config)
     return Results(
         config=config,
         settings=ex.paper_settings(config),
-        survival={cell: survival(cell) for cell in runner.batches(config)},
+        survival={cell: survival(cell) for cell in cells},
         curves={},
+        errors={c: np.full(20, error(c)) for c in cells if c.study in ERROR_STUDIES},
         episodes={},
     )
 
@@ -462,7 +487,7 @@ ONLY_PF, ONLY_EOM, NO, YES = (
             literal_falls,
             True,
             {
-                "Fig. 5": [ONLY_PF] * 5,
+                "Fig. 5": [ONLY_PF] * 2 + ["-"] * 3,  # run on the endless field and patch
                 "Figs 6-7": [ONLY_EOM] * 5,
                 "Figs 8-9": [NO] * 5,  # the variant holds over debris too
                 "Figs 10-11": [ONLY_PF + NEEDS] * 2 + [ONLY_PF] * 3,
@@ -479,7 +504,7 @@ ONLY_PF, ONLY_EOM, NO, YES = (
             debris_fells_every_law,
             False,
             {
-                "Fig. 5": [NO] * 5,  # over debris: every K falls, same error
+                "Fig. 5": [NO] * 2 + ["-"] * 3,  # over debris: every K falls, same error
                 "Figs 6-7": [YES] * 5,
                 "Figs 8-9": [YES] * 5,  # lost over 22 pieces, held without
                 "Figs 10-11": [NO] * 5,
@@ -496,7 +521,7 @@ ONLY_PF, ONLY_EOM, NO, YES = (
             pf_holds_up_to_10_mm,
             True,
             {
-                "Fig. 5": [YES] * 5,
+                "Fig. 5": [YES] * 2 + ["-"] * 3,
                 "Figs 6-7": [NO] * 5,
                 "Figs 8-9": [NO] * 5,  # never held
                 "Figs 10-11": [YES] * 5,

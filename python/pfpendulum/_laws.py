@@ -76,6 +76,10 @@ class Law:
     """A key of ``INTERPRETATIONS``."""
     label: str
     """How the report and its figures name it."""
+    estimator: tuple[tuple[str, object], ...] = ()
+    """The Scenario's estimator fields (``estimator`` and its settings), as
+    pairs: what the controller reads (none: the true state, or the paper's
+    sensed angle for the eom and pf laws)."""
 
     def __post_init__(self) -> None:
         if self.interpretation not in INTERPRETATIONS:
@@ -87,7 +91,25 @@ class Law:
     @property
     def fields(self) -> dict[str, object]:
         """The Scenario fields it sets: its controller and its interpretation's."""
-        return {"controller": self.controller, **INTERPRETATIONS[self.interpretation]}
+        return {
+            "controller": self.controller,
+            **INTERPRETATIONS[self.interpretation],
+            **dict(self.estimator),
+        }
+
+
+HIT_JUMPS: Mapping[str, object] = MappingProxyType(
+    {"estimator_jump_probability": 0.26, "estimator_jump_std": (0.12, 0.26)}
+)
+"""The bootstrap estimator's jump component that models a debris hit (the
+``lqr-bootstrap-jumps`` law): a jump in p_dot and phi_dot of these standard
+deviations (m/s, rad/s) with this probability a control step. Calibrated on
+the disturbance, not on any filter's results: under the true-state LQR over
+the endless field of 5 mm pieces (11 a metre, seeds 0-9), the steps whose
+one-step model error in phi_dot exceeds 4 standard deviations of the process
+noise are the hits; their share is the probability and the RMS of their
+errors the standard deviations (``pfpendulum.paper.experiments.calibrate_hit_jumps()``
+returns them; tests/test_loop.py checks them)."""
 
 
 LAWS: Mapping[str, Law] = MappingProxyType(
@@ -101,11 +123,32 @@ LAWS: Mapping[str, Law] = MappingProxyType(
             # The LQR runs on the fixed plant only: on the literal 5 m track it adds
             # nothing but off-track ends.
             Law("lqr", "lqr", LQR_BASELINE, "lqr (fixed plant)"),
+            # The same LQR on the fixed plant reading an estimate from the noisy
+            # sensors (output feedback): LQG, and the LQR on the bootstrap
+            # filter, Gaussian and with the hit's jumps (docs/interpretation.md,
+            # "The filters in the loop").
+            Law("lqg", "lqr", LQR_BASELINE, "LQG (Kalman)", (("estimator", "kalman"),)),
+            Law(
+                "lqr-bootstrap",
+                "lqr",
+                LQR_BASELINE,
+                "LQR on the bootstrap filter",
+                (("estimator", "bootstrap"),),
+            ),
+            Law(
+                "lqr-bootstrap-jumps",
+                "lqr",
+                LQR_BASELINE,
+                "LQR on the bootstrap filter with jumps",
+                (("estimator", "bootstrap"), *HIT_JUMPS.items()),
+            ),
         )
     }
 )
 """Every law, by name: the literal eom and pf laws (Scenario's defaults), their
-named variants, and the LQR baseline on the fixed plant (docs/interpretation.md)."""
+named variants, the LQR baseline on the fixed plant, and that LQR on an
+estimate (LQG and the bootstrap filter's; they need sensor noise:
+docs/interpretation.md)."""
 
 
 def law(name: object) -> Law:

@@ -10,6 +10,7 @@ statistics; ``sweep(summary=True)`` writes each as a row of its table
   filter observes |phi|, eq 7's range), and its mean where |phi| is almost 0
   and elsewhere (Fig. 10's remark);
 - V-D's correlation of f_hat with f1(|phi|) of eq (5);
+- an estimator's error (``Scenario.estimator``): the RMS of x_hat - x per state;
 - the exposure to the debris: the fraction of rows over a piece, the new
   contact pairs and their rate, the path length and the top speed.
 """
@@ -68,6 +69,12 @@ class Outcome:
     contacts: int = 0
     """The new cart-debris contact pairs: the rises of ``debris_contacts`` from one
     row to the next (the first row's pairs counting as new)."""
+    estimate_rmse: tuple[float, float, float, float] = (math.nan,) * 4
+    """m, m/s, rad, rad/s: the RMS of the estimator's error x_hat - x on [p,
+    p_dot, phi, phi_dot] over the rows with an estimate; nan without an
+    estimator (``Scenario.estimator`` "none")."""
+    estimate_rows: int = 0
+    """The rows ``estimate_rmse`` is over (to pool it over episodes)."""
 
 
 def _mean_finite(x: np.ndarray) -> float:
@@ -145,6 +152,23 @@ def _per_second(count: int, end_time: float) -> float:
     return count / end_time if end_time > 0 else 0.0
 
 
+def estimate_error(episode) -> tuple[tuple[float, float, float, float], int]:
+    """The RMS per state of the estimator's error over the rows with an estimate,
+    and their number; nan and 0 without an estimator."""
+    est = getattr(episode, "state_estimate", None)
+    if est is None:
+        return (math.nan,) * 4, 0
+    truth = np.c_[
+        episode.cart_position, episode.cart_velocity, episode.angle, episode.angular_velocity
+    ]
+    err = np.asarray(est) - truth
+    err = err[np.isfinite(err).all(axis=1)]
+    if not len(err):
+        return (math.nan,) * 4, 0
+    a, b, c, d = (float(v) for v in np.sqrt(np.mean(err**2, axis=0)))
+    return (a, b, c, d), len(err)
+
+
 def outcome(episode) -> Outcome:
     """Reduces an Episode (or anything with its arrays and scenario) to an Outcome."""
     err = estimation_error(episode)
@@ -152,6 +176,7 @@ def outcome(episode) -> Outcome:
     p = episode.cart_position
     end_time = float(episode.time[-1])
     new_contacts = contacts(episode)
+    rmse, rows = estimate_error(episode)
     return Outcome(
         survived=episode.end_reason == "duration",
         end_time=end_time,
@@ -169,4 +194,6 @@ def outcome(episode) -> Outcome:
         force_estimate_correlation=_correlation(*force_target(episode)),
         fall_time=getattr(episode, "fall_time", None),
         contacts=new_contacts,
+        estimate_rmse=rmse,
+        estimate_rows=rows,
     )

@@ -50,11 +50,22 @@ def _save(fig: Figure, path: Path) -> Path:
 
 
 def _series(
-    path: Path, title: str, ylabel: str, panels: Mapping[str, Sequence[Line]], xlabel="time t (s)"
+    path: Path,
+    title: str,
+    ylabel: str,
+    panels: Mapping[str, Sequence[Line]],
+    xlabel="time t (s)",
+    cols: int | None = None,
 ) -> Path:
-    fig = Figure(figsize=(5.0 * len(panels), 3.2))
-    axes = fig.subplots(1, len(panels), squeeze=False)
-    for ax, (name, lines) in zip(axes[0], panels.items(), strict=True):
+    """Time series, a panel per entry of ``panels``, ``cols`` panels a row (all
+    of them in one row by default)."""
+    cols = min(cols or len(panels), len(panels))
+    rows = (len(panels) + cols - 1) // cols
+    fig = Figure(figsize=(5.0 * cols, 3.2 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.axis("off")
+    for ax, (name, lines) in zip(axes.flat, panels.items(), strict=False):
         for line in lines:
             ax.plot(line.x, line.y, lw=line.width, label=line.label)
         ax.set_title(name, fontsize=9)
@@ -75,6 +86,7 @@ def particle_count(path: Path, panels: Mapping[str, Sequence[Line]]) -> Path:
         "mean |φ̂ − φ| (rad)",
         panels,
         xlabel="time step",
+        cols=2,
     )
 
 
@@ -139,6 +151,36 @@ def survival_by_size(
     with ``xlabel``, against whatever ``sizes_mm`` holds (a density, say)."""
     fig = Figure(figsize=(7.0, 4.0))
     ax = fig.subplots()
+    amount = f"{debris_count} pieces" if isinstance(debris_count, int) else debris_count
+    _rates(ax, sizes_mm, rates, xlabel or f"debris side (mm), {amount}")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    ax.set_title(title, fontsize=10)
+    return _save(fig, path)
+
+
+def survival_by_size_panels(
+    path: Path,
+    sizes_mm: Sequence[float],
+    panels: Mapping[str, Mapping[str, Sequence[Interval]]],
+    xlabel: str,
+    title: str,
+) -> Path:
+    """``survival_by_size`` with a panel per entry of ``panels`` (the same laws
+    in each), one legend for all."""
+    n = len(panels)
+    fig = Figure(figsize=(4.6 * n + 2.6, 4.0))
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    for ax, (name, rates) in zip(axes, panels.items(), strict=True):
+        _rates(ax, sizes_mm, rates, xlabel)
+        ax.set_title(name, fontsize=9)
+    axes[-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def _rates(ax, sizes_mm: Sequence[float], rates: Mapping[str, Sequence[Interval]], xlabel: str):
+    """Survival rates with their intervals against ``sizes_mm``, a line per law,
+    the lines offset a little so that their bars do not hide each other."""
     xs = np.asarray(sizes_mm, dtype=float)
     spacing = float(np.min(np.diff(np.sort(xs)))) if xs.size > 1 else 1.0
     offsets = np.linspace(-0.15, 0.15, max(len(rates), 1)) * spacing
@@ -150,14 +192,10 @@ def survival_by_size(
         v = np.array([c.value for c in cells])
         err = np.array([[c.value - c.low for c in cells], [c.high - c.value for c in cells]])
         ax.errorbar(x, v, yerr=err, marker="o", ms=4, capsize=2, label=law)
-    amount = f"{debris_count} pieces" if isinstance(debris_count, int) else debris_count
-    ax.set_xlabel(xlabel or f"debris side (mm), {amount}")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("survival rate (Wilson 95 % CI)")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
-    ax.set_title(title, fontsize=10)
-    return _save(fig, path)
 
 
 @dataclass(frozen=True)

@@ -133,6 +133,9 @@ class Survival:
     error_near_zero: float = math.nan
     error_away_from_zero: float = math.nan
     force_estimate_correlation: float = math.nan
+    estimate_rmse: tuple[float, float, float, float] = (math.nan,) * 4
+    """The estimator's RMS error per state (p, p_dot, phi, phi_dot) over every
+    row with an estimate of every episode; nan without an estimator."""
 
     def km_curve(self) -> tuple[np.ndarray, np.ndarray]:
         """The Kaplan-Meier steps held to the duration: (times, S(t) from each time on)."""
@@ -157,6 +160,54 @@ def _mean_of(outcomes: Sequence[Outcome], name: str) -> float:
     values = [getattr(o, name) for o in outcomes]
     values = [v for v in values if math.isfinite(v)]
     return float(np.mean(values)) if values else math.nan
+
+
+def pooled_rmse(outcomes: Sequence[Outcome]) -> tuple[float, float, float, float]:
+    """The estimator's RMS error per state over the rows of all ``outcomes``."""
+    rows = np.array([o.estimate_rows for o in outcomes], dtype=float)
+    if rows.sum() == 0:
+        return (math.nan,) * 4
+    sq = np.array(
+        [np.square(o.estimate_rmse) if o.estimate_rows else np.zeros(4) for o in outcomes]
+    )
+    a, b, c, d = (float(v) for v in np.sqrt(rows @ sq / rows.sum()))
+    return a, b, c, d
+
+
+def bootstrap_mean_interval(
+    values: np.ndarray, resamples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """The percentile-bootstrap 95 % interval of the mean of ``values`` (the
+    nan ones left out; (nan, nan) if none is left), ``resamples`` resamples
+    from ``default_rng(seed)``."""
+    v = _finite(values)
+    if v.size == 0:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    means = v[rng.integers(0, v.size, size=(resamples, v.size))].mean(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def bootstrap_difference_interval(
+    a: np.ndarray, b: np.ndarray, resamples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """The percentile-bootstrap 95 % interval of mean(a) - mean(b), each
+    resampled on its own (independent samples; nan values left out; (nan,
+    nan) if either is left empty)."""
+    x, y = _finite(a), _finite(b)
+    if x.size == 0 or y.size == 0:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    mx = x[rng.integers(0, x.size, size=(resamples, x.size))].mean(axis=1)
+    my = y[rng.integers(0, y.size, size=(resamples, y.size))].mean(axis=1)
+    lo, hi = np.percentile(mx - my, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def _finite(values: np.ndarray) -> np.ndarray:
+    v = np.asarray(values, dtype=float).ravel()
+    return v[np.isfinite(v)]
 
 
 def survival(outcomes: Sequence[Outcome], resamples: int = 2000, seed: int = 0) -> Survival:
@@ -192,4 +243,5 @@ def survival(outcomes: Sequence[Outcome], resamples: int = 2000, seed: int = 0) 
         error_near_zero=_mean_of(outcomes, "error_near_zero"),
         error_away_from_zero=_mean_of(outcomes, "error_away_from_zero"),
         force_estimate_correlation=_mean_of(outcomes, "force_estimate_correlation"),
+        estimate_rmse=pooled_rmse(outcomes),
     )

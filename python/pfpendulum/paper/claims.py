@@ -14,9 +14,8 @@ Both ``measure`` and ``rule`` take the run's Results, an interpretation
 patch's and the presets' are shown beside). For a claim on a paper setting,
 any interpretation other than the literal one reads the setting's own variant
 (``Setting.law_under``); the sweep's claims read the pf and eom laws of that
-interpretation (``LAWS``). Fig. 5's particle study runs
-on the patch whatever the ground; the sweep runs on the patch and the endless
-field (``ground_of`` says which a claim reads).
+interpretation (``LAWS``). Fig. 5's particle study and the sweep run on the
+patch and the endless field (``ground_of`` says which a claim reads).
 """
 
 from __future__ import annotations
@@ -28,7 +27,7 @@ from dataclasses import dataclass
 
 from .._laws import EOM_VARIANT, LAWS, LITERAL, PF_VARIANT, Law
 from .._outcome import NEAR_ZERO
-from .._stats import Survival
+from .._stats import Survival, bootstrap_difference_interval, bootstrap_mean_interval
 from .cells import Cell, Study
 from .config import Config
 from .grounds import ENDLESS, PATCH
@@ -91,11 +90,9 @@ def paper(
 
 def ground_of(claim: Claim, ground: str) -> str | None:
     """The ground a claim's measurement reads when asked for ``ground``: the
-    ground itself, the patch for Fig. 5's study, and None where the run does
-    not exist (the sweep runs on the patch and the endless field only)."""
-    if claim.experiment is Study.PARTICLES:
-        return PATCH
-    if claim.experiment is Study.SWEEP:
+    ground itself, or None where the run does not exist (Fig. 5's study and
+    the sweep run on the patch and the endless field only)."""
+    if claim.experiment in (Study.PARTICLES, Study.SWEEP):
         return ground if ground in (PATCH, ENDLESS) else None
     return ground
 
@@ -167,14 +164,28 @@ def survival_of(key: str) -> Measure:
     return lambda res, interp, ground: fmt_survival(paper(res, key, interp, ground=ground))
 
 
-def particle_errors(res: Results, interp: str, ground: str = PATCH) -> str:
-    """Fig. 5: the mean estimation error at each K."""
+def particle_errors(res: Results, interp: str, ground: str = ENDLESS) -> str:
+    """Fig. 5: the mean estimation error at each K, over the paper's trials and
+    over all the seeds with its bootstrap interval."""
     law = _particle_law(interp)
+    c = res.config
     cells = []
-    for k in res.config.particle_counts:
-        s = res.survival[Cell.particle_count(law, k)]
-        cells.append(f"K={k}: {s.mean_estimation_error:.4f} rad ({s.survived}/{s.n} up)")
-    return "mean |φ̂ − φ|: " + "; ".join(cells)
+    for k in c.particle_counts:
+        cell = Cell.particle_count(law, k, ground)
+        errors, s = res.errors[cell], res.survival[cell]
+        lo, hi = bootstrap_mean_interval(errors)
+        cells.append(
+            f"K={k}: {_mean(errors[: c.particle_trials]):.4f} ({c.particle_trials} trials), "
+            f"{_mean(errors):.4f} [{lo:.4f}, {hi:.4f}] ({c.particle_seeds} seeds, "
+            f"{s.survived} up)"
+        )
+    return "mean |φ̂ − φ| (rad): " + "; ".join(cells)
+
+
+def _mean(values) -> float:
+    """The mean of the finite values (nan if none)."""
+    v = [float(x) for x in values if math.isfinite(x)]
+    return sum(v) / len(v) if v else math.nan
 
 
 def sweep_survivors(res: Results, interp: str, ground: str = ENDLESS) -> str:
@@ -239,14 +250,14 @@ def loses_what_it_held(key: str, held: str) -> Rule:
     )
 
 
-def errors_fall_with_k(res: Results, interp: str, ground: str = PATCH) -> bool:
-    """Fig. 5: the mean estimation error falls strictly from each K to the next."""
+def errors_fall_with_k(res: Results, interp: str, ground: str = ENDLESS) -> bool:
+    """Fig. 5: the mean estimation error falls from each K to the next, resolved
+    over all the seeds: each step's percentile-bootstrap 95 % interval of
+    mean(K) - mean(next K) lies above 0 (Config.particle_seeds; the paper's
+    5 trials are shown beside, not ruled on)."""
     law = _particle_law(interp)
-    errs = [
-        res.survival[Cell.particle_count(law, k)].mean_estimation_error
-        for k in res.config.particle_counts
-    ]
-    return all(a > b for a, b in itertools.pairwise(errs))
+    errs = [res.errors[Cell.particle_count(law, k, ground)] for k in res.config.particle_counts]
+    return all(bootstrap_difference_interval(a, b)[0] > 0 for a, b in itertools.pairwise(errs))
 
 
 def more_robust(res: Results, interp: str, ground: str = ENDLESS) -> bool:

@@ -19,6 +19,13 @@ endless field; the eom and pf laws also over sizes on the patch and over
 densities (PATCH_SWEEP_LAWS and DENSITY_SWEEP_LAWS leave the LQR out), on the
 world plant and (for the paper's settings) on the analytic plant.
 
+Beyond the paper, too, the filters in the loop (``loop_scenarios``): the LQR
+on the fixed plant reading the true state, a Kalman filter's estimate (LQG)
+or the bootstrap filter's (Gaussian, and with a hit's jumps), beside the pf
+variant, over the endless field at debris sizes from 0 to 20 mm and two
+sensor noise levels; and the bootstrap estimator's K
+(``estimator_particle_scenarios``).
+
 Every experiment is a dict of batches: each ``Cell`` to its Scenarios, one a
 seed. Each claim is evaluated under the *literal* law first, and then under a
 named interpretation from docs/interpretation.md; nothing here changes a law
@@ -30,7 +37,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from .._core import Scenario
+import numpy as np
+
+from .._core import Scenario, run_episodes
 from .._laws import FIXES, LAWS, LITERAL, LQR_BASELINE, Law, literal
 from .cells import Cell
 from .config import Config
@@ -157,12 +166,22 @@ def paper_scenarios(config: Config) -> dict[Cell, list[Scenario]]:
     return out
 
 
-def particle_scenarios(config: Config, law: Law) -> dict[Cell, list[Scenario]]:
-    """Fig. 5: the pf law over 22 x 5 mm, each K in ``particle_counts``, 5 trials."""
-    base = {**law.fields, "duration": config.duration}
+FIG5_SETTING = "pf_22x5mm"
+"""Fig. 5's debris: experiment 1's 22 pieces of 5 mm (V-D runs the study before it)."""
+
+
+def particle_scenarios(config: Config, law: Law, ground: str = PATCH) -> dict[Cell, list[Scenario]]:
+    """Fig. 5: the pf law over 22 x 5 mm on ``ground`` (the paper's patch, or
+    the endless field of its density), each K in ``particle_counts``, seeds
+    0..particle_seeds-1. The paper's 5 trials are its first
+    ``particle_trials`` seeds; at K = 500 (the default) a cell is the paper
+    setting's own (the runner runs such a Scenario once)."""
+    setting = next(s for s in paper_settings(config) if s.key == FIG5_SETTING)
+    g = GROUND[ground]
+    base = {**setting.fields(g), **law.fields, **g.fields, "duration": config.duration}
     return {
-        Cell.particle_count(law, k): [
-            Scenario(n_particles=k, seed=s, **base) for s in range(config.particle_trials)
+        Cell.particle_count(law, k, ground): [
+            Scenario(n_particles=k, seed=s, **base) for s in range(config.particle_seeds)
         ]
         for k in config.particle_counts
     }
@@ -285,12 +304,143 @@ def ablation_scenarios(config: Config, ground: str = ENDLESS) -> dict[Cell, list
                 **g.fields,
                 "duration": config.duration,
             }
-            n = config.seeds if ground == ENDLESS else config.side_seeds
             cell = Cell.ablation(setting.key, setting.variant, name, ground)
-            out[cell] = [Scenario(seed=s, **fields) for s in range(n)]
+            out[cell] = [Scenario(seed=s, **fields) for s in range(config.side_seeds)]
     return out
 
 
-def count(batches: Iterable[list[Scenario]]) -> int:
-    """Number of episodes in a set of batches."""
+# --- beyond the paper: the filters in the loop ---
+
+
+NOISE_LEVELS: dict[str, dict[str, float]] = {
+    "low": {"sensor_noise": 0.005, "position_noise": 0.001},
+    "high": {"sensor_noise": 0.02, "position_noise": 0.005},
+}
+"""The sensor noise levels of the filters in the loop: the angle's standard
+deviation (rad) and the cart position's (m). *Low*: 0.005 rad (0.3 degrees)
+and 1 mm, the order of an encoder on the hinge and one on the cart's drive.
+*High*: 0.02 rad (1.1 degrees) and 5 mm, four and five times that, the order
+of a tilt estimated from an IMU and a position from wheel odometry. Both are
+chosen without debris: at each, the LQR on either filter holds the
+undisturbed pole in 20 of 20 world episodes (``python docs/estimator_noise.py``,
+which picks the process noise at these levels)."""
+
+LOOP_LAWS: tuple[Law, ...] = tuple(
+    LAWS[name] for name in ("lqr", "lqg", "lqr-bootstrap", "lqr-bootstrap-jumps", "pf-variant")
+)
+"""The rows of the filters in the loop: the true-state LQR (the bound), LQG,
+the LQR on the bootstrap filter (Gaussian; with the hit's jumps, the only
+difference), and the paper's pf variant (it reads the sensed angle). Every
+LQR row runs on the pf variant's plant (the LQR baseline's)."""
+
+ESTIMATOR_LAW = LAWS["lqr-bootstrap"]
+"""The law of the estimator's K study: the LQR on the Gaussian bootstrap filter."""
+
+ESTIMATOR_NOISE = "low"
+"""The noise level of the estimator's K study."""
+
+
+def reads_sensors(law: Law) -> bool:
+    """Whether ``law`` reads the sensors (an estimator, or the eom and pf laws'
+    sensed angle) and so runs at each noise level; the true-state LQR runs once,
+    without sensor noise (its cells' noise is None)."""
+    return law.controller != "lqr" or dict(law.estimator).get("estimator", "none") != "none"
+
+
+def loop_fields(law: Law, size: float, noise: str | None, config: Config) -> dict[str, object]:
+    """The Scenario fields of a cell of the filters in the loop: ``law`` over the
+    endless field of 11 pieces of ``size`` a metre (none at 0) with the sensors
+    of ``noise`` (none for None)."""
+    g = GROUND[ENDLESS]
+    return {
+        **law.fields,
+        **debris_fields(config.sweep_count if size > 0 else 0, size, g),
+        **(NOISE_LEVELS[noise] if noise is not None else {}),
+        "duration": config.duration,
+    }
+
+
+VERDICT_NOISE = "low"
+"""The noise level whose cells of the filters in the loop run ``seeds`` seeds
+(as does the true-state bound); the other runs ``side_seeds``, beside it, as
+the report's other grounds do. At the high level LQG's carts over 5 mm pieces
+often shove a pile of them ahead (over a hundred in contact at once): 6 of its
+20 episodes cost 6-12 s each, and its 20 seeds cost 48 s of CPU, so the
+level's 20 seeds would not fit the 3 minutes."""
+
+
+def loop_seeds(noise: str | None, config: Config) -> int:
+    """The seeds of the loop's cells at ``noise`` (None: the true-state bound)."""
+    return config.seeds if noise in (None, VERDICT_NOISE) else config.side_seeds
+
+
+def loop_scenarios(config: Config) -> dict[Cell, list[Scenario]]:
+    """The filters in the loop: each law of ``LOOP_LAWS`` at each size of
+    ``loop_sizes`` and each noise level (once, without noise, for a law that
+    reads no sensor), ``loop_seeds`` seeds each, on the endless field."""
+    out: dict[Cell, list[Scenario]] = {}
+    for law in LOOP_LAWS:
+        for noise in NOISE_LEVELS if reads_sensors(law) else (None,):
+            for size in config.loop_sizes:
+                fields = loop_fields(law, size, noise, config)
+                out[Cell.loop(law, size, noise)] = [
+                    Scenario(seed=s, **fields) for s in range(loop_seeds(noise, config))
+                ]
+    return out
+
+
+def estimator_particle_scenarios(config: Config) -> dict[Cell, list[Scenario]]:
+    """The bootstrap estimator's K study: ``ESTIMATOR_LAW`` at each size and K
+    of ``Config.estimator_study``, at the ``ESTIMATOR_NOISE`` level, ``seeds``
+    seeds each (at the default K a cell is the loop's own)."""
+    out: dict[Cell, list[Scenario]] = {}
+    for size, counts in config.estimator_study:
+        fields = loop_fields(ESTIMATOR_LAW, size, ESTIMATOR_NOISE, config)
+        for k in counts:
+            out[Cell.estimator_particles(ESTIMATOR_LAW, k, size, ESTIMATOR_NOISE)] = [
+                Scenario(seed=s, estimator_particles=k, **fields) for s in range(config.seeds)
+            ]
+    return out
+
+
+HIT_THRESHOLD = 4.0
+"""A step is a hit when its one-step model error in phi_dot exceeds this many
+standard deviations of the process noise (``calibrate_hit_jumps``)."""
+
+
+def calibrate_hit_jumps(seeds: Sequence[int] = range(10)) -> dict[str, object]:
+    """The jump component of ``HIT_JUMPS``, measured on the disturbance itself:
+    under the true-state LQR over the endless field of 5 mm pieces (11 a
+    metre), the steps whose one-step error of the Kalman filter's linear model
+    in phi_dot exceeds ``HIT_THRESHOLD`` process-noise standard deviations are
+    the hits; their share of the steps is the probability, and the RMS of their
+    errors in p_dot and phi_dot the standard deviations (two significant digits).
+    No filter's result enters it."""
+    from .._core import Estimator
+
+    q = np.array(Scenario().estimator_process_std)
+    lqr = LAWS["lqr"].fields
+    probe = Scenario(**lqr, estimator="kalman", **NOISE_LEVELS["low"])
+    a, b = Estimator(probe).linear_model
+    g = GROUND[ENDLESS]
+    field = debris_fields(22, 0.005, g)
+    hits, steps = [], 0
+    for e in run_episodes([Scenario(**lqr, **field, seed=s) for s in seeds]):
+        x = np.c_[e.cart_position, e.cart_velocity, e.angle, e.angular_velocity]
+        r = x[1:] - (x[:-1] @ a.T + np.outer(e.force[:-1], b))
+        steps += len(r)
+        hits.append(r[np.abs(r[:, 3]) > HIT_THRESHOLD * q[3]])
+    h = np.concatenate(hits)
+    std = np.sqrt(np.mean(h**2, axis=0))
+    return {
+        "estimator_jump_probability": float(f"{len(h) / steps:.2g}"),
+        "estimator_jump_std": (float(f"{std[1]:.2g}"), float(f"{std[3]:.2g}")),
+    }
+
+
+def count(batches: Iterable[list[Scenario]], unique: bool = False) -> int:
+    """Number of episodes in a set of batches; with ``unique``, of distinct
+    Scenarios (what the runner runs)."""
+    if unique:
+        return len({s for b in batches for s in b})
     return sum(len(b) for b in batches)

@@ -3,8 +3,9 @@
 Fig. 5 (the particle-count study), Figs 6-12 and 15-20 (experiments 1 and 2,
 on the endless field at the figure seed, the literal law beside its variant),
 and beyond the paper: Kaplan-Meier curves and survival against debris size and
-density, a summary of every setting, the cart's path over the debris, and one
-GIF of the pf variant over the endless field.
+density, a summary of every setting, the cart's path over the debris, the
+filters in the loop's survival against debris size, and one GIF of the pf
+variant over the endless field.
 """
 
 from __future__ import annotations
@@ -18,13 +19,13 @@ import pfpendulum.paper.experiments as ex
 
 from .. import _plots as plots
 from .._animate import animate
-from .._core import Episode, Scenario, debris_layout, pole_offset, run_episode
+from .._core import Episode, debris_layout, pole_offset, run_episode
 from .._laws import LITERAL
 from .._stats import Survival
 from .cells import Cell
 from .grounds import ENDLESS, GROUND, GROUNDS, PATCH, PATCH_WIDTH
 from .results import Results
-from .runner import FIG5_LAWS
+from .runner import FIG5_LAWS, PARTICLE_GROUNDS
 
 PATH_SETTING = "pf_22x5mm"
 """The setting whose figure-seed runs the path figure draws."""
@@ -49,18 +50,40 @@ def _interval(s: Survival) -> plots.Interval:
 
 
 def particle_count_figure(res: Results, out: Path) -> Path:
-    """Fig. 5: one panel per law, a line per K."""
+    """Fig. 5: one panel per law and ground, a line per K (the paper's trials)."""
     panels = {}
-    # Fig. 5's study runs over Scenario's default debris (experiments.particle_scenarios).
-    default = Scenario()
-    debris = f"{default.debris_count} x {default.debris_size * 1e3:g} mm"
     for law in FIG5_LAWS:
-        lines = []
-        for k in res.config.particle_counts:
-            curve = res.curves[Cell.particle_count(law, k)]
-            lines.append(plots.Line(np.arange(curve.size), curve, f"K = {k}"))
-        panels[f"{law.interpretation}, {debris}, {res.config.particle_trials} trials"] = lines
+        for ground in PARTICLE_GROUNDS:
+            lines = []
+            for k in res.config.particle_counts:
+                curve = res.curves[Cell.particle_count(law, k, ground)]
+                lines.append(plots.Line(np.arange(curve.size), curve, f"K = {k}"))
+            title = f"{law.interpretation}, 22 x 5 mm, {GROUND[ground].title}"
+            panels[f"{title}, {res.config.particle_trials} trials"] = lines
     return plots.particle_count(out / "fig05_particle_count.png", panels)
+
+
+def loop_figure(res: Results, out: Path) -> Path:
+    """The filters in the loop: survival against debris size, a panel per noise
+    level, a line per law (the true-state LQR's in both)."""
+    panels = {}
+    for noise, v in ex.NOISE_LEVELS.items():
+        rates = {}
+        for law in ex.LOOP_LAWS:
+            level = noise if ex.reads_sensors(law) else None
+            label = law.label if level else f"{law.label}, true state"
+            rates[label] = [
+                _interval(res.survival[Cell.loop(law, s, level)]) for s in res.config.loop_sizes
+            ]
+        name = f"{noise} noise: {v['sensor_noise']:g} rad, {v['position_noise'] * 1e3:g} mm"
+        panels[name] = rates
+    return plots.survival_by_size_panels(
+        out / "filters_in_the_loop.png",
+        [s * 1e3 for s in res.config.loop_sizes],
+        panels,
+        f"debris side (mm), {res.config.sweep_count / PATCH_WIDTH:g} pieces a metre",
+        "The filters in the loop: survival against debris size, world plant, endless field",
+    )
 
 
 def _series_figure(path: Path, kind: str, title: str, series: dict[str, dict]) -> Path:
@@ -213,6 +236,7 @@ def figures(res: Results, out: Path) -> list[Path]:
     paths.append(density_figure(res, out))
     paths.append(summary_figure(res, out))
     paths.append(debris_path_figure(res, out / "debris_path.png"))
+    paths.append(loop_figure(res, out))
     return paths
 
 

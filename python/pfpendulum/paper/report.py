@@ -10,19 +10,26 @@ stated in the report.
 
 ``render`` writes the report section by section, one function each: the
 claims' table, the rules, the interpretations and grounds, every setting on
-every ground, the size sweeps, the density sweep and the figures.
+every ground, Fig. 5's particle-count study, the size sweeps, the density
+sweep, the filters in the loop (output feedback, with the estimator's K) and
+the figures.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pfpendulum.paper.experiments as ex
 
 from .._core import Scenario
-from .._laws import INTERPRETATIONS, LITERAL
+from .._laws import HIT_JUMPS, INTERPRETATIONS, LAWS, LITERAL
 from .._outcome import CART_FOOTPRINT
-from .._stats import Survival
+from .._stats import (
+    Survival,
+    bootstrap_difference_interval,
+    bootstrap_mean_interval,
+)
 from .cells import Cell
 from .claims import (
     ESTIMATE_TOLERANCE,
@@ -192,8 +199,7 @@ def _rules(res: Results) -> list[str]:
     """How a verdict and each measure are read."""
     return [
         "",
-        "Fig. 5's study runs on the patch on every ground; the sweep (VII) runs on the patch "
-        "and the endless field only.",
+        "Fig. 5's study and the sweep (VII) run on the patch and the endless field only.",
         "",
         "## Rules",
         "",
@@ -238,7 +244,7 @@ def _interpretations(res: Results) -> list[str]:
         lines += [
             "",
             f"The pf variant without one of its fixes ({GROUND[ground].title}; up of "
-            f"{c.seeds if ground == ENDLESS else c.side_seeds}): "
+            f"{c.side_seeds}): "
             + "; ".join(
                 f"{s.title}: "
                 + ", ".join(
@@ -335,6 +341,266 @@ def _density_sweep(res: Results) -> list[str]:
     return lines + _sweep_table(rows, [f"{d:g} / m" for d in c.sweep_densities])
 
 
+def _particle_study(res: Results) -> list[str]:
+    """Fig. 5's study: the paper's trials beside all the seeds, on both grounds."""
+    c = res.config
+    lines = [
+        "",
+        "## Fig. 5's particle-count study, over more seeds",
+        "",
+        f"The pf law over 22 x 5 mm at each K: the mean |φ̂ − φ| (rad) over the paper's "
+        f"{c.particle_trials} trials (seeds 0-{c.particle_trials - 1}), and over "
+        f"{c.particle_seeds} seeds with its percentile-bootstrap 95 % interval; survivors of "
+        f"the {c.particle_seeds}. The last column: for each step to the next K, the bootstrap "
+        "95 % interval of the fall in the mean error; the claim holds where every one lies "
+        "above 0.",
+        "",
+        "| law | ground | "
+        + " | ".join(f"K = {k}" for k in c.particle_counts)
+        + " | fall to the next K |",
+        "|---|---|" + "---|" * (len(c.particle_counts) + 1),
+    ]
+    for law in (LAWS["pf"], LAWS["pf-variant"]):
+        for ground in (PATCH, ENDLESS):
+            cells = [Cell.particle_count(law, k, ground) for k in c.particle_counts]
+            row = []
+            for cell in cells:
+                e = res.errors[cell]
+                lo, hi = bootstrap_mean_interval(e)
+                row.append(
+                    f"{_finite_mean(e[: c.particle_trials]):.4f}; {_finite_mean(e):.4f} "
+                    f"[{lo:.4f}, {hi:.4f}]; {res.survival[cell].survived} up"
+                )
+            steps = []
+            for (ka, a), (kb, b) in itertools.pairwise(zip(c.particle_counts, cells, strict=True)):
+                lo, hi = bootstrap_difference_interval(res.errors[a], res.errors[b])
+                steps.append(f"{ka}→{kb}: [{lo:.4f}, {hi:.4f}]")
+            lines.append(_row([law.label, GROUND[ground].title, *row, "; ".join(steps)]))
+    return lines
+
+
+def _finite_mean(values) -> float:
+    v = [float(x) for x in values if math.isfinite(x)]
+    return sum(v) / len(v) if v else math.nan
+
+
+LOOP_STATES = ("p", "ṗ", "φ", "φ̇")
+
+
+def _loop_cell(s: Survival) -> str:
+    """A cell of the filters in the loop: survivors, median end, estimation RMSE."""
+    lo, hi = s.rate_ci
+    text = f"**{s.survived}/{s.n}** [{lo:.2f}, {hi:.2f}]; {fmt_time(s).replace('median end ', '')}"
+    if all(math.isfinite(v) for v in s.estimate_rmse):
+        text += "; RMSE " + ", ".join(
+            f"{name} {v:.3g}" for name, v in zip(LOOP_STATES, s.estimate_rmse, strict=True)
+        )
+    elif math.isfinite(s.mean_estimation_error):
+        # The pf law estimates |φ| only (eq 7's range): its own error.
+        text += f"; mean |φ̂ − |φ|| {s.mean_estimation_error:.3g}"
+    return text
+
+
+def _disjoint_above(a: Survival, b: Survival) -> bool:
+    """``a`` survives significantly more often than ``b``: their Wilson 95 %
+    intervals are disjoint, ``a``'s above."""
+    return a.rate_ci[0] > b.rate_ci[1]
+
+
+def _where(a: Survival, b: Survival, size: float, noise: str) -> str:
+    return f"{size * 1e3:g} mm, {noise} noise ({a.survived}/{a.n} against {b.survived}/{b.n})"
+
+
+def loop_verdict(res: Results) -> list[str]:
+    """The verdict on the filters in the loop, from the cells: where an LQR on the
+    bootstrap filter survives significantly more or less often than LQG (Wilson
+    95 % intervals disjoint), what the jumps change, and what output feedback
+    costs against the true state."""
+    sizes = res.config.loop_sizes
+    lqr, lqg = LAWS["lqr"], LAWS["lqg"]
+    pfs = (LAWS["lqr-bootstrap"], LAWS["lqr-bootstrap-jumps"])
+    at = res.survival
+    better: list[str] = []
+    worse: list[str] = []
+    jumps_help: list[str] = []
+    kf_costs: list[str] = []
+    for noise in ex.NOISE_LEVELS:
+        for size in sizes:
+            k = at[Cell.loop(lqg, size, noise)]
+            for law in pfs:
+                p = at[Cell.loop(law, size, noise)]
+                if _disjoint_above(p, k):
+                    better.append(f"{law.label} at " + _where(p, k, size, noise))
+                elif _disjoint_above(k, p):
+                    worse.append(f"{law.label} at " + _where(p, k, size, noise))
+            g, j = (at[Cell.loop(law, size, noise)] for law in pfs)
+            if _disjoint_above(j, g):
+                jumps_help.append(_where(j, g, size, noise))
+            bound = at[Cell.loop(lqr, size, None)]
+            if _disjoint_above(bound, k):
+                kf_costs.append(_where(k, bound, size, noise))
+    cells = 2 * len(sizes) * len(ex.NOISE_LEVELS)
+    if better:
+        head = (
+            "**The particle filter makes the LQR more robust to debris than the Kalman "
+            f"filter in {len(better)} of {cells} cells**: " + "; ".join(better) + "."
+        )
+    else:
+        head = (
+            "**The particle filter does not make the LQR more robust to debris than the "
+            f"Kalman filter**: in none of the {cells} cells (two bootstrap rows x "
+            f"{len(sizes)} sizes x {len(ex.NOISE_LEVELS)} noise levels) does an LQR on the "
+            "bootstrap filter survive significantly more often than LQG (Wilson 95 % "
+            "intervals disjoint)."
+        )
+    out = [head]
+    if worse:
+        out.append(
+            f"LQG survives significantly more often in {len(worse)} of them: "
+            + "; ".join(worse)
+            + "."
+        )
+    out.append(
+        "The jump component lifts the bootstrap filter significantly at "
+        + ("; ".join(jumps_help) if jumps_help else "no size or level")
+        + "."
+    )
+    out.append(
+        "Output feedback costs LQG against the true-state LQR (the bound) at "
+        + ("; ".join(kf_costs) if kf_costs else "no size or level")
+        + "."
+    )
+    return out
+
+
+def _loop(res: Results) -> list[str]:
+    """The filters in the loop: a table per noise level, the verdict, the
+    estimator's K study."""
+    c = res.config
+    sizes = c.loop_sizes
+    q = Scenario().estimator_process_std
+    jumps = dict(HIT_JUMPS)
+    lines = [
+        "",
+        "## Beyond the paper: the filters in the loop",
+        "",
+        "Does a particle filter make a controller that sees only noisy sensors robust to "
+        "debris, better than a Kalman filter does? The LQR on the fixed plant (the LQR "
+        "baseline's: hinge damping 0.2, an unbounded track) reads the true state (the "
+        "bound), the Kalman filter's estimate (LQG) or the bootstrap filter's (K = "
+        f"{Scenario().estimator_particles}, RK4 with one step a control period), beside the "
+        "paper's pf variant (it reads the sensed angle), over the endless field at "
+        f"{c.sweep_count / PATCH_WIDTH:g} pieces a metre; {c.seeds} seeds a cell at the "
+        f"{ex.VERDICT_NOISE} noise level, where the verdict stands, and {c.side_seeds} at "
+        f"the other, beside it (experiments.VERDICT_NOISE says why); {c.duration:g} s "
+        "episodes.",
+        "",
+        "- The sensors: "
+        + "; ".join(
+            f"*{name}* {v['sensor_noise']:g} rad on φ and {v['position_noise'] * 1e3:g} mm on p"
+            for name, v in ex.NOISE_LEVELS.items()
+        )
+        + " (experiments.NOISE_LEVELS says why). The true-state LQR reads no sensor: one "
+        "row serves both levels.",
+        f"- One process noise for both filters, {tuple(q)} on (p, ṗ, φ, φ̇) a control period, "
+        "and the sensors' own measurement noise: chosen on the undisturbed world "
+        "(`python docs/estimator_noise.py`), never on these results.",
+        "- The only difference between the two bootstrap rows is the jump component, a "
+        f"hit's jump in ṗ and φ̇ with probability {jumps['estimator_jump_probability']} a "
+        f"step and standard deviations {jumps['estimator_jump_std']} (m/s, rad/s), "
+        "calibrated on the true-state LQR's hits over 5 mm (experiments.calibrate_hit_jumps).",
+        "- Each cell: survivors [Wilson 95 %]; the median end [bootstrap 95 %]; the "
+        "estimate's RMSE on p (m), ṗ (m/s), φ (rad) and φ̇ (rad/s) over every row of "
+        "every episode, the fall included (for the pf variant, its filter's mean "
+        "abs(φ̂ − abs φ), rad: it estimates abs φ alone).",
+    ]
+    for noise, v in ex.NOISE_LEVELS.items():
+        lines += [
+            "",
+            f"### {noise.capitalize()} sensor noise: {v['sensor_noise']:g} rad, "
+            f"{v['position_noise'] * 1e3:g} mm",
+            "",
+            "| law | " + " | ".join(f"{s * 1e3:g} mm" for s in sizes) + " |",
+            "|---|" + "---|" * len(sizes),
+        ]
+        for law in ex.LOOP_LAWS:
+            level = noise if ex.reads_sensors(law) else None
+            label = law.label if level else f"{law.label}, true state"
+            lines.append(
+                _row([label, *(_loop_cell(res.survival[Cell.loop(law, s, level)]) for s in sizes)])
+            )
+    lines += ["", "### Verdict", "", *(f"- {v}" for v in loop_verdict(res))]
+    lines += _estimator_particles(res)
+    return lines
+
+
+def _estimator_particles(res: Results) -> list[str]:
+    """The bootstrap estimator's K study."""
+    c = res.config
+    law = ex.ESTIMATOR_LAW
+    v = ex.NOISE_LEVELS[ex.ESTIMATOR_NOISE]
+    counts = sorted({k for _, ks in c.estimator_study for k in ks})
+    lines = [
+        "",
+        "### The estimator's K",
+        "",
+        f"{law.label} (Gaussian) at each K, {ex.ESTIMATOR_NOISE} sensor noise "
+        f"({v['sensor_noise']:g} rad, {v['position_noise'] * 1e3:g} mm), {c.seeds} seeds: "
+        "survivors [Wilson 95 %]; the median end; each seed's RMS error of φ̂ (rad), their "
+        "mean with its bootstrap 95 % interval. Does the filter fail for want of particles? "
+        "At 2.5 mm, where most episodes run their whole length, K stops at 1000 for the "
+        "cost (Config.estimator_study); a cell left out reads -.",
+        "",
+        "| debris | " + " | ".join(f"K = {k}" for k in counts) + " |",
+        "|---|" + "---|" * len(counts),
+    ]
+    for size, ks in c.estimator_study:
+        row = []
+        for k in counts:
+            if k not in ks:
+                row.append("-")
+                continue
+            cell = Cell.estimator_particles(law, k, size, ex.ESTIMATOR_NOISE)
+            s = res.survival[cell]
+            e = res.errors[cell]
+            lo, hi = bootstrap_mean_interval(e)
+            row.append(
+                f"**{s.survived}/{s.n}** [{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}]; "
+                f"{fmt_time(s).replace('median end ', '')}; φ {_finite_mean(e):.3g} "
+                f"[{lo:.3g}, {hi:.3g}]"
+            )
+        lines.append(_row([f"{size * 1e3:g} mm, 11 a metre", *row]))
+    lines += ["", *(f"- {v}" for v in estimator_k_verdict(res))]
+    return lines
+
+
+def estimator_k_verdict(res: Results) -> list[str]:
+    """What the estimator's K changes, from the cells: at each size, survival at
+    the smallest K against the largest (Wilson 95 % intervals disjoint or not)
+    and the range of median ends."""
+    c = res.config
+    out = []
+    for size, ks in c.estimator_study:
+        cells = [
+            res.survival[Cell.estimator_particles(ex.ESTIMATOR_LAW, k, size, ex.ESTIMATOR_NOISE)]
+            for k in ks
+        ]
+        first, last = cells[0], cells[-1]
+        if _disjoint_above(last, first):
+            change = "significantly more survive"
+        elif _disjoint_above(first, last):
+            change = "significantly fewer survive"
+        else:
+            change = "survival does not change significantly"
+        ends = [fmt_time(s).replace("median end ", "").split(" [")[0] for s in cells]
+        out.append(
+            f"At {size * 1e3:g} mm, from K = {ks[0]} to {ks[-1]} {change}: "
+            f"{first.survived}/{first.n} to {last.survived}/{last.n} "
+            f"(median ends {', '.join(ends)})."
+        )
+    return out
+
+
 def render(res: Results, figures: list[str]) -> str:
     """The whole report.md."""
     lines = [
@@ -342,9 +608,11 @@ def render(res: Results, figures: list[str]) -> str:
         *_rules(res),
         *_interpretations(res),
         *_every_setting(res),
+        *_particle_study(res),
         *_size_sweep(res, ENDLESS),
         *_size_sweep(res, PATCH),
         *_density_sweep(res),
+        *_loop(res),
         "",
         "## Figures",
         "",

@@ -24,7 +24,11 @@ class Results:
     survival: dict[Cell, Survival]
     """Every cell of the run (experiments' batches) -> the Survival of its episodes."""
     curves: dict[Cell, np.ndarray]
-    """Fig. 5's cells (``Study.PARTICLES``) -> the mean |phi_hat - phi| at each step."""
+    """Fig. 5's cells (``Study.PARTICLES``) -> the mean |phi_hat - phi| at each
+    step over the paper's trials (``Config.particle_trials``)."""
+    errors: dict[Cell, np.ndarray]
+    """The particle-count studies' cells (``PARTICLES``, ``ESTIMATOR_PARTICLES``)
+    -> each seed's estimation error (``runner.seed_errors``), in seed order."""
     episodes: dict[Cell, Episode]
     """The paper's world cells on ``runner.FIGURE_GROUNDS`` -> the episode at the
     figure seed (``Config.figure_seed``)."""

@@ -1,7 +1,9 @@
 """The reproduction's runner: every batch of the run, run at once, reduced to Results.
 
 One pass builds every batch of Scenarios (experiments.py), keyed by Cell, and
-runs them all in one Rust call (``run_episodes``, GIL released, one rayon pool
+runs them all in one Rust call (a Scenario that two cells share, such as the
+LQR baseline of two paper settings over the same debris, runs once: an
+episode is a function of its Scenario) (``run_episodes``, GIL released, one rayon pool
 over every episode) or, given an executor, in chunks on it (the sweep's
 ``run_chunks``). Each episode is reduced to its Outcome where it ran; only the
 episodes a figure draws come back whole.
@@ -29,6 +31,9 @@ from .results import Results
 FIG5_LAWS = (LAWS["pf"], LAWS["pf-variant"])
 """Fig. 5's study runs the pf law literally and as its variant."""
 
+PARTICLE_GROUNDS = (PATCH, ENDLESS)
+"""Fig. 5's study runs on the paper's patch and on the endless field."""
+
 FIGURE_GROUNDS = (ENDLESS, PATCH)
 """The grounds whose figure-seed episodes are kept: the paper's figures are
 drawn on the endless field (what the verdicts stand on), the path figure on both."""
@@ -41,10 +46,17 @@ Keep = Callable[[Cell, Scenario], bool]
 
 
 def batches(config: Config) -> Batches:
-    """Every batch of the run."""
-    out: Batches = dict(ex.paper_scenarios(config))
+    """Every batch of the run. The filters in the loop come first: the runner
+    starts the episodes the cost model rates dearest first, and among equals
+    in this order, so that the loop's episodes, whose cost varies most (an LQG
+    cart shoving a pile of pieces ahead of it costs 10 s where its neighbour
+    costs 0.5 s), are not left to run alone at the end."""
+    out: Batches = dict(ex.loop_scenarios(config))
+    out.update(ex.estimator_particle_scenarios(config))
+    out.update(ex.paper_scenarios(config))
     for law in FIG5_LAWS:
-        out.update(ex.particle_scenarios(config, law))
+        for ground in PARTICLE_GROUNDS:
+            out.update(ex.particle_scenarios(config, law, ground))
     for ground in SWEEP_GROUNDS:
         out.update(ex.sweep_scenarios(config, ground))
         out.update(ex.ablation_scenarios(config, ground))
@@ -53,12 +65,12 @@ def batches(config: Config) -> Batches:
 
 
 def keeps(config: Config) -> Keep:
-    """Which episodes come back whole: Fig. 5's (its curves), and the paper's
-    world runs on ``FIGURE_GROUNDS`` at the figure seed."""
+    """Which episodes come back whole: Fig. 5's paper trials (its curves), and
+    the paper's world runs on ``FIGURE_GROUNDS`` at the figure seed."""
 
     def keep(cell: Cell, scenario: Scenario) -> bool:
         if cell.study is Study.PARTICLES:
-            return True
+            return scenario.seed < config.particle_trials
         return (
             cell.study is Study.PAPER
             and cell.plant == "world"
@@ -140,15 +152,28 @@ def run_batches(
     called with the number of episodes finished since its last call.
     """
     flat = [(cell, s) for cell, scenarios in batches.items() for s in scenarios]
+    # A Scenario in several cells runs once, under the first of them; it is
+    # kept whole if any of its cells keeps it.
+    first: dict[Scenario, int] = {}
+    unique: list[tuple[Cell, Scenario]] = []
+    wanted: list[bool] = []
+    for cell, s in flat:
+        i = first.setdefault(s, len(unique))
+        if i == len(unique):
+            unique.append((cell, s))
+            wanted.append(False)
+        wanted[i] = wanted[i] or (keep is not None and keep(cell, s))
+    flags: Keep = lambda _cell, s: wanted[first[s]]  # noqa: E731
     if executor is not None:
-        reduced = _run_on(flat, executor, progress, keep)
+        reduced = _run_on(unique, executor, progress, flags)
     else:
-        reduced = _run_here(flat, threads, progress, keep)
+        reduced = _run_here(unique, threads, progress, flags)
     outcomes: dict[Cell, list[Outcome]] = {cell: [] for cell in batches}
     kept: dict[Cell, list[Episode]] = {}
-    for (cell, _), (o, episode) in zip(flat, reduced, strict=True):
+    for cell, s in flat:
+        o, episode = reduced[first[s]]
         outcomes[cell].append(o)
-        if episode is not None:
+        if episode is not None and keep is not None and keep(cell, s):
             kept.setdefault(cell, []).append(episode)
     return outcomes, kept
 
@@ -165,6 +190,14 @@ def mean_error_curve(episodes: Sequence, steps: int) -> np.ndarray:
     return out
 
 
+def seed_errors(outcomes: Sequence[Outcome]) -> np.ndarray:
+    """Each seed's estimation error, for the particle-count studies: the pf law's
+    mean |phi_hat - phi| (Fig. 5), or an estimator's RMS error in phi."""
+    return np.array(
+        [o.mean_estimation_error if o.estimate_rows == 0 else o.estimate_rmse[2] for o in outcomes]
+    )
+
+
 def run(
     config: Config, threads: int | None = None, progress: bool = True, executor: object = None
 ) -> Results:
@@ -177,7 +210,7 @@ def run(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=ex.count(todo.values()), unit="episode", desc="reproduce")
+        bar = tqdm(total=ex.count(todo.values(), unique=True), unit="episode", desc="reproduce")
     outcomes, kept = run_batches(
         todo,
         threads=threads,
@@ -196,6 +229,11 @@ def run(
             cell: mean_error_curve(v, steps)
             for cell, v in kept.items()
             if cell.study is Study.PARTICLES
+        },
+        errors={
+            cell: seed_errors(v)
+            for cell, v in outcomes.items()
+            if cell.study in (Study.PARTICLES, Study.ESTIMATOR_PARTICLES)
         },
         episodes={cell: v[0] for cell, v in kept.items() if cell.study is Study.PAPER},
     )
