@@ -106,6 +106,16 @@ fn run(e: &mut dyn Estimator, ys: &[[f64; 2]]) -> f64 {
     black_box(last)
 }
 
+/// `s` over 2.5 mm pieces on the fixed plant of the report's LQR baseline.
+fn surviving(s: Scenario) -> Scenario {
+    Scenario {
+        debris_size: 0.0025,
+        hinge_damping: 0.2,
+        track_half_length: 1e6,
+        ..s
+    }
+}
+
 /// Whole 20 s episodes (1000 control steps) of the LQR on the bootstrap
 /// filter, K = 1000, and the LQR on the true state beside them.
 fn episodes(c: &mut Criterion) {
@@ -142,6 +152,18 @@ fn episodes(c: &mut Criterion) {
         (
             "world_endless_lqr_bootstrap_1000",
             lqr(PlantKind::World, EstimatorKind::Bootstrap),
+        ),
+        // An episode that runs its 20 s over the field, so that the
+        // real-time factor of the world with the filter is measured, not
+        // added up: 2.5 mm pieces on the report's LQR plant (hinge damping
+        // 0.2, an unbounded track), where seed 0 holds the pole.
+        (
+            "world_endless_2_5mm_lqr_true_state",
+            surviving(lqr(PlantKind::World, EstimatorKind::None)),
+        ),
+        (
+            "world_endless_2_5mm_lqr_bootstrap_1000",
+            surviving(lqr(PlantKind::World, EstimatorKind::Bootstrap)),
         ),
     ] {
         // Steps per episode differ when it falls: report the rows run.
