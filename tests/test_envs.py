@@ -184,15 +184,16 @@ def test_rgb_frames_have_the_documented_shape_and_dtype():
     assert gym.make(IDS[0]).unwrapped.render() is None
 
 
+# (An action beyond [-1, 1] is clipped, and a scalar is the (1,) action:
+# test_an_action_beyond_the_bounds_is_the_push_at_the_bound.)
 BAD_CONTINUOUS = [
     (np.array([0.5, 0.5]), ValueError),
     (np.array([[0.5]]), ValueError),
     (np.array([np.nan]), ValueError),
     (np.array([np.inf]), ValueError),
-    (np.array([1.5]), ValueError),
+    (np.array([-np.inf]), ValueError),
     ("left", TypeError),
     (None, TypeError),
-    (0.5, ValueError),
 ]
 
 
@@ -219,7 +220,7 @@ def test_a_bad_discrete_action_is_refused(action):
 def test_bad_vector_actions_are_refused_naming_actions():
     vec = DebrisCartPoleVector(3, **QUICK)
     vec.reset(seed=0)
-    for bad in (np.zeros((2, 1)), np.zeros(3), np.full((3, 1), np.nan), np.full((3, 1), 2.0)):
+    for bad in (np.zeros((2, 1)), np.zeros((3, 2)), np.full((3, 1), np.nan), np.full(3, np.inf)):
         with pytest.raises(ValueError, match=r"^actions(\[\d+\])?: "):
             vec.step(bad)
     obs, *_ = vec.step(np.zeros((3, 1)))
@@ -256,8 +257,9 @@ def test_every_scenario_field_is_a_make_keyword():
 
 def step_through(actions):
     """Steps a fresh environment through ``actions`` (resetting it whenever
-    an episode ends): an action in [-1, 1] steps to a finite observation,
-    any other is refused, naming action. Returns the branches reached."""
+    an episode ends): a finite action steps to a finite observation (clipped
+    to [-1, 1]), a NaN or infinite one is refused, naming action. Returns the
+    branches reached."""
     env = DebrisCartPole(**QUICK, observation="angle")
     obs, _ = env.reset(seed=2)
     done, branches = False, set()
@@ -268,7 +270,7 @@ def step_through(actions):
         try:
             obs, _, term, trunc, _ = env.step(np.array([a], dtype=np.float32))
         except ValueError as e:
-            assert not (math.isfinite(a) and abs(a) <= 1.0)
+            assert not math.isfinite(a)
             assert str(e).startswith("action: "), e
             branches.add("refused")
             continue
@@ -278,18 +280,19 @@ def step_through(actions):
     return branches
 
 
-# Every example steps through actions in [-1, 1] (each must step), then the
-# same with one made a float32 outside it or not finite (it alone refused),
+# Every example steps through finite actions, in [-1, 1] and beyond it (each
+# must step), then the same with one made NaN or infinite (it alone refused),
 # besides the unconstrained sequence: both branches in each passing example;
 # the floors are nine tenths of the 40.
 @reaches(stepped=36, refused=36)
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    good=st.lists(st.floats(-1, 1, width=32), min_size=1, max_size=30),
-    bad=st.tuples(
-        st.integers(0, 29),
-        st.sampled_from([np.nan, np.inf, -np.inf, 1.0000001, -1.0000001, 2.0, 3e38]),
+    good=st.lists(
+        st.floats(-1, 1, width=32) | st.sampled_from([1.0000001, -1.0000001, 2.0, -3e38]),
+        min_size=1,
+        max_size=30,
     ),
+    bad=st.tuples(st.integers(0, 29), st.sampled_from([np.nan, np.inf, -np.inf])),
     actions=st.lists(
         st.floats(allow_nan=True, allow_infinity=True, width=32)
         | st.sampled_from([-1.0, 1.0, 0.0, 1.0000001]),
@@ -305,6 +308,42 @@ def test_no_action_sequence_yields_a_nan_observation(good, bad, actions):
     assert step_through([*good[:i], value, *good[i + 1 :]]) >= {"refused"}
     reached("refused")
     step_through(actions)
+
+
+def test_an_action_beyond_the_bounds_is_the_push_at_the_bound():
+    """Clipped, as ClipAction would: 1.0000001 and 5 step exactly as 1, and a
+    Gaussian policy runs without a wrapper."""
+    runs = []
+    for a in (1.0, np.float32(1.0000001), 5.0):
+        env = DebrisCartPole(**QUICK)
+        env.reset(seed=3)
+        runs.append([env.step(np.array([a]))[0].tobytes() for _ in range(20)])
+    assert runs[0] == runs[1] == runs[2]
+    env = DebrisCartPole(**QUICK)
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        obs, _, term, trunc, _ = env.step(rng.normal(0.0, 2.0, size=1).astype(np.float32))
+        assert np.all(np.isfinite(obs))
+        if term or trunc:
+            env.reset()
+
+
+def test_a_vector_env_takes_flat_continuous_actions():
+    """(N,) for an action space of shape (N, 1); a single env, a scalar for (1,)."""
+    flat, column = DebrisCartPoleVector(3, **QUICK), DebrisCartPoleVector(3, **QUICK)
+    flat.reset(seed=4)
+    column.reset(seed=4)
+    a = np.array([0.3, -0.7, 1.5])
+    for _ in range(10):
+        assert flat.step(a)[0].tobytes() == column.step(a[:, None])[0].tobytes()
+    with pytest.raises(ValueError, match=r"^actions: expected shape \[3, 1\]"):
+        flat.step(np.zeros(2))
+    single = DebrisCartPole(**QUICK)
+    single.reset(seed=4)
+    assert np.all(np.isfinite(single.step(0.5)[0]))
+    with pytest.raises(ValueError, match=r"^action: "):
+        single.step(np.nan)
 
 
 def test_a_vector_reset_takes_one_seed_per_sub_env():
@@ -368,3 +407,48 @@ def test_reset_seeds_are_checked_before_anything_is_reseeded():
     ]:
         with pytest.raises(error, match=rf"^{name}: "):
             vec.reset(seed=bad)
+
+
+def test_the_spec_gives_the_steps_and_the_threshold_of_the_duration_in_force():
+    """max_episode_steps is duration / dt for the duration in force, and no
+    TimeLimit cuts a longer episode short; reward_threshold is 95 % of it."""
+    env = gym.make(IDS[0])
+    assert (env.spec.max_episode_steps, env.spec.reward_threshold) == (1000, 950.0)
+    env.close()
+    for fields, steps in (({"duration": 40.0}, 2000), ({"dt": 0.01}, 2000)):
+        # Upright at rest on the analytic plant, unpushed: the pole stays up,
+        # so the episode runs to its duration, not to a TimeLimit at 1000.
+        env = gym.make(IDS[0], plant="analytic", initial_angle=0.0, **fields)
+        assert env.spec.max_episode_steps == steps
+        assert env.spec.reward_threshold == 0.95 * steps
+        env.reset(seed=0)
+        n, term, trunc = 0, False, False
+        while not (term or trunc):
+            _, _, term, trunc, _ = env.step(np.zeros(1, dtype=np.float32))
+            n += 1
+        assert (n, term, trunc) == (steps, False, True)
+        env.close()
+    assert DebrisCartPole(**QUICK).spec is None  # built directly, as CartPole
+
+
+@pytest.mark.parametrize(
+    "make", [lambda: DebrisCartPole(**QUICK), lambda: DebrisCartPoleVector(2, **QUICK)]
+)
+def test_step_before_reset_and_anything_after_close_raise(make):
+    env = make()
+    action = env.action_space.sample()
+    with pytest.raises(gym.error.ResetNeeded, match=r"^step: call reset"):
+        env.step(action)
+    env.reset(seed=0)
+    env.step(action)
+    env.close()
+    env.close()  # closing again does nothing
+    for call in (lambda: env.reset(seed=0), lambda: env.step(action), env.render):
+        with pytest.raises(gym.error.ClosedEnvironmentError, match="the environment is closed"):
+            call()
+
+
+def test_human_rendering_is_refused_with_the_way_to_get_it():
+    for make in (DebrisCartPole, lambda **k: DebrisCartPoleVector(2, **k)):
+        with pytest.raises(ValueError, match=r"^render_mode: 'human' .*HumanRendering"):
+            make(render_mode="human")

@@ -68,7 +68,9 @@ impl ObservationMode {
 pub enum ActionKind {
     /// The action is the force, N (any finite value).
     Force,
-    /// An action a in [-1, 1] pushes with `a · max_force` N.
+    /// An action a pushes with `a · max_force` N, a clipped to [-1, 1] (the
+    /// action space's bounds, as gymnasium's `ClipAction` would: a Gaussian
+    /// policy's sample outside them is a push at the limit, not an error).
     Continuous {
         /// N, finite and > 0.
         max_force: f64,
@@ -95,9 +97,12 @@ impl ActionKind {
         match self {
             ActionKind::Force if a.is_finite() => Ok(a),
             ActionKind::Force => Err(format!("must be finite, got {a}")),
-            ActionKind::Continuous { max_force } if a.abs() <= 1.0 => Ok(a * max_force),
+            ActionKind::Continuous { max_force } if a.is_finite() => {
+                Ok(a.clamp(-1.0, 1.0) * max_force)
+            }
             ActionKind::Continuous { max_force } => Err(format!(
-                "must lie in [-1, 1] (the force as a fraction of max_force = {max_force} N), got {a}"
+                "must be a finite number (the force as a fraction of max_force = {max_force} N, \
+                 clipped to [-1, 1]), got {a}"
             )),
             ActionKind::Discrete { force } if a == 0.0 => Ok(-force),
             ActionKind::Discrete { force } if a == 1.0 => Ok(force),
@@ -571,9 +576,19 @@ mod tests {
         let c = ActionKind::Continuous { max_force: 20.0 };
         assert_eq!(c.force(-0.5), Ok(-10.0));
         assert_eq!(c.force(1.0), Ok(20.0));
+        // Beyond the bounds, the push at the limit.
+        assert_eq!(c.force(1.000_000_1), Ok(20.0));
+        assert_eq!(c.force(-3e38), Ok(-20.0));
         let d = ActionKind::Discrete { force: 10.0 };
         assert_eq!((d.force(0.0), d.force(1.0)), (Ok(-10.0), Ok(10.0)));
-        for (kind, bad) in [(c, 1.0000001), (c, f64::NAN), (d, 0.5), (d, 2.0), (d, -1.0)] {
+        for (kind, bad) in [
+            (c, f64::NAN),
+            (c, f64::INFINITY),
+            (c, f64::NEG_INFINITY),
+            (d, 0.5),
+            (d, 2.0),
+            (d, -1.0),
+        ] {
             assert!(kind.force(bad).is_err(), "{kind:?} {bad}");
         }
         let s = scenario(PlantKind::Analytic);

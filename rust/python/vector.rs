@@ -25,12 +25,14 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// with ``episode_seed(s, j)``.
 ///
 /// ``action_type`` says what an action is: "force" (N, any finite float),
-/// "continuous" (a float in [-1, 1], the force a fraction of ``max_force``
-/// N) or "discrete" (an int, 0 pushing with -``max_force`` N and 1 with
-/// +``max_force``). ``step`` takes one action per sub-environment, shape
-/// (num_envs, 1) for "continuous" and (num_envs,) otherwise; with ``single``
-/// (a batch of one for a single environment) one action, shape (1,) for
-/// "continuous" and a scalar for "discrete", its errors naming ``action``.
+/// "continuous" (a finite float, clipped to [-1, 1], the force a fraction of
+/// ``max_force`` N) or "discrete" (an int, 0 pushing with -``max_force`` N
+/// and 1 with +``max_force``). ``step`` takes one action per
+/// sub-environment, shape (num_envs, 1) or (num_envs,) for "continuous" and
+/// (num_envs,) otherwise; with ``single`` (a batch of one for a single
+/// environment) one action, shape (1,) or a scalar for "continuous" and a
+/// scalar for "discrete", its errors naming ``action``. A NaN or infinite
+/// action is a ``ValueError``.
 ///
 /// ``observation`` is "state" (``[p, ṗ, φ, φ̇]``), "angle" (the sensor's φ) or
 /// "measurement" (``[p̃, φ̃]``, the position and angle sensors' readings).
@@ -57,6 +59,11 @@ impl EnvBatch {
     }
 
     /// The actions as floats, checked for shape and (discrete) integer type.
+    /// How many actions a step takes (one a sub-environment).
+    fn len_actions(&self) -> usize {
+        self.shape.iter().product()
+    }
+
     fn actions(&self, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let name = self.argument;
         let array = value
@@ -78,7 +85,10 @@ impl EnvBatch {
                 convert::type_name(value)
             )));
         }
-        if shape != self.shape {
+        // A one-dimensional action space also takes its actions flat: (N,)
+        // for (N, 1), and a scalar for a single environment's (1,).
+        let flat = !self.integers && shape.iter().product::<usize>() == self.len_actions();
+        if shape != self.shape && !(flat && shape.len() + 1 == self.shape.len()) {
             return Err(error::value_error(format!(
                 "{name}: expected shape {:?}, got {shape:?}",
                 self.shape

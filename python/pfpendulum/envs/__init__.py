@@ -3,7 +3,10 @@
 Importing this module registers two ids with gymnasium (>= 1.0):
 
 - ``"pfpendulum/DebrisCartPole-v0"``: a continuous force, the action a Box of
-  shape (1,) in [-1, 1] times ``max_force`` (default 20 N);
+  shape (1,) in [-1, 1] times ``max_force`` (default 20 N). An action beyond
+  the bounds is clipped to them (a Gaussian policy needs no ``ClipAction``),
+  a NaN or infinite one is a ValueError naming ``action``, and the vector
+  env takes its actions as (N, 1) or (N,);
 - ``"pfpendulum/DebrisCartPoleDiscrete-v0"``: two actions, 0 pushes with
   -10 N and 1 with +10 N, as CartPole-v1.
 

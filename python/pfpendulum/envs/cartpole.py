@@ -11,14 +11,17 @@ seed drawn from the environment's ``np_random``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 import gymnasium
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
+from gymnasium.error import ClosedEnvironmentError, ResetNeeded
 
 from .._draw import draw_frame
-from .spaces import Options, check_seed
+from .spaces import Options, check_render_mode, check_seed, max_episode_steps, reward_threshold
 
 
 class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
@@ -26,7 +29,8 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
     keyword other than those below is a ``Scenario`` field.
 
     ``action_type`` "continuous" (a Box of shape (1,) in [-1, 1], the force a
-    fraction of ``max_force``, default 20 N) or "discrete" (0: -10 N, 1:
+    fraction of ``max_force``, default 20 N; an action beyond [-1, 1] is
+    clipped to it) or "discrete" (0: -10 N, 1:
     +10 N); ``observation`` "state", "angle" or "measurement" (``[p̃, φ̃]``, with the
     scenario's ``position_noise`` and ``sensor_noise``: a partially observed
     cart-pole); ``fall_angle`` in (0, π/2]
@@ -34,6 +38,7 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
     image, shape (320, 640, 3), uint8)."""
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012
+    _spec: EnvSpec | None = None
 
     def __init__(
         self,
@@ -45,8 +50,7 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         render_mode: str | None = None,
         **fields: Any,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+        check_render_mode(render_mode)
         self.options = Options.parse(action_type, max_force, observation, fall_angle, fields)
         self.render_mode = render_mode
         self.observation_space = self.options.observation_space()
@@ -54,6 +58,29 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
         self._batch = self.options.batch(1, autoreset=False, threads=1, single=True)
         self._seeded = False
+        self._closed = False
+
+    @property
+    def spec(self) -> EnvSpec | None:  # type: ignore[override]
+        """The spec ``gymnasium.make`` gave, with ``max_episode_steps`` the
+        steps of the duration in force (duration / dt: 1000 by default) and
+        ``reward_threshold`` 95 % of them (CartPole-v1's 475 of 500). The
+        environment truncates its episodes itself, so ``make`` adds no
+        TimeLimit that could cut a longer one short."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        if value is not None:
+            steps = max_episode_steps(self.options.scenario)
+            value = dataclasses.replace(
+                value, max_episode_steps=steps, reward_threshold=reward_threshold(steps)
+            )
+        self._spec = value
+
+    def _check_open(self, method: str) -> None:
+        if self._closed:
+            raise ClosedEnvironmentError(f"{method}: the environment is closed")
 
     @property
     def scenario(self):
@@ -63,6 +90,7 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        self._check_open("reset")
         if seed is not None:
             seed = check_seed(seed)
         super().reset(seed=seed)
@@ -76,6 +104,9 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         return obs[0], self._info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self._check_open("step")
+        if not self._seeded:
+            raise ResetNeeded("step: call reset() before step()")
         obs, reward, terminated, truncated = self._batch.step(action)
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info()
 
@@ -92,7 +123,14 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         """Every body's pose, shape (B, 5), and the bodies' kinds."""
         return self._batch.poses(0), self._batch.body_kinds(0)
 
+    def close(self) -> None:
+        """Final: ``reset``, ``step`` and ``render`` then raise
+        ``gymnasium.error.ClosedEnvironmentError``. Closing again does nothing."""
+        self._closed = True
+        super().close()
+
     def render(self) -> np.ndarray | None:  # type: ignore[override]
+        self._check_open("render")
         if self.render_mode != "rgb_array":
             return None
         poses, kinds = self.poses()

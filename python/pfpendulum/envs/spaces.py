@@ -1,6 +1,7 @@
 """What the single and the vector environment share: their options and
-spaces. (Actions become forces in the core's ``EnvBatch``, which checks them
-and never clips.)"""
+spaces. (Actions become forces in the core's ``EnvBatch``: a continuous one
+is clipped to the action space's [-1, 1], as gymnasium's ``ClipAction``
+would, and a NaN or infinite one is a ValueError naming ``action``.)"""
 
 from __future__ import annotations
 
@@ -38,6 +39,36 @@ def check_seed(seed: Any, argument: str = "seed") -> int:
     if not 0 <= seed < SEEDS:
         raise ValueError(f"{argument}: must be an int in [0, 2**64), got {seed}")
     return int(seed)
+
+
+#: ``reward_threshold`` is this fraction of an episode's steps (CartPole-v1:
+#: 475 of 500).
+REWARD_FRACTION = 0.95
+
+
+def max_episode_steps(scenario: Scenario) -> int:
+    """The control steps of ``scenario``'s full episode: duration / dt."""
+    return round(scenario.duration / scenario.dt)
+
+
+def reward_threshold(steps: int) -> float:
+    """The return counted as solving an episode of ``steps`` steps: the reward
+    is 1 a step, so holding the pole for ``REWARD_FRACTION`` of them."""
+    return REWARD_FRACTION * steps
+
+
+def check_render_mode(render_mode: Any) -> None:
+    """None or "rgb_array", or an error naming ``render_mode`` that says how to
+    get a window ("human")."""
+    if render_mode == "human":
+        raise ValueError(
+            "render_mode: 'human' is not drawn by the environment itself; use "
+            "gymnasium.make(id, render_mode='human') (gymnasium's HumanRendering over "
+            "'rgb_array', which needs pygame) or render_mode='rgb_array' and show the "
+            "frames with matplotlib"
+        )
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
 
 
 #: The observation modes and their sizes: the true state [p, p_dot, phi,

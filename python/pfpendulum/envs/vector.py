@@ -21,11 +21,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ClosedEnvironmentError, ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .._draw import draw_frame
-from .spaces import SEEDS, Options, check_seed
+from .spaces import SEEDS, Options, check_render_mode, check_seed
 
 
 class DebrisCartPoleVector(VectorEnv):
@@ -51,8 +52,7 @@ class DebrisCartPoleVector(VectorEnv):
         threads: int | None = None,
         **fields: Any,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+        check_render_mode(render_mode)
         self.options = Options.parse(action_type, max_force, observation, fall_angle, fields)
         self._batch = self.options.batch(num_envs, autoreset=True, threads=threads)
         self.num_envs = len(self._batch)
@@ -63,6 +63,16 @@ class DebrisCartPoleVector(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._seeded = False
+        self._closed = False
+
+    def _check_open(self, method: str) -> None:
+        if self._closed:
+            raise ClosedEnvironmentError(f"{method}: the environment is closed")
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """``close()`` is final: ``reset``, ``step`` and ``render`` then raise
+        ``gymnasium.error.ClosedEnvironmentError``."""
+        self._closed = True
 
     def reset(
         self,
@@ -70,6 +80,7 @@ class DebrisCartPoleVector(VectorEnv):
         seed: int | Sequence[int] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        self._check_open("reset")
         if seed is None or isinstance(seed, bool | numbers.Integral):
             seed = None if seed is None else check_seed(seed)
             seeds = None
@@ -95,10 +106,14 @@ class DebrisCartPoleVector(VectorEnv):
     def step(
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        self._check_open("step")
+        if not self._seeded:
+            raise ResetNeeded("step: call reset() before step()")
         obs, rewards, terminated, truncated = self._batch.step(actions)
         return obs, rewards, terminated, truncated, {}
 
     def render(self) -> tuple[np.ndarray, ...] | None:
+        self._check_open("render")
         if self.render_mode != "rgb_array":
             return None
         return tuple(
