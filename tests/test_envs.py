@@ -108,9 +108,8 @@ def test_the_measurement_observation_is_the_simulators_measurement():
     kwargs = {**QUICK, "observation": "measurement", "sensor_noise": 0.01, "position_noise": 0.002}
     env = DebrisCartPole(**kwargs)
     obs, _ = env.reset(seed=4)
-    sim = pf.Simulator(
-        pf.Scenario(**{k: v for k, v in kwargs.items() if k != "observation"}, seed=4)
-    )
+    # The env's scenario: the fields given, and the env's start (spaces.ENV_START).
+    sim = pf.Simulator(env.scenario.replace(seed=4))
     assert obs.shape == (2,) and np.array_equal(obs, sim.measure())
     # A continuous action a pushes with a * max_force newtons.
     obs, *_ = env.step(np.array([0.5], np.float32))
@@ -138,8 +137,12 @@ def test_autoreset_starts_the_next_episode_on_the_step_after_the_end():
         assert np.all(trunc) == (k == 19)
     obs, rew, term, trunc, _ = vec.step(np.array([1, 1]))
     assert np.all(rew == 0.0) and not np.any(term | trunc)
-    # The next episode starts where every episode starts.
-    assert np.array_equal(obs, first)
+    # The next episode starts where its own seed (the next of each sequence)
+    # draws it: not where the first did.
+    for i in range(2):
+        again = vec.options.scenario.replace(seed=pf.episode_seed(5 + i, 1))
+        assert np.array_equal(obs[i], pf.Simulator(again).reset())
+        assert not np.array_equal(obs[i], first[i])
     # Its sensor's seed is the next of the sequence, and it runs on.
     obs, rew, *_ = vec.step(np.array([1, 1]))
     assert np.all(rew == 1.0)
@@ -418,7 +421,9 @@ def test_the_spec_gives_the_steps_and_the_threshold_of_the_duration_in_force():
     for fields, steps in (({"duration": 40.0}, 2000), ({"dt": 0.01}, 2000)):
         # Upright at rest on the analytic plant, unpushed: the pole stays up,
         # so the episode runs to its duration, not to a TimeLimit at 1000.
-        env = gym.make(IDS[0], plant="analytic", initial_angle=0.0, **fields)
+        env = gym.make(
+            IDS[0], plant="analytic", initial_angle=0.0, initial_spread=(0, 0, 0, 0), **fields
+        )
         assert env.spec.max_episode_steps == steps
         assert env.spec.reward_threshold == 0.95 * steps
         env.reset(seed=0)
@@ -452,3 +457,70 @@ def test_human_rendering_is_refused_with_the_way_to_get_it():
     for make in (DebrisCartPole, lambda **k: DebrisCartPoleVector(2, **k)):
         with pytest.raises(ValueError, match=r"^render_mode: 'human' .*HumanRendering"):
             make(render_mode="human")
+
+
+def test_a_seeded_reset_draws_the_start_from_the_seed():
+    """As CartPole: each component within ±0.05 of upright at rest, the same
+    for the same seed, another for another; the world's too."""
+    for plant in ("analytic", "world"):
+        env = DebrisCartPole(**{**QUICK, "plant": plant})
+        starts = {s: env.reset(seed=s)[0] for s in (0, 1, 12345)}
+        assert all(np.all(np.abs(x) <= 0.05) for x in starts.values()), starts
+        assert len({x.tobytes() for x in starts.values()}) == 3
+        assert env.reset(seed=1)[0].tobytes() == starts[1].tobytes()
+        # The same actions from different starts give different trajectories.
+        runs = []
+        for s in (0, 1):
+            env.reset(seed=s)
+            runs.append([env.step(np.array([0.2]))[0].tobytes() for _ in range(5)])
+        assert runs[0] != runs[1]
+    # A fixed start, asked for: every seed starts there.
+    fixed = DebrisCartPole(**QUICK, initial_spread=(0, 0, 0, 0))
+    assert np.array_equal(fixed.reset(seed=0)[0], fixed.reset(seed=9)[0])
+    assert fixed.reset(seed=9)[0].tolist() == [0.0, 0.0, 0.0, 0.0]
+    # Scenario's own default is still the paper's fixed start.
+    assert pf.Scenario().initial_spread == (0.0, 0.0, 0.0, 0.0)
+    paper = pf.Scenario(plant="analytic", seed=5)
+    assert pf.Simulator(paper).reset().tolist() == [0.0, 0.0, 0.1, 0.0]
+
+
+def test_reset_options_start_an_episode_exactly_there():
+    env = DebrisCartPole(**QUICK)
+    env.reset(seed=3)
+    x = [0.1, -0.2, 0.03, 0.4]
+    obs, _ = env.reset(options={"initial_state": x})
+    assert obs.tolist() == x
+    # The next episode of the sequence, without options, is drawn again.
+    again, _ = env.reset()
+    assert np.all(np.abs(again) <= 0.05)
+    # A vector env takes one start for all, or one a sub-environment.
+    vec = DebrisCartPoleVector(3, **QUICK)
+    obs, _ = vec.reset(seed=0, options={"initial_state": x})
+    assert obs.tolist() == [x] * 3
+    each = np.arange(12.0).reshape(3, 4) * 0.01
+    obs, _ = vec.reset(options={"initial_state": each})
+    assert np.array_equal(obs, each)
+
+
+def test_bad_reset_options_are_refused_by_name_and_change_nothing():
+    env = DebrisCartPole(**QUICK)
+    first, _ = env.reset(seed=2)
+    step, *_ = env.step(np.array([0.3]))
+    for options, error, pattern in [
+        ({"initial_angle": 0.1}, ValueError, r"^options: unknown key\(s\) 'initial_angle'"),
+        ("state", TypeError, r"^options: must be a dict"),
+        ({"initial_state": [0.0, 0.0]}, ValueError, r"^options\['initial_state'\]: expected shape"),
+        ({"initial_state": [0, 0, np.nan, 0]}, ValueError, r"^options\['initial_state'\]: must be"),
+        ({"initial_state": "up"}, TypeError, r"^options\['initial_state'\]: "),
+        # Past the fall angle, or off the track: the episode would end at t = 0.
+        ({"initial_state": [0, 0, 1.6, 0]}, ValueError, r"^options\['initial_state'\]: "),
+        ({"initial_state": [9.0, 0, 0, 0]}, ValueError, r"^options\['initial_state'\]: "),
+    ]:
+        with pytest.raises(error, match=pattern):
+            env.reset(options=options)
+    # The episode under way went on untouched.
+    env2 = DebrisCartPole(**QUICK)
+    env2.reset(seed=2)
+    env2.step(np.array([0.3]))
+    assert env.step(np.array([0.1]))[0].tobytes() == env2.step(np.array([0.1]))[0].tobytes()
+    assert step.tobytes() != first.tobytes()

@@ -80,6 +80,8 @@ ALONE = {
     "n_particles": 10**5,
     "substeps": 1000,
     "solver_iterations": 1000,
+    # |initial_angle| (0.1) + the angle's spread must stay below π/2.
+    "initial_spread": 1.4,
 }
 # And bounds for a scenario that a property test runs, 0.2 s of it, in a few
 # milliseconds, whatever else is changed along with it: at most 40 pieces of
@@ -114,6 +116,7 @@ CROSS = {
     "dt": ["duration"],
     "duration": ["dt"],
     "n_particles": ["duration"],
+    "initial_angle": ["initial_spread"],
     "substeps": ["duration"],
     "solver_iterations": ["duration"],
 }

@@ -283,6 +283,10 @@ def test_a_mapping_with_any_field_values(valid, wrong, fields, cheap):
         built = None
     if built is not None and built.estimated_seconds() > 2.0:
         return  # accepted, but too dear for a property test
+    if built is not None and "seed" in fields and fields["seed"] is None:
+        # None draws a fresh seed each time a Scenario is built: the sweep's
+        # would differ from built's. The episode compared is built's.
+        fields = {**fields, "seed": built.seed}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the unbuildable mapping's warning

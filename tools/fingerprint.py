@@ -140,7 +140,10 @@ def vector() -> list:
         from pfpendulum.envs import DebrisCartPoleVector
     except ImportError:
         return ["no gymnasium"]
-    env = DebrisCartPoleVector(3, debris_layout="endless", action_type="continuous")
+    # The paper's fixed start, which the envs had by default before issue 23
+    # (they draw one per episode now, as CartPole): the digest compares across.
+    fixed = {"initial_angle": 0.1, "initial_spread": (0.0, 0.0, 0.0, 0.0)}
+    env = DebrisCartPoleVector(3, debris_layout="endless", action_type="continuous", **fixed)
     out = [env.reset(seed=11)[0]]
     rng = np.random.default_rng(0)
     for _ in range(50):

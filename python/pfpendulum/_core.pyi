@@ -206,6 +206,9 @@ class Scenario:
         duration: float = ...,
         initial_angle: float = ...,
         initial_angular_velocity: float = ...,
+        initial_position: float = ...,
+        initial_velocity: float = ...,
+        initial_spread: tuple[float, float, float, float] = ...,
         sensor_noise: float = ...,
         position_noise: float = ...,
         seed: int | None = ...,
@@ -276,6 +279,12 @@ class Scenario:
     def initial_angle(self) -> float: ...
     @property
     def initial_angular_velocity(self) -> float: ...
+    @property
+    def initial_position(self) -> float: ...
+    @property
+    def initial_velocity(self) -> float: ...
+    @property
+    def initial_spread(self) -> tuple[float, float, float, float]: ...
     @property
     def sensor_noise(self) -> float: ...
     @property
@@ -561,7 +570,9 @@ class EnvBatch:
         threads: int | None = None,
         single: bool = False,
     ) -> EnvBatch: ...
-    def reset(self, seeds: Sequence[int] | None = None) -> NDArray[np.float64]: ...
+    def reset(
+        self, seeds: Sequence[int] | None = None, starts: ArrayLike | None = None
+    ) -> NDArray[np.float64]: ...
     def step(
         self, actions: ArrayLike
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]: ...

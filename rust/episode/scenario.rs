@@ -48,6 +48,12 @@ pub const MAX_POSITION_NOISE: f64 = 1000.0;
 /// The stream of a seed the estimator draws from (a particle filter's draws).
 pub const ESTIMATOR_STREAM: u32 = 5;
 
+/// The stream of a seed the start is drawn from (`initial_spread`).
+pub const INITIAL_STREAM: u32 = 6;
+
+/// The widest `initial_spread` of a component (m, m/s, rad, rad/s).
+pub const MAX_INITIAL_SPREAD: f64 = 1000.0;
+
 /// The most particles the bootstrap estimator may have.
 pub const MAX_ESTIMATOR_PARTICLES: usize = 10_000_000;
 
@@ -88,10 +94,20 @@ macro_rules! scenario_fields {
             dt: f64 = 0.02, unit "s", check Check::Positive;
             /// Episode length; it may end earlier (fallen, off the track, non-finite).
             duration: f64 = 20.0, unit "s", check Check::Positive;
-            /// φ at t = 0, from upright; the cart starts at rest at p = 0.
+            /// φ at t = 0, from upright.
             initial_angle: f64 = 0.1, unit "rad", check INITIAL_ANGLE;
             /// φ̇ at t = 0.
             initial_angular_velocity: f64 = 0.0, unit "rad/s", check Check::Finite;
+            /// The cart's p at t = 0 (inside the track).
+            initial_position: f64 = 0.0, unit "m", check Check::Finite;
+            /// The cart's ṗ at t = 0.
+            initial_velocity: f64 = 0.0, unit "m/s", check Check::Finite;
+            /// Half-widths of a uniform draw added to each component of the start
+            /// [initial_position, initial_velocity, initial_angle,
+            /// initial_angular_velocity] (m, m/s, rad, rad/s),
+            /// per episode from the seed's own stream: gymnasium's CartPole draws
+            /// each in ±0.05. All 0 (the default): the fixed start, nothing drawn.
+            initial_spread: (f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0), unit "m, m/s, rad, rad/s", check Check::Within(0.0, MAX_INITIAL_SPREAD);
             /// Standard deviation of the sensor's Gaussian noise on φ (0: PhysX reads
             /// φ exactly).
             sensor_noise: f64 = 0.0, unit "rad", check Check::Within(0.0, MAX_SENSOR_NOISE);
@@ -149,7 +165,8 @@ macro_rules! scenario_fields {
             /// angle sensor's (sensor_noise), which must then be > 0.
             estimator_angle_std: Option<f64> = None, unit "rad", check Check::Positive;
             /// The standard deviations of the estimator's initial error on [p, ṗ, φ,
-            /// φ̇]; it starts from the initial state.
+            /// φ̇]; it starts from the initial state (the centre of `initial_spread`:
+            /// the drawn start is unknown to it).
             estimator_initial_std: (f64, f64, f64, f64) = (0.01, 0.01, 0.01, 0.01), unit "m, m/s, rad, rad/s", check Check::NonNegative;
             /// K, the bootstrap estimator's particles.
             estimator_particles: usize = 1000, unit "", check Check::Count(1, MAX_ESTIMATOR_PARTICLES);
@@ -287,6 +304,7 @@ impl Scenario {
     /// ([`cost::check`]). A scenario that passes runs to its end.
     pub fn validate(&self) -> Result<()> {
         self.check_fields()?;
+        self.check_spread()?;
         self.params().validate()?;
         self.debris().validate()?;
         self.law().validate()?;
@@ -313,9 +331,63 @@ impl Scenario {
         (self.duration / self.dt).round()
     }
 
-    /// The initial state `[0, 0, initial_angle, initial_angular_velocity]`.
+    /// The centre of the start, `[initial_position, initial_velocity,
+    /// initial_angle, initial_angular_velocity]`.
+    pub fn start_centre(&self) -> State {
+        [
+            self.initial_position,
+            self.initial_velocity,
+            self.initial_angle,
+            self.initial_angular_velocity,
+        ]
+    }
+
+    /// This scenario started at `x` exactly: the four start fields set to it
+    /// and no spread.
+    pub fn started_at(&self, x: State) -> Self {
+        Self {
+            initial_position: x[0],
+            initial_velocity: x[1],
+            initial_angle: x[2],
+            initial_angular_velocity: x[3],
+            initial_spread: (0.0, 0.0, 0.0, 0.0),
+            ..self.clone()
+        }
+    }
+
+    /// The episode's initial state: [`Self::start_centre`], plus a uniform draw
+    /// in ±`initial_spread` on each component from the seed's stream
+    /// [`INITIAL_STREAM`] (nothing drawn when the spread is all 0).
     pub fn initial_state(&self) -> State {
-        [0.0, 0.0, self.initial_angle, self.initial_angular_velocity]
+        let mut x = self.start_centre();
+        let (a, b, c, d) = self.initial_spread;
+        let s = [a, b, c, d];
+        if s.iter().all(|&w| w == 0.0) {
+            return x;
+        }
+        let mut rng = rng::stream(self.seed, INITIAL_STREAM);
+        for (xi, w) in x.iter_mut().zip(s) {
+            // One draw a component, the zero ones too, so that a component's
+            // draw does not depend on which others are spread.
+            let u: f64 = rand::Rng::random_range(&mut rng, -1.0..=1.0);
+            *xi += w * u;
+        }
+        x
+    }
+
+    /// The drawn start's angle stays inside the fall check, whatever the draw.
+    fn check_spread(&self) -> Result<()> {
+        let reach = self.initial_angle.abs() + self.initial_spread.2;
+        if reach >= std::f64::consts::FRAC_PI_2 {
+            return Err(Error::invalid(
+                "initial_spread",
+                format!(
+                    "|initial_angle| + the angle's spread must be below π/2 (a start \
+                     can be drawn past the fall), got {reach}"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The cart-pole's physical parameters.
@@ -547,13 +619,13 @@ impl Scenario {
             EstimatorKind::Kalman => Some(Box::new(KalmanEstimator::new(
                 &self.params(),
                 self.dt,
-                self.initial_state(),
+                self.start_centre(),
                 &self.kalman_config()?,
             )?)),
             EstimatorKind::Bootstrap => Some(Box::new(ParticleEstimator::new(
                 &self.params(),
                 self.dt,
-                self.initial_state(),
+                self.start_centre(),
                 &self.particle_config()?,
                 rng::stream(self.seed, ESTIMATOR_STREAM).next_u64(),
             )?)),
@@ -747,6 +819,40 @@ mod tests {
         let mut h = std::collections::hash_map::DefaultHasher::new();
         s.hash(&mut h);
         h.finish()
+    }
+
+    /// The start: fixed without a spread (nothing drawn), and with one a draw
+    /// within it from the seed alone; a spread that could start past π/2 is
+    /// refused by name.
+    #[test]
+    fn the_start_is_drawn_within_its_spread_from_the_seed() {
+        let fixed = Scenario::default();
+        assert_eq!(fixed.initial_state(), [0.0, 0.0, 0.1, 0.0]);
+        let spread = Scenario {
+            initial_spread: (0.5, 0.0, 0.05, 1.0),
+            seed: 3,
+            ..Scenario::default()
+        };
+        let x = spread.initial_state();
+        assert_eq!(x, spread.clone().initial_state());
+        assert!(
+            x[0].abs() <= 0.5 && x[1] == 0.0 && (x[2] - 0.1).abs() <= 0.05 && x[3].abs() <= 1.0
+        );
+        let other = Scenario {
+            seed: 4,
+            ..spread.clone()
+        };
+        assert_ne!(other.initial_state(), x);
+        assert_eq!(spread.start_centre(), fixed.initial_state());
+        let at = spread.started_at([1.0, 2.0, 0.3, 4.0]);
+        assert_eq!(at.initial_state(), [1.0, 2.0, 0.3, 4.0]);
+        let e = Scenario {
+            initial_spread: (0.0, 0.0, 1.5, 0.0),
+            ..Scenario::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.to_string().starts_with("initial_spread:"), "{e}");
     }
 
     /// Regression: the Python hash was taken over `repr`, so that two equal

@@ -146,6 +146,15 @@ impl Simulator {
         if let Some(seed) = seed {
             scenario.seed = seed;
         }
+        self.reset_onto(scenario)
+    }
+
+    /// Starts over on `scenario`, which must be valid (a validated one with
+    /// another seed, say): what [`Self::reset`] does with its own.
+    ///
+    /// # Errors
+    /// If the engine panics building the world.
+    pub(crate) fn reset_onto(&mut self, scenario: Scenario) -> Result<State> {
         let (plant, sensor) = build(&scenario)?;
         self.scenario = scenario;
         self.plant = plant;

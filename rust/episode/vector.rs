@@ -32,7 +32,7 @@ use super::kinds::EndReason;
 use super::sim::{episode_seed, Simulator};
 use super::Scenario;
 use crate::named::named_enum;
-use crate::plant::{BodyPose, PHI};
+use crate::plant::{BodyPose, State, PHI};
 use crate::{Error, Result};
 
 /// The most sub-environments a batch may hold.
@@ -115,6 +115,8 @@ impl ActionKind {
 #[derive(Debug)]
 struct Slot {
     sim: Simulator,
+    /// The batch's scenario, whose episodes (by seed) this slot runs.
+    base: Scenario,
     seed: u64,
     episode: u64,
     obs: [f64; 4],
@@ -152,13 +154,21 @@ impl Slot {
     }
 
     fn start(&mut self, mode: ObservationMode) -> Result<()> {
-        self.sim
-            .reset(Some(episode_seed(self.seed, self.episode)))?;
+        // From the batch's scenario, not the last episode's (which a reset at
+        // a given start changed).
+        let mut s = self.base.clone();
+        s.seed = episode_seed(self.seed, self.episode);
+        self.sim.reset_onto(s)?;
+        self.restart(mode);
+        Ok(())
+    }
+
+    /// The first step's results, after the simulator was reset.
+    fn restart(&mut self, mode: ObservationMode) {
         self.reward = 0.0;
         self.terminated = false;
         self.truncated = false;
         self.observe(mode);
-        Ok(())
     }
 
     fn step(&mut self, force: f64, mode: ObservationMode) -> Result<()> {
@@ -186,6 +196,8 @@ pub struct EnvBatch {
     mode: ObservationMode,
     autoreset: bool,
     threads: Option<usize>,
+    /// rad: where the pole counts as fallen.
+    fall_angle: f64,
 }
 
 impl EnvBatch {
@@ -239,6 +251,7 @@ impl EnvBatch {
             };
             slots.push(Slot {
                 sim,
+                base: scenario.clone(),
                 seed: scenario.seed.wrapping_add(i as u64),
                 episode: 0,
                 obs: [0.0; 4],
@@ -254,6 +267,7 @@ impl EnvBatch {
             mode,
             autoreset,
             threads,
+            fall_angle,
         };
         batch.each(|slot, _| slot.start(mode), &[])?;
         Ok(batch)
@@ -300,6 +314,53 @@ impl EnvBatch {
         }
         let mode = self.mode;
         self.each(|slot, _| slot.start(mode), &[])
+    }
+
+    /// [`Self::reset`], each sub-environment's new episode started at
+    /// `starts[i]` exactly (`[p, ṗ, φ, φ̇]`, no `initial_spread`); its later
+    /// episodes start as the scenario says.
+    ///
+    /// # Errors
+    /// Checked before anything changes: `seeds` or `starts` of the wrong
+    /// length, and a start that is not one (named `starts[i]`): a field out of
+    /// its range, or an episode that would end at t = 0 (past the fall angle,
+    /// off the track).
+    pub fn reset_at(&mut self, seeds: Option<&[u64]>, starts: &[State]) -> Result<()> {
+        let n = self.len();
+        for (name, len) in [
+            ("seeds", seeds.map_or(n, <[u64]>::len)),
+            ("starts", starts.len()),
+        ] {
+            if len != n {
+                return Err(Error::shape(name, format!("expected {n}, got {len}")));
+            }
+        }
+        let mut sims = Vec::with_capacity(n);
+        for (i, (slot, &x)) in self.slots.iter().zip(starts).enumerate() {
+            let (seed, episode) = match seeds {
+                Some(s) => (s[i], 0),
+                None => (slot.seed, slot.episode + 1),
+            };
+            let mut s = slot.base.started_at(x);
+            s.seed = episode_seed(seed, episode);
+            let named = |e: Error| Error::invalid(format!("starts[{i}]"), e.to_string());
+            let sim = Simulator::with_fall_angle(&s, self.fall_angle).map_err(named)?;
+            if let Some(reason) = sim.end_reason() {
+                return Err(Error::invalid(
+                    format!("starts[{i}]"),
+                    format!("the episode would end at t = 0 ({})", reason.name()),
+                ));
+            }
+            sims.push((sim, seed, episode));
+        }
+        let mode = self.mode;
+        for (slot, (sim, seed, episode)) in self.slots.iter_mut().zip(sims) {
+            slot.sim = sim;
+            slot.seed = seed;
+            slot.episode = episode;
+            slot.restart(mode);
+        }
+        Ok(())
     }
 
     /// Steps every sub-environment under its action, in parallel.
@@ -437,6 +498,42 @@ mod tests {
     fn angles(s: &Scenario, n: usize, threads: Option<usize>) -> EnvBatch {
         let (mode, action) = (ObservationMode::Angle, ActionKind::Force);
         EnvBatch::new(s, n, FRAC_PI_2, mode, action, true, threads).unwrap()
+    }
+
+    /// A reset at given starts begins there exactly, the later episodes as
+    /// the scenario says (drawn, with a spread); a bad start changes nothing.
+    #[test]
+    fn a_reset_at_a_start_begins_there_and_only_that_episode() {
+        let s = Scenario {
+            initial_angle: 0.0,
+            initial_spread: (0.05, 0.05, 0.05, 0.05),
+            ..scenario(PlantKind::Analytic)
+        };
+        let mode = ObservationMode::State;
+        let mut b = EnvBatch::new(&s, 2, 0.2, mode, ActionKind::Force, true, None).unwrap();
+        let x = [[0.1, -0.2, 0.03, 0.4], [0.0, 0.0, -0.1, 0.0]];
+        b.reset_at(Some(&[7, 8]), &x).unwrap();
+        assert_eq!(b.observations(), [x[0], x[1]].concat());
+        let before = b.observations();
+        for bad in [
+            [0.0, 0.0, 0.5, 0.0],
+            [0.0, 0.0, f64::NAN, 0.0],
+            [9.0, 0.0, 0.0, 0.0],
+        ] {
+            let e = b.reset_at(None, &[x[0], bad]).unwrap_err();
+            assert!(e.to_string().starts_with("starts[1]:"), "{e}");
+            assert_eq!(b.observations(), before);
+        }
+        assert!(b.reset_at(None, &[x[0]]).is_err());
+        // The next episode (1 of seed 7) is drawn from its own seed.
+        b.reset(None).unwrap();
+        let next = Scenario {
+            seed: episode_seed(7, 1),
+            ..s.clone()
+        };
+        assert_eq!(b.observations()[..4], next.initial_state());
+        assert!(next.initial_state().iter().all(|v| v.abs() <= 0.05));
+        assert_ne!(next.initial_state(), s.initial_state());
     }
 
     /// Sub-environment i of a batch steps as a batch of one seeded alike,

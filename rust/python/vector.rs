@@ -167,13 +167,18 @@ impl EnvBatch {
     }
 
     /// Starts every sub-environment again: with ``seeds`` (one int each),
-    /// episode 0 of each; with None, each one's next episode. Returns the
-    /// observations, shape (num_envs, dim).
-    #[pyo3(signature = (seeds = None))]
+    /// episode 0 of each; with None, each one's next episode. With
+    /// ``starts`` (shape (num_envs, 4)), sub-environment i's new episode starts
+    /// at ``starts[i]`` = ``[p, ṗ, φ, φ̇]`` exactly (its later ones as the
+    /// scenario says); a start that is not one raises ``ValueError`` naming
+    /// ``starts[i]`` and changes nothing. Returns the observations, shape
+    /// (num_envs, dim).
+    #[pyo3(signature = (seeds = None, starts = None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seeds: Option<&Bound<'py, PyAny>>,
+        starts: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let seeds: Option<Vec<u64>> = match seeds.filter(|s| !s.is_none()) {
             None => None,
@@ -185,8 +190,30 @@ impl EnvBatch {
                     .collect::<PyResult<_>>()?,
             ),
         };
+        let starts: Option<Vec<[f64; 4]>> = match starts.filter(|s| !s.is_none()) {
+            None => None,
+            Some(s) => Some(
+                s.try_iter()
+                    .map_err(|_| error::type_error("starts: must be a sequence of [p, ṗ, φ, φ̇]"))?
+                    .enumerate()
+                    .map(|(i, v)| {
+                        let name = format!("starts[{i}]");
+                        let x = convert::vec1(&name, &v?)?;
+                        <[f64; 4]>::try_from(x.as_slice()).map_err(|_| {
+                            error::value_error(format!(
+                                "{name}: must hold 4 numbers [p, ṗ, φ, φ̇], got {}",
+                                x.len()
+                            ))
+                        })
+                    })
+                    .collect::<PyResult<_>>()?,
+            ),
+        };
         let inner = self.inner.get_mut();
-        py.detach(|| inner.reset(seeds.as_deref())).py()?;
+        match starts {
+            None => py.detach(|| inner.reset(seeds.as_deref())).py()?,
+            Some(x) => py.detach(|| inner.reset_at(seeds.as_deref(), &x)).py()?,
+        }
         self.arrays(py)
     }
 

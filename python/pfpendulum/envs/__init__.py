@@ -25,7 +25,18 @@ scenario's ``controller`` fields are unused), besides ``observation``
 setting; or "measurement": ``[p̃, φ̃]``, the position and angle sensors'
 readings with the scenario's ``position_noise`` and ``sensor_noise``, a
 partially observed cart-pole), ``fall_angle`` (rad; default π/2, CartPole's is 12°),
-``max_force`` and ``render_mode`` ("rgb_array"). The reward is +1 for every
+``max_force`` and ``render_mode`` ("rgb_array").
+
+Each episode starts upright at rest with each component of ``[p, ṗ, φ, φ̇]``
+drawn uniformly in ±0.05 from the episode's seed, as gymnasium's CartPole
+starts (``spaces.ENV_START``: ``initial_angle=0.0``,
+``initial_spread=(0.05,) * 4``; pass either keyword to change it, and
+``initial_spread=(0, 0, 0, 0)`` for a fixed start). ``reset(options=...)``
+takes one key, ``"initial_state"``: ``[p, ṗ, φ, φ̇]`` (for the vector env,
+one for all or one a sub-environment, shape (N, 4)) where the new episode
+starts exactly; any other key is a ValueError naming ``options``.
+
+The reward is +1 for every
 step, the last one included; an episode terminates when the pole falls past
 ``fall_angle`` or the cart leaves the track (or an absurd force diverges the
 plant: the episode then ends on its last finite state, which is the

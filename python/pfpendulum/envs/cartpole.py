@@ -21,7 +21,15 @@ from gymnasium.envs.registration import EnvSpec
 from gymnasium.error import ClosedEnvironmentError, ResetNeeded
 
 from .._draw import draw_frame
-from .spaces import Options, check_render_mode, check_seed, max_episode_steps, reward_threshold
+from .spaces import (
+    Options,
+    check_render_mode,
+    check_seed,
+    max_episode_steps,
+    reset_starts,
+    reward_threshold,
+    start_error,
+)
 
 
 class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
@@ -93,13 +101,14 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         self._check_open("reset")
         if seed is not None:
             seed = check_seed(seed)
+        starts = reset_starts(options, 1)
         super().reset(seed=seed)
-        if seed is not None:
-            obs = self._batch.reset([seed])
-        elif not self._seeded:
-            obs = self._batch.reset([self.options.starting_seed(self.np_random)])
-        else:
-            obs = self._batch.reset()
+        if seed is None and not self._seeded:
+            seed = self.options.starting_seed(self.np_random)
+        try:
+            obs = self._batch.reset(None if seed is None else [seed], starts)
+        except ValueError as e:
+            raise start_error(e) from None
         self._seeded = True
         return obs[0], self._info()
 

@@ -41,6 +41,60 @@ def check_seed(seed: Any, argument: str = "seed") -> int:
     return int(seed)
 
 
+#: The environments' start, unless the keywords say otherwise: upright at
+#: rest, each component of ``[p, ṗ, φ, φ̇]`` drawn uniformly in ±0.05 per
+#: episode from the episode's seed (``Scenario.initial_spread``, its own
+#: stream), as gymnasium's CartPole draws its start. ``Scenario``'s own
+#: default is the paper's fixed start (0.1 rad), which the reproduction keeps.
+ENV_START: dict[str, Any] = {"initial_angle": 0.0, "initial_spread": (0.05, 0.05, 0.05, 0.05)}
+
+#: The keys ``reset(options=...)`` takes.
+RESET_OPTIONS = ("initial_state",)
+
+
+def reset_starts(options: Any, num_envs: int) -> np.ndarray | None:
+    """The starts, shape (num_envs, 4), that ``reset(options=...)`` asks for:
+    None without ``"initial_state"``, which is one ``[p, ṗ, φ, φ̇]`` for every
+    sub-environment or one a sub-environment. Unknown keys and bad values are
+    errors naming ``options``."""
+    if options is None:
+        return None
+    if not isinstance(options, dict):
+        raise TypeError(f"options: must be a dict or None, got {type(options).__name__}")
+    unknown = sorted(map(str, set(options) - set(RESET_OPTIONS)))
+    if unknown:
+        raise ValueError(
+            f"options: unknown key(s) {', '.join(map(repr, unknown))}; "
+            f"the keys are {', '.join(map(repr, RESET_OPTIONS))}"
+        )
+    if "initial_state" not in options:
+        return None
+    name = "options['initial_state']"
+    value = options["initial_state"]
+    if isinstance(value, bool | str | bytes) or value is None:
+        raise TypeError(f"{name}: must be 4 numbers [p, ṗ, φ, φ̇], got {type(value).__name__}")
+    try:
+        x = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"{name}: must be 4 numbers [p, ṗ, φ, φ̇] ({e})") from None
+    if x.shape == (4,):
+        x = np.broadcast_to(x, (num_envs, 4))
+    if x.shape != (num_envs, 4):
+        raise ValueError(f"{name}: expected shape (4,) or ({num_envs}, 4), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name}: must be finite, got {x.tolist()}")
+    return np.ascontiguousarray(x)
+
+
+def start_error(e: ValueError) -> ValueError:
+    """The core's error for a bad start (``starts[i]: ...``), named as the
+    option the user gave."""
+    text = str(e)
+    if text.startswith("starts["):
+        text = "options['initial_state']" + text[text.index("]") + 1 :]
+    return ValueError(text)
+
+
 #: ``reward_threshold`` is this fraction of an episode's steps (CartPole-v1:
 #: 475 of 500).
 REWARD_FRACTION = 0.95
@@ -112,7 +166,7 @@ class Options:
             raise TypeError(f"max_force: must be a number (N), got {type(max_force).__name__}")
         if not math.isfinite(max_force) or max_force <= 0:
             raise ValueError(f"max_force: must be a finite number > 0 (N), got {max_force!r}")
-        scenario = Scenario(**fields)
+        scenario = Scenario(**{**ENV_START, **fields})
         first_seed = scenario.seed if "seed" in fields else None
         return cls(scenario, action_type, float(max_force), observation, fall_angle, first_seed)
 

@@ -26,7 +26,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .._draw import draw_frame
-from .spaces import SEEDS, Options, check_render_mode, check_seed
+from .spaces import SEEDS, Options, check_render_mode, check_seed, reset_starts, start_error
 
 
 class DebrisCartPoleVector(VectorEnv):
@@ -91,15 +91,16 @@ class DebrisCartPoleVector(VectorEnv):
             raise TypeError(
                 f"seed: must be an int or a sequence of ints, got {type(seed).__name__}"
             )
+        starts = reset_starts(options, self.num_envs)
         super().reset(seed=seed)
-        if seed is None and seeds is None and self._seeded:
-            obs = self._batch.reset()
-        else:
-            if seeds is None:
-                if seed is None:
-                    seed = self.options.starting_seed(self.np_random)
-                seeds = [(seed + i) % SEEDS for i in range(self.num_envs)]
-            obs = self._batch.reset(seeds)
+        if not (seed is None and seeds is None and self._seeded) and seeds is None:
+            if seed is None:
+                seed = self.options.starting_seed(self.np_random)
+            seeds = [(seed + i) % SEEDS for i in range(self.num_envs)]
+        try:
+            obs = self._batch.reset(seeds, starts)
+        except ValueError as e:
+            raise start_error(e) from None
         self._seeded = True
         return obs, {}
 
