@@ -524,3 +524,80 @@ def test_bad_reset_options_are_refused_by_name_and_change_nothing():
     env2.step(np.array([0.3]))
     assert env.step(np.array([0.1]))[0].tobytes() == env2.step(np.array([0.1]))[0].tobytes()
     assert step.tobytes() != first.tobytes()
+
+
+def same_tree(a, b) -> bool:
+    """Bit-identical results: arrays by dtype, shape and bytes, object arrays
+    and dicts (infos) element by element."""
+    if isinstance(a, tuple):
+        return isinstance(b, tuple) and len(a) == len(b) and all(map(same_tree, a, b))
+    if isinstance(a, dict):
+        keys = sorted(a) == sorted(b) if isinstance(b, dict) else False
+        return keys and all(same_tree(a[k], b[k]) for k in a)
+    a, b = np.asarray(a), np.asarray(b)
+    if a.dtype == object or b.dtype == object:
+        return a.shape == b.shape and all(
+            y is None if x is None else same_tree(x, y) for x, y in zip(a, b, strict=True)
+        )
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("plant", ["analytic", "world"])
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_the_vector_entry_point_gives_what_sync_and_async_give(plant, mode):
+    """Observations, rewards, terminations, truncations and infos (with the
+    final observation and info in the same-step mode), bit for bit, over 500
+    steps across autoresets (0.2 s episodes: 10 steps each)."""
+    kwargs = {"duration": 0.2, "sensor_noise": 0.01, "plant": plant}
+    envs = {
+        m: gym.make_vec(
+            IDS[0],
+            num_envs=3,
+            vectorization_mode=m,
+            **(
+                {"autoreset_mode": mode}
+                if m == "vector_entry_point"
+                else {"vector_kwargs": {"autoreset_mode": mode}}
+            ),
+            **kwargs,
+        )
+        for m in ("vector_entry_point", "sync", "async")
+    }
+    try:
+        assert envs["vector_entry_point"].metadata["autoreset_mode"] == mode
+        first = {m: e.reset(seed=7) for m, e in envs.items()}
+        assert same_tree(first["vector_entry_point"], first["sync"])
+        assert same_tree(first["vector_entry_point"], first["async"])
+        rng = np.random.default_rng(1)
+        finals = ends = 0
+        for _ in range(500):
+            a = rng.normal(0.0, 1.5, size=(3, 1)).astype(np.float32)
+            out = {m: e.step(a) for m, e in envs.items()}
+            assert same_tree(out["vector_entry_point"], out["sync"])
+            assert same_tree(out["vector_entry_point"], out["async"])
+            info = out["vector_entry_point"][4]
+            finals += "final_obs" in info
+            ends += int(np.sum(out["sync"][2] | out["sync"][3]))
+        # Episodes ended all along, and in the same-step mode each brought its
+        # final observation.
+        assert ends >= 100
+        assert (finals > 0) == (mode is AutoresetMode.SAME_STEP)
+    finally:
+        for e in envs.values():
+            e.close()
+
+
+def test_the_vector_info_has_the_single_infos_keys_and_masks():
+    vec = DebrisCartPoleVector(2, **QUICK)
+    _, info = vec.reset(seed=[3, 2**63 + 1])
+    assert info["seed"].dtype == np.uint64 and info["seed"].tolist() == [3, 2**63 + 1]
+    assert info["time"].tolist() == [0.0, 0.0] and info["_time"].all()
+    assert "end_reason" not in info
+    for _ in range(round(QUICK["duration"] / 0.02)):
+        _, _, term, trunc, info = vec.step(np.zeros((2, 1)))
+    assert (term | trunc).all()
+    assert info["end_reason"].tolist() == ["duration", "duration"] and info["_end_reason"].all()
+    with pytest.raises(ValueError, match=r"^autoreset_mode: "):
+        DebrisCartPoleVector(2, autoreset_mode="sometimes")
+    with pytest.raises(ValueError, match=r"^autoreset_mode: "):
+        DebrisCartPoleVector(2, autoreset_mode=AutoresetMode.DISABLED)

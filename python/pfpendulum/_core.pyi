@@ -569,6 +569,7 @@ class EnvBatch:
         autoreset: bool = True,
         threads: int | None = None,
         single: bool = False,
+        autoreset_mode: Literal["next_step", "same_step"] = "next_step",
     ) -> EnvBatch: ...
     def reset(
         self, seeds: Sequence[int] | None = None, starts: ArrayLike | None = None
@@ -584,3 +585,25 @@ class EnvBatch:
     def poses(self, index: int) -> NDArray[np.float64]: ...
     def body_kinds(self, index: int) -> list[Literal["cart", "pole", "debris"]]: ...
     def info(self, index: int) -> tuple[float, EndReason | None, int, int]: ...
+    def infos(
+        self,
+    ) -> tuple[
+        NDArray[np.float64],
+        NDArray[np.object_],
+        NDArray[np.bool_],
+        NDArray[np.int64],
+        NDArray[np.uint64],
+    ]: ...
+    def finals(
+        self,
+    ) -> tuple[
+        NDArray[np.bool_],
+        NDArray[np.float64],
+        tuple[
+            NDArray[np.float64],
+            NDArray[np.object_],
+            NDArray[np.bool_],
+            NDArray[np.int64],
+            NDArray[np.uint64],
+        ],
+    ]: ...

@@ -14,8 +14,12 @@
 //! With autoreset (gymnasium's "next-step" mode), the step after an episode's
 //! last one starts the next episode of that sub-environment instead: its force
 //! is ignored, and it returns the new episode's first observation, reward 0,
-//! neither terminated nor truncated. Without autoreset, stepping an ended
-//! sub-environment is an error.
+//! neither terminated nor truncated. In the "same-step" mode
+//! ([`EnvBatch::with_same_step`]) the step that ends an episode starts the next
+//! at once: it returns the ended step's reward, terminated and truncated, the
+//! new episode's first observation, and keeps the ended episode's last
+//! observation and [`StepInfo`] as [`EnvBatch::finals`]. Without autoreset,
+//! stepping an ended sub-environment is an error.
 //!
 //! An observation is never NaN: when the state becomes non-finite (the episode
 //! then ends, terminated), the sub-environment's observation stays the last
@@ -111,6 +115,31 @@ impl ActionKind {
     }
 }
 
+/// What a sub-environment's info holds: its time (s), why its episode ended
+/// (None while it runs), its debris contacts and its episode's seed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// s, the simulator's time.
+    pub time: f64,
+    /// Why the episode ended, if it has.
+    pub end_reason: Option<EndReason>,
+    /// The cart's debris contacts now.
+    pub contacts: usize,
+    /// The episode's seed.
+    pub seed: u64,
+}
+
+impl StepInfo {
+    fn of(sim: &Simulator) -> Self {
+        Self {
+            time: sim.time(),
+            end_reason: sim.end_reason(),
+            contacts: sim.debris_contacts(),
+            seed: sim.scenario().seed,
+        }
+    }
+}
+
 /// One sub-environment and its last results.
 #[derive(Debug)]
 struct Slot {
@@ -123,6 +152,9 @@ struct Slot {
     reward: f64,
     terminated: bool,
     truncated: bool,
+    /// In the same-step mode, the last observation and info of an episode
+    /// that the last step ended (and the next one then started).
+    last: Option<([f64; 4], StepInfo)>,
 }
 
 impl Slot {
@@ -165,13 +197,15 @@ impl Slot {
 
     /// The first step's results, after the simulator was reset.
     fn restart(&mut self, mode: ObservationMode) {
+        self.last = None;
         self.reward = 0.0;
         self.terminated = false;
         self.truncated = false;
         self.observe(mode);
     }
 
-    fn step(&mut self, force: f64, mode: ObservationMode) -> Result<()> {
+    fn step(&mut self, force: f64, mode: ObservationMode, same_step: bool) -> Result<()> {
+        self.last = None;
         if self.sim.done() {
             self.episode += 1;
             return self.start(mode);
@@ -182,6 +216,14 @@ impl Slot {
         self.truncated = end == Some(EndReason::Duration);
         self.terminated = end.is_some() && !self.truncated;
         self.observe(mode);
+        if same_step && end.is_some() {
+            let ended = (self.obs, StepInfo::of(&self.sim));
+            let (reward, terminated, truncated) = (self.reward, self.terminated, self.truncated);
+            self.episode += 1;
+            self.start(mode)?;
+            (self.reward, self.terminated, self.truncated) = (reward, terminated, truncated);
+            self.last = Some(ended);
+        }
         Ok(())
     }
 }
@@ -195,6 +237,8 @@ pub struct EnvBatch {
     action: ActionKind,
     mode: ObservationMode,
     autoreset: bool,
+    /// With autoreset: gymnasium's same-step mode instead of next-step.
+    same_step: bool,
     threads: Option<usize>,
     /// rad: where the pole counts as fallen.
     fall_angle: f64,
@@ -258,6 +302,7 @@ impl EnvBatch {
                 reward: 0.0,
                 terminated: false,
                 truncated: false,
+                last: None,
             });
         }
         let mut batch = Self {
@@ -266,11 +311,44 @@ impl EnvBatch {
             action,
             mode,
             autoreset,
+            same_step: false,
             threads,
             fall_angle,
         };
         batch.each(|slot, _| slot.start(mode), &[])?;
         Ok(batch)
+    }
+
+    /// The batch in gymnasium's same-step autoreset mode (`on`), or its
+    /// next-step mode (the default); see the module doc.
+    ///
+    /// # Errors
+    /// The same-step mode of a batch without autoreset.
+    pub fn with_same_step(mut self, on: bool) -> Result<Self> {
+        if on && !self.autoreset {
+            return Err(Error::invalid(
+                "autoreset_mode",
+                "the same-step mode needs autoreset",
+            ));
+        }
+        self.same_step = on;
+        Ok(self)
+    }
+
+    /// Whether the batch autoresets in the same-step mode.
+    pub fn same_step(&self) -> bool {
+        self.same_step
+    }
+
+    /// Each sub-environment's info now.
+    pub fn infos(&self) -> Vec<StepInfo> {
+        self.slots.iter().map(|s| StepInfo::of(&s.sim)).collect()
+    }
+
+    /// In the same-step mode, each sub-environment's ended episode of the
+    /// last step, if the step ended one: its last observation and info.
+    pub fn finals(&self) -> Vec<Option<([f64; 4], StepInfo)>> {
+        self.slots.iter().map(|s| s.last).collect()
     }
 
     /// The number of sub-environments.
@@ -395,9 +473,9 @@ impl EnvBatch {
                 ));
             }
         }
-        let mode = self.mode;
+        let (mode, same_step) = (self.mode, self.same_step);
         let forces = std::mem::take(&mut self.forces);
-        let r = self.each(|slot, f| slot.step(f, mode), &forces);
+        let r = self.each(|slot, f| slot.step(f, mode, same_step), &forces);
         self.forces = forces;
         r
     }
@@ -498,6 +576,47 @@ mod tests {
     fn angles(s: &Scenario, n: usize, threads: Option<usize>) -> EnvBatch {
         let (mode, action) = (ObservationMode::Angle, ActionKind::Force);
         EnvBatch::new(s, n, FRAC_PI_2, mode, action, true, threads).unwrap()
+    }
+
+    /// The same-step mode: the step that ends an episode gives its reward and
+    /// end, the next episode's first observation, and the ended one's last
+    /// observation and info; the next-step mode's steps otherwise.
+    #[test]
+    fn the_same_step_mode_starts_the_next_episode_in_the_ending_step() {
+        let s = scenario(PlantKind::Analytic);
+        let mode = ObservationMode::State;
+        let make = |same| {
+            EnvBatch::new(&s, 1, 0.2, mode, ActionKind::Force, true, None)
+                .unwrap()
+                .with_same_step(same)
+                .unwrap()
+        };
+        let (mut next, mut same) = (make(false), make(true));
+        let steps = s.steps() as usize;
+        for k in 1..=steps {
+            next.step(&[0.5]).unwrap();
+            same.step(&[0.5]).unwrap();
+            if k < steps {
+                assert_eq!(next.observations(), same.observations());
+                assert_eq!(same.finals(), vec![None]);
+            }
+        }
+        assert!(next.truncated()[0] && same.truncated()[0]);
+        let [Some((last, info))] = same.finals()[..] else {
+            panic!("no final observation")
+        };
+        assert_eq!(last.to_vec(), next.observations());
+        assert_eq!(info.end_reason, Some(EndReason::Duration));
+        assert_eq!(info.seed, episode_seed(40, 0));
+        // The new episode is already under way: what next-step gives a step later.
+        next.step(&[0.0]).unwrap();
+        assert_eq!(same.observations(), next.observations());
+        assert_eq!(same.infos()[0].seed, episode_seed(40, 1));
+        let e = EnvBatch::new(&s, 1, 0.2, mode, ActionKind::Force, false, None)
+            .unwrap()
+            .with_same_step(true)
+            .unwrap_err();
+        assert!(e.to_string().starts_with("autoreset_mode:"), "{e}");
     }
 
     /// A reset at given starts begins there exactly, the later episodes as

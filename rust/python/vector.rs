@@ -98,6 +98,50 @@ impl EnvBatch {
     }
 }
 
+/// Infos as arrays: time, end reasons (object array), where there is one,
+/// debris contacts, seeds.
+type InfoArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray1<u64>>,
+);
+
+fn info_arrays<'py>(py: Python<'py>, infos: &[vector::StepInfo]) -> PyResult<InfoArrays<'py>> {
+    let time: Vec<f64> = infos.iter().map(|i| i.time).collect();
+    let reasons: Vec<Option<&'static str>> = infos
+        .iter()
+        .map(|i| i.end_reason.map(|r| r.name()))
+        .collect();
+    let ended: Vec<bool> = reasons.iter().map(Option::is_some).collect();
+    let contacts: Vec<i64> = infos
+        .iter()
+        .map(|i| i64::try_from(i.contacts).unwrap_or(i64::MAX))
+        .collect();
+    let seeds: Vec<u64> = infos.iter().map(|i| i.seed).collect();
+    let numpy = py.import("numpy")?;
+    let object = numpy.getattr("object_")?;
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("dtype", object)?;
+    let reasons = numpy.call_method("array", (reasons,), Some(&kwargs))?;
+    Ok((
+        time.into_pyarray(py),
+        reasons,
+        ended.into_pyarray(py),
+        contacts.into_pyarray(py),
+        seeds.into_pyarray(py),
+    ))
+}
+
+/// What ``finals`` returns: where an episode ended, the last observations,
+/// their infos.
+type FinalArrays<'py> = (
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray2<f64>>,
+    InfoArrays<'py>,
+);
+
 /// What a step returns: observations, rewards, terminated, truncated.
 type StepArrays<'py> = (
     Bound<'py, PyArray2<f64>>,
@@ -109,7 +153,7 @@ type StepArrays<'py> = (
 #[pymethods]
 impl EnvBatch {
     #[new]
-    #[pyo3(signature = (scenario, num_envs, *, action_type = "force", max_force = None, fall_angle = None, observation = "state", autoreset = true, threads = None, single = false))]
+    #[pyo3(signature = (scenario, num_envs, *, action_type = "force", max_force = None, fall_angle = None, observation = "state", autoreset = true, threads = None, single = false, autoreset_mode = "next_step"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -122,7 +166,17 @@ impl EnvBatch {
         autoreset: bool,
         threads: Option<&Bound<'_, PyAny>>,
         single: bool,
+        autoreset_mode: &str,
     ) -> PyResult<Self> {
+        let same_step = match autoreset_mode {
+            "next_step" => false,
+            "same_step" => true,
+            other => {
+                return Err(error::value_error(format!(
+                    "autoreset_mode: must be 'next_step' or 'same_step', got {other:?}"
+                )))
+            }
+        };
         let s = scenario_arg(scenario)?.inner;
         let n = convert::count("num_envs", num_envs, 1)?;
         if single && n != 1 {
@@ -156,7 +210,10 @@ impl EnvBatch {
             .map(|t| convert::count("threads", t, 1))
             .transpose()?;
         let inner = py
-            .detach(|| CoreBatch::new(&s, n, fall, mode, action, autoreset, threads))
+            .detach(|| {
+                CoreBatch::new(&s, n, fall, mode, action, autoreset, threads)?
+                    .with_same_step(same_step)
+            })
             .py()?;
         Ok(Self {
             inner: Cell::new(inner),
@@ -269,6 +326,35 @@ impl EnvBatch {
     /// Sub-environment ``index``'s body kinds.
     fn body_kinds(&self, index: usize) -> PyResult<Vec<&'static str>> {
         Ok(kinds(&self.inner.get().poses(index).py()?))
+    }
+
+    /// Every sub-environment's info, as arrays: ``(time, end_reason, ended,
+    /// debris_contacts, seed)``: float64 s; an object array of the end
+    /// reasons (None while running) and a bool mask of where there is one;
+    /// int64; uint64.
+    fn infos<'py>(&self, py: Python<'py>) -> PyResult<InfoArrays<'py>> {
+        info_arrays(py, &self.inner.get().infos())
+    }
+
+    /// After a step in the same-step mode: a bool mask of the sub-environments
+    /// whose episode the step ended, their last observations (shape
+    /// (num_envs, dim), NaN elsewhere) and their infos as ``infos()`` (the
+    /// current ones elsewhere, masked out).
+    fn finals<'py>(&self, py: Python<'py>) -> PyResult<FinalArrays<'py>> {
+        let b = self.inner.get();
+        let finals = b.finals();
+        let d = b.mode().dim();
+        let mask: Vec<bool> = finals.iter().map(Option::is_some).collect();
+        let mut obs = vec![f64::NAN; finals.len() * d];
+        let mut infos = b.infos();
+        for (i, f) in finals.iter().enumerate() {
+            if let Some((o, info)) = f {
+                obs[i * d..(i + 1) * d].copy_from_slice(&o[..d]);
+                infos[i] = *info;
+            }
+        }
+        let obs = obs.into_pyarray(py).reshape([finals.len(), d])?;
+        Ok((mask.into_pyarray(py), obs, info_arrays(py, &infos)?))
     }
 
     /// Sub-environment ``index``'s time (s), end reason (None while it

@@ -2,10 +2,21 @@
 stepped in one call into Rust across cores (the core's ``EnvBatch``, the GIL
 released).
 
-Autoreset is gymnasium's default next-step mode
-(``metadata["autoreset_mode"]``): the step after a sub-environment's episode
+Autoreset is gymnasium's default next-step mode, or its same-step mode with
+``autoreset_mode=AutoresetMode.SAME_STEP`` (a keyword of ``make_vec``, which
+hands a vector entry point its kwargs; ``metadata["autoreset_mode"]`` says
+which is in force). Next-step: the step after a sub-environment's episode
 ends starts its next episode, ignores its action, and returns the new first
-observation with reward 0, neither terminated nor truncated. Sub-environment
+observation with reward 0, neither terminated nor truncated. Same-step: the
+step that ends an episode returns its reward, terminated and truncated with
+the next episode's first observation, and the ended episode's last
+observation and info as ``info["final_obs"]`` and ``info["final_info"]``.
+
+``info`` holds, as gymnasium's sync and async vector envs give it, the
+single environment's keys as arrays with their ``_key`` masks: ``time``
+(s), ``debris_contacts``, ``seed`` (uint64) and, where an episode ended,
+``end_reason`` (an object array, None elsewhere). All of it is computed in
+the core, in the same call as the step. Sub-environment
 i of ``reset(seed=s)`` runs the episodes of seed s + i (mod 2**64), bit for
 bit those of a ``DebrisCartPole`` reset with seed s + i and then reset without
 a seed at each end. The first ``reset()`` without a seed starts from the
@@ -27,6 +38,33 @@ from gymnasium.vector.utils import batch_space
 
 from .._draw import draw_frame
 from .spaces import SEEDS, Options, check_render_mode, check_seed, reset_starts, start_error
+
+#: The autoreset modes, and the core's names of them.
+MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
+
+
+def info_dict(arrays: tuple, present: np.ndarray) -> dict[str, Any]:
+    """A vector info from the core's arrays ``(time, end_reason, ended,
+    debris_contacts, seed)``, for the sub-environments ``present`` marks, as
+    gymnasium's ``VectorEnv._add_info`` builds it from single infos: each key's
+    array with its ``_key`` mask, zeros (None) where masked out, and
+    ``end_reason`` only where an episode ended."""
+    time, reasons, ended, contacts, seeds = arrays
+    absent = ~present
+    time[absent], contacts[absent], seeds[absent] = 0.0, 0, 0
+    info: dict[str, Any] = {
+        "time": time,
+        "_time": present.copy(),
+        "debris_contacts": contacts,
+        "_debris_contacts": present.copy(),
+        "seed": seeds,
+        "_seed": present.copy(),
+    }
+    ended = ended & present
+    if ended.any():
+        reasons[~ended] = None
+        info["end_reason"], info["_end_reason"] = reasons, ended
+    return info
 
 
 class DebrisCartPoleVector(VectorEnv):
@@ -50,14 +88,30 @@ class DebrisCartPoleVector(VectorEnv):
         fall_angle: float = math.pi / 2,
         render_mode: str | None = None,
         threads: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **fields: Any,
     ) -> None:
         check_render_mode(render_mode)
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(
+                "autoreset_mode: must be AutoresetMode.NEXT_STEP or SAME_STEP, "
+                f"got {autoreset_mode!r}"
+            ) from None
+        if mode not in MODES:
+            raise ValueError(f"autoreset_mode: {mode} is not supported (NEXT_STEP or SAME_STEP)")
         self.options = Options.parse(action_type, max_force, observation, fall_angle, fields)
-        self._batch = self.options.batch(num_envs, autoreset=True, threads=threads)
+        self._batch = self.options.batch(
+            num_envs, autoreset=True, threads=threads, autoreset_mode=MODES[mode]
+        )
         self.num_envs = len(self._batch)
         self.render_mode = render_mode
-        self.metadata = {**self.metadata, "render_fps": 1.0 / self.options.scenario.dt}
+        self.metadata = {
+            **self.metadata,
+            "render_fps": 1.0 / self.options.scenario.dt,
+            "autoreset_mode": mode,
+        }
         self.single_observation_space = self.options.observation_space()
         self.single_action_space = self.options.action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -102,7 +156,7 @@ class DebrisCartPoleVector(VectorEnv):
         except ValueError as e:
             raise start_error(e) from None
         self._seeded = True
-        return obs, {}
+        return obs, self._infos()
 
     def step(
         self, actions: Any
@@ -111,7 +165,22 @@ class DebrisCartPoleVector(VectorEnv):
         if not self._seeded:
             raise ResetNeeded("step: call reset() before step()")
         obs, rewards, terminated, truncated = self._batch.step(actions)
-        return obs, rewards, terminated, truncated, {}
+        info = self._infos()
+        if self.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP:
+            ended, final_obs, final_infos = self._batch.finals()
+            if ended.any():
+                # As gymnasium's _add_info: an object array of the ended
+                # episodes' last observations, their infos masked to them.
+                boxed = np.full(self.num_envs, None, dtype=object)
+                for i in np.flatnonzero(ended):  # the ended ones only
+                    boxed[i] = final_obs[i]
+                info["final_obs"], info["_final_obs"] = boxed, ended.copy()
+                info["final_info"] = info_dict(final_infos, ended)
+                info["_final_info"] = ended.copy()
+        return obs, rewards, terminated, truncated, info
+
+    def _infos(self) -> dict[str, Any]:
+        return info_dict(self._batch.infos(), np.ones(self.num_envs, dtype=bool))
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         self._check_open("render")
