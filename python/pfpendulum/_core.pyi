@@ -594,6 +594,7 @@ class EnvBatch:
         NDArray[np.int64],
         NDArray[np.uint64],
     ]: ...
+    def info_dict(self) -> dict[str, NDArray[Any]]: ...
     def finals(
         self,
     ) -> tuple[

@@ -242,7 +242,18 @@ pub struct EnvBatch {
     threads: Option<usize>,
     /// rad: where the pole counts as fallen.
     fall_angle: f64,
+    /// With `threads` None, the fewest sub-environments that step on the
+    /// pool rather than on the calling thread ([`ANALYTIC_PARALLEL_FROM`] for
+    /// the analytic plant, 2 for the world).
+    parallel_from: usize,
 }
+
+/// With `threads` None, a batch of fewer analytic sub-environments than this
+/// steps on the calling thread: an analytic step costs about 1 µs, and
+/// splitting a batch's across the pool costs more than it saves below it (2
+/// cores, 2026-12-20: 65 against 91 µs a step at 64, 193 against 155 at 256).
+/// The results do not depend on it.
+pub const ANALYTIC_PARALLEL_FROM: usize = 128;
 
 impl EnvBatch {
     /// `n` sub-environments of `scenario`, the pole falling past `fall_angle`
@@ -314,6 +325,10 @@ impl EnvBatch {
             same_step: false,
             threads,
             fall_angle,
+            parallel_from: match scenario.plant {
+                crate::episode::PlantKind::Analytic => ANALYTIC_PARALLEL_FROM,
+                crate::episode::PlantKind::World => 2,
+            },
         };
         batch.each(|slot, _| slot.start(mode), &[])?;
         Ok(batch)
@@ -488,7 +503,8 @@ impl EnvBatch {
         forces: &[f64],
     ) -> Result<()> {
         let force = |i: usize| forces.get(i).copied().unwrap_or(0.0);
-        if self.threads == Some(1) || self.slots.len() == 1 {
+        let small = self.threads.is_none() && self.slots.len() < self.parallel_from;
+        if self.threads == Some(1) || self.slots.len() == 1 || small {
             return self
                 .slots
                 .iter_mut()

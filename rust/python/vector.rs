@@ -336,6 +336,36 @@ impl EnvBatch {
         info_arrays(py, &self.inner.get().infos())
     }
 
+    /// Every sub-environment's info as the dict a vector env gives (as
+    /// gymnasium's ``_add_info`` builds it from single infos): ``time``,
+    /// ``debris_contacts``, ``seed`` with their ``_key`` masks, and, where an
+    /// episode ended, ``end_reason`` (an object array, None elsewhere) with
+    /// its mask.
+    fn info_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let infos = self.inner.get().infos();
+        let n = infos.len();
+        let d = pyo3::types::PyDict::new(py);
+        let all = || vec![true; n].into_pyarray(py);
+        let time: Vec<f64> = infos.iter().map(|i| i.time).collect();
+        d.set_item("time", time.into_pyarray(py))?;
+        d.set_item("_time", all())?;
+        let contacts: Vec<i64> = infos
+            .iter()
+            .map(|i| i64::try_from(i.contacts).unwrap_or(i64::MAX))
+            .collect();
+        d.set_item("debris_contacts", contacts.into_pyarray(py))?;
+        d.set_item("_debris_contacts", all())?;
+        let seeds: Vec<u64> = infos.iter().map(|i| i.seed).collect();
+        d.set_item("seed", seeds.into_pyarray(py))?;
+        d.set_item("_seed", all())?;
+        if infos.iter().any(|i| i.end_reason.is_some()) {
+            let (_, reasons, ended, _, _) = info_arrays(py, &infos)?;
+            d.set_item("end_reason", reasons)?;
+            d.set_item("_end_reason", ended)?;
+        }
+        Ok(d)
+    }
+
     /// After a step in the same-step mode: a bool mask of the sub-environments
     /// whose episode the step ended, their last observations (shape
     /// (num_envs, dim), NaN elsewhere) and their infos as ``infos()`` (the

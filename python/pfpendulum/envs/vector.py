@@ -180,7 +180,7 @@ class DebrisCartPoleVector(VectorEnv):
         return obs, rewards, terminated, truncated, info
 
     def _infos(self) -> dict[str, Any]:
-        return info_dict(self._batch.infos(), np.ones(self.num_envs, dtype=bool))
+        return self._batch.info_dict()
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         self._check_open("render")
