@@ -601,3 +601,62 @@ def test_the_vector_info_has_the_single_infos_keys_and_masks():
         DebrisCartPoleVector(2, autoreset_mode="sometimes")
     with pytest.raises(ValueError, match=r"^autoreset_mode: "):
         DebrisCartPoleVector(2, autoreset_mode=AutoresetMode.DISABLED)
+
+
+def _stepped(env, actions, vector=False):
+    """The results of ``actions`` from where ``env`` is (resetting a single env
+    at each end), as bytes and infos."""
+    out = []
+    for a in actions:
+        obs, rew, term, trunc, info = env.step(a)
+        out.append((obs, np.asarray(rew), np.asarray(term), np.asarray(trunc), info))
+        if not vector and (term or trunc):
+            out.append(env.reset())
+    return out
+
+
+@pytest.mark.parametrize("plant", ["analytic", "world"])
+def test_a_pickled_or_copied_env_resumes_bit_for_bit(plant):
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(0)
+    kwargs = {"plant": plant, "duration": 0.3, "sensor_noise": 0.01, "debris_layout": "endless"}
+    env = DebrisCartPole(**kwargs)
+    env.reset(seed=5)
+    _stepped(env, rng.uniform(-1, 1, (7, 1)))
+    env.reset(options={"initial_state": [0.1, 0.0, 0.02, 0.0]})
+    _stepped(env, rng.uniform(-1, 1, (4, 1)))
+    copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    actions = rng.uniform(-1, 1, (40, 1))
+    want = _stepped(env, actions)
+    for c in copies:
+        assert c.scenario == env.scenario and c.spec == env.spec
+        assert same_tree(tuple(map(tuple, _stepped(c, actions))), tuple(map(tuple, want)))
+    # Unseeded resets draw from the copied generator as from the original's.
+    assert copies[0].np_random.integers(10**9) == env.np_random.integers(10**9)
+    for mode in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        vec = DebrisCartPoleVector(3, autoreset_mode=mode, **kwargs)
+        vec.reset(seed=1)
+        _stepped(vec, rng.uniform(-1, 1, (17, 3, 1)), vector=True)
+        twin = pickle.loads(pickle.dumps(vec))
+        actions = rng.uniform(-1, 1, (40, 3, 1))
+        a, b = _stepped(vec, actions, True), _stepped(twin, actions, True)
+        assert same_tree(tuple(map(tuple, a)), tuple(map(tuple, b)))
+        assert any("final_obs" in r[4] for r in a) == (mode is AutoresetMode.SAME_STEP)
+
+
+def test_a_bad_snapshot_is_refused_and_changes_nothing():
+    vec = DebrisCartPoleVector(2, **QUICK)
+    vec.reset(seed=0)
+    vec.step(np.zeros((2, 1)))
+    good = vec._batch.snapshot()
+    before = vec._batch.observations.tobytes()
+    for bad, pattern in [
+        (good[:1], r"^states: "),
+        ([good[0], (*good[1][:3], [np.nan], *good[1][4:])], r"^states\[1\]: force"),
+        ([good[0], (*good[1][:2], [0.0, 0.0, 2.0, 0.0], *good[1][3:])], r"^states\[1\]: "),
+    ]:
+        with pytest.raises(ValueError, match=pattern):
+            vec._batch.restore(bad)
+        assert vec._batch.observations.tobytes() == before

@@ -155,6 +155,34 @@ struct Slot {
     /// In the same-step mode, the last observation and info of an episode
     /// that the last step ended (and the next one then started).
     last: Option<([f64; 4], StepInfo)>,
+    /// Where the current episode started, if a reset gave its start.
+    start_at: Option<State>,
+    /// The forces of the current episode's steps, N: with its seed and start,
+    /// all that a copy needs to replay it bit for bit ([`EnvBatch::snapshot`]).
+    forces: Vec<f64>,
+}
+
+/// A sub-environment as [`EnvBatch::snapshot`] gives it: its seed sequence and
+/// episode, where the episode started if a reset said, the forces of its steps
+/// so far, and its last step's results.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlotState {
+    /// The seed of the sub-environment's sequence.
+    pub seed: u64,
+    /// The episode's index in it.
+    pub episode: u64,
+    /// The start a reset gave the episode (None: the scenario's).
+    pub start_at: Option<State>,
+    /// N, the forces of the episode's steps.
+    pub forces: Vec<f64>,
+    /// The last step's reward.
+    pub reward: f64,
+    /// Whether the last step terminated an episode.
+    pub terminated: bool,
+    /// Whether the last step truncated one.
+    pub truncated: bool,
+    /// In the same-step mode, the episode the last step ended.
+    pub last: Option<([f64; 4], StepInfo)>,
 }
 
 impl Slot {
@@ -191,6 +219,7 @@ impl Slot {
         let mut s = self.base.clone();
         s.seed = episode_seed(self.seed, self.episode);
         self.sim.reset_onto(s)?;
+        self.start_at = None;
         self.restart(mode);
         Ok(())
     }
@@ -198,6 +227,7 @@ impl Slot {
     /// The first step's results, after the simulator was reset.
     fn restart(&mut self, mode: ObservationMode) {
         self.last = None;
+        self.forces.clear();
         self.reward = 0.0;
         self.terminated = false;
         self.truncated = false;
@@ -211,6 +241,7 @@ impl Slot {
             return self.start(mode);
         }
         self.sim.step(force)?;
+        self.forces.push(force);
         self.reward = 1.0;
         let end = self.sim.end_reason();
         self.truncated = end == Some(EndReason::Duration);
@@ -314,6 +345,8 @@ impl EnvBatch {
                 terminated: false,
                 truncated: false,
                 last: None,
+                start_at: None,
+                forces: Vec::new(),
             });
         }
         let mut batch = Self {
@@ -447,12 +480,84 @@ impl EnvBatch {
             sims.push((sim, seed, episode));
         }
         let mode = self.mode;
-        for (slot, (sim, seed, episode)) in self.slots.iter_mut().zip(sims) {
+        for ((slot, (sim, seed, episode)), &x) in self.slots.iter_mut().zip(sims).zip(starts) {
             slot.sim = sim;
             slot.seed = seed;
             slot.episode = episode;
             slot.restart(mode);
+            slot.start_at = Some(x);
         }
+        Ok(())
+    }
+
+    /// Every sub-environment's state as [`SlotState`]s: what
+    /// [`Self::restore`] needs to make a batch of the same scenario and
+    /// options step on bit for bit.
+    pub fn snapshot(&self) -> Vec<SlotState> {
+        self.slots
+            .iter()
+            .map(|s| SlotState {
+                seed: s.seed,
+                episode: s.episode,
+                start_at: s.start_at,
+                forces: s.forces.clone(),
+                reward: s.reward,
+                terminated: s.terminated,
+                truncated: s.truncated,
+                last: s.last,
+            })
+            .collect()
+    }
+
+    /// Puts each sub-environment where `states` (a [`Self::snapshot`] of a
+    /// batch of the same scenario and options) says, by replaying its
+    /// episode from its start: the state, the debris, the generators, bit for
+    /// bit.
+    ///
+    /// # Errors
+    /// Checked before anything changes: `states` of the wrong length, or a
+    /// state that does not replay (named `states[i]`).
+    pub fn restore(&mut self, states: &[SlotState]) -> Result<()> {
+        if states.len() != self.len() {
+            return Err(Error::shape(
+                "states",
+                format!("expected {}, got {}", self.len(), states.len()),
+            ));
+        }
+        let mode = self.mode;
+        let mut slots = Vec::with_capacity(states.len());
+        for (i, (slot, st)) in self.slots.iter().zip(states).enumerate() {
+            let named = |e: Error| Error::invalid(format!("states[{i}]"), e.to_string());
+            let mut s = match st.start_at {
+                Some(x) => slot.base.started_at(x),
+                None => slot.base.clone(),
+            };
+            s.seed = episode_seed(st.seed, st.episode);
+            let sim = Simulator::with_fall_angle(&s, self.fall_angle).map_err(named)?;
+            let mut new = Slot {
+                sim,
+                base: slot.base.clone(),
+                seed: st.seed,
+                episode: st.episode,
+                obs: [0.0; 4],
+                reward: 0.0,
+                terminated: false,
+                truncated: false,
+                last: None,
+                start_at: st.start_at,
+                forces: Vec::new(),
+            };
+            new.restart(mode);
+            for &f in &st.forces {
+                new.sim.step(f).map_err(named)?;
+                new.forces.push(f);
+                new.observe(mode);
+            }
+            (new.reward, new.terminated, new.truncated) = (st.reward, st.terminated, st.truncated);
+            new.last = st.last;
+            slots.push(new);
+        }
+        self.slots = slots;
         Ok(())
     }
 
@@ -633,6 +738,39 @@ mod tests {
             .with_same_step(true)
             .unwrap_err();
         assert!(e.to_string().starts_with("autoreset_mode:"), "{e}");
+    }
+
+    /// A batch restored from another's snapshot steps on as it does, in
+    /// either autoreset mode, mid-episode and after an end.
+    #[test]
+    fn a_restored_batch_steps_on_bit_for_bit() {
+        let s = scenario(PlantKind::World);
+        let mode = ObservationMode::State;
+        for same in [false, true] {
+            let make = || {
+                EnvBatch::new(&s, 2, 0.2, mode, ActionKind::Force, true, None)
+                    .unwrap()
+                    .with_same_step(same)
+                    .unwrap()
+            };
+            let mut a = make();
+            a.reset_at(Some(&[3, 4]), &[[0.0, 0.0, 0.05, 0.0]; 2])
+                .unwrap();
+            for k in 0..22 {
+                a.step(&[0.3 * k as f64, -1.0]).unwrap();
+            }
+            let mut b = make();
+            b.restore(&a.snapshot()).unwrap();
+            assert_eq!(b.snapshot(), a.snapshot());
+            for k in 0..30 {
+                let f = [0.2 * k as f64, 1.0];
+                a.step(&f).unwrap();
+                b.step(&f).unwrap();
+                assert_eq!(a.observations(), b.observations());
+                assert_eq!((a.rewards(), a.terminated()), (b.rewards(), b.terminated()));
+                assert_eq!(a.finals(), b.finals());
+            }
+        }
     }
 
     /// A reset at given starts begins there exactly, the later episodes as

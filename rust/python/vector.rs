@@ -9,7 +9,7 @@ use super::convert;
 use super::error::{self, IntoPy};
 use super::plant::{kinds, poses_array};
 use super::scenario::scenario_arg;
-use crate::episode::{vector, ActionKind, EnvBatch as CoreBatch, ObservationMode};
+use crate::episode::{vector, ActionKind, EndReason, EnvBatch as CoreBatch, ObservationMode};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<EnvBatch>()?;
@@ -133,6 +133,18 @@ fn info_arrays<'py>(py: Python<'py>, infos: &[vector::StepInfo]) -> PyResult<Inf
         seeds.into_pyarray(py),
     ))
 }
+
+/// A sub-environment's state as ``snapshot`` gives it and ``restore`` takes it.
+type SlotTuple = (
+    u64,
+    u64,
+    Option<Vec<f64>>,
+    Vec<f64>,
+    f64,
+    bool,
+    bool,
+    Option<(Vec<f64>, (f64, Option<String>, usize, u64))>,
+);
 
 /// What ``finals`` returns: where an episode ended, the last observations,
 /// their infos.
@@ -385,6 +397,87 @@ impl EnvBatch {
         }
         let obs = obs.into_pyarray(py).reshape([finals.len(), d])?;
         Ok((mask.into_pyarray(py), obs, info_arrays(py, &infos)?))
+    }
+
+    /// Every sub-environment's state, for a copy (pickling): a list of
+    /// ``(seed, episode, start or None, forces, reward, terminated, truncated,
+    /// final or None)``, ``final`` the same-step mode's ``(observation,
+    /// (time, end_reason, debris_contacts, seed))``. ``restore`` takes it.
+    fn snapshot(&self) -> Vec<SlotTuple> {
+        self.inner
+            .get()
+            .snapshot()
+            .into_iter()
+            .map(|s| {
+                let last = s.last.map(|(o, i)| {
+                    (
+                        o.to_vec(),
+                        (
+                            i.time,
+                            i.end_reason.map(|r| r.name().to_string()),
+                            i.contacts,
+                            i.seed,
+                        ),
+                    )
+                });
+                (
+                    s.seed,
+                    s.episode,
+                    s.start_at.map(|x| x.to_vec()),
+                    s.forces,
+                    s.reward,
+                    s.terminated,
+                    s.truncated,
+                    last,
+                )
+            })
+            .collect()
+    }
+
+    /// Puts every sub-environment where ``states`` (a ``snapshot()`` of a
+    /// batch of the same scenario and options) says, replaying each one's
+    /// episode: bit for bit. A bad state raises ``ValueError`` and changes
+    /// nothing.
+    fn restore(&mut self, py: Python<'_>, states: Vec<SlotTuple>) -> PyResult<()> {
+        let four = |name: &str, v: Vec<f64>| {
+            <[f64; 4]>::try_from(v.as_slice())
+                .map_err(|_| error::value_error(format!("{name}: must hold 4 numbers")))
+        };
+        let mut parsed = Vec::with_capacity(states.len());
+        for (i, (seed, episode, start, forces, reward, terminated, truncated, last)) in
+            states.into_iter().enumerate()
+        {
+            let name = format!("states[{i}]");
+            let start_at = start.map(|x| four(&name, x)).transpose()?;
+            let last = match last {
+                None => None,
+                Some((o, (time, reason, contacts, seed))) => {
+                    let end_reason = reason
+                        .map(|r| EndReason::parse_named(&name, &r))
+                        .transpose()
+                        .py()?;
+                    let info = vector::StepInfo {
+                        time,
+                        end_reason,
+                        contacts,
+                        seed,
+                    };
+                    Some((four(&name, o)?, info))
+                }
+            };
+            parsed.push(vector::SlotState {
+                seed,
+                episode,
+                start_at,
+                forces,
+                reward,
+                terminated,
+                truncated,
+                last,
+            });
+        }
+        let inner = self.inner.get_mut();
+        py.detach(|| inner.restore(&parsed)).py()
     }
 
     /// Sub-environment ``index``'s time (s), end reason (None while it

@@ -36,6 +36,11 @@ takes one key, ``"initial_state"``: ``[p, ṗ, φ, φ̇]`` (for the vector env,
 one for all or one a sub-environment, shape (N, 4)) where the new episode
 starts exactly; any other key is a ValueError naming ``options``.
 
+Both environments pickle and deep-copy (for multiprocessing and
+checkpoints): the copy rebuilds itself from its keywords and replays each
+sub-environment's episode under way from its seed, start and forces, so it
+resumes bit for bit; the replay costs at most an episode's steps.
+
 The reward is +1 for every
 step, the last one included; an episode terminates when the pole falls past
 ``fall_angle`` or the cart leaves the track (or an absurd force diverges the

@@ -23,6 +23,7 @@ from gymnasium.error import ClosedEnvironmentError, ResetNeeded
 from .._draw import draw_frame
 from .spaces import (
     Options,
+    ReplayCopy,
     check_render_mode,
     check_seed,
     max_episode_steps,
@@ -32,7 +33,7 @@ from .spaces import (
 )
 
 
-class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
+class DebrisCartPole(ReplayCopy, gymnasium.Env[np.ndarray, Any]):
     """The debris cart-pole: see ``pfpendulum.envs`` for the options. Every
     keyword other than those below is a ``Scenario`` field.
 
@@ -59,6 +60,14 @@ class DebrisCartPole(gymnasium.Env[np.ndarray, Any]):
         **fields: Any,
     ) -> None:
         check_render_mode(render_mode)
+        self._init_kwargs = {
+            "action_type": action_type,
+            "max_force": max_force,
+            "observation": observation,
+            "fall_angle": fall_angle,
+            "render_mode": render_mode,
+            **fields,
+        }
         self.options = Options.parse(action_type, max_force, observation, fall_angle, fields)
         self.render_mode = render_mode
         self.observation_space = self.options.observation_space()

@@ -197,3 +197,31 @@ class Options:
         if self.action_type == "discrete":
             return spaces.Discrete(2)
         return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+
+class ReplayCopy:
+    """Pickling and deep copies of an environment (single or vector): the copy
+    is built again from the keywords it was made with (``_init_kwargs``), and
+    the core (``EnvBatch.restore``) replays each sub-environment's episode
+    under way from its seed, start and forces, so that it resumes bit for bit;
+    the generator, the spec and the reset and closed flags come along."""
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {
+            "kwargs": self._init_kwargs,  # type: ignore[attr-defined]
+            "batch": self._batch.snapshot(),  # type: ignore[attr-defined]
+            "np_random": self._np_random,  # type: ignore[attr-defined]
+            "np_random_seed": self._np_random_seed,  # type: ignore[attr-defined]
+            "seeded": self._seeded,  # type: ignore[attr-defined]
+            "closed": self._closed,  # type: ignore[attr-defined]
+            "spec": getattr(self, "_spec", None),
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["kwargs"])  # type: ignore[misc]
+        self._batch.restore(state["batch"])  # type: ignore[attr-defined]
+        self._np_random = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
+        self._seeded, self._closed = state["seeded"], state["closed"]
+        if state["spec"] is not None:
+            self._spec = state["spec"]

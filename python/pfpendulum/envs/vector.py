@@ -37,7 +37,15 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .._draw import draw_frame
-from .spaces import SEEDS, Options, check_render_mode, check_seed, reset_starts, start_error
+from .spaces import (
+    SEEDS,
+    Options,
+    ReplayCopy,
+    check_render_mode,
+    check_seed,
+    reset_starts,
+    start_error,
+)
 
 #: The autoreset modes, and the core's names of them.
 MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
@@ -67,7 +75,7 @@ def info_dict(arrays: tuple, present: np.ndarray) -> dict[str, Any]:
     return info
 
 
-class DebrisCartPoleVector(VectorEnv):
+class DebrisCartPoleVector(ReplayCopy, VectorEnv):
     """``num_envs`` debris cart-poles; the options as ``DebrisCartPole``'s,
     and ``threads`` (None: one per core; 1: the calling thread alone).
     ``render_mode`` "rgb_array" renders every sub-environment."""
@@ -92,6 +100,17 @@ class DebrisCartPoleVector(VectorEnv):
         **fields: Any,
     ) -> None:
         check_render_mode(render_mode)
+        self._init_kwargs = {
+            "num_envs": num_envs,
+            "action_type": action_type,
+            "max_force": max_force,
+            "observation": observation,
+            "fall_angle": fall_angle,
+            "render_mode": render_mode,
+            "threads": threads,
+            "autoreset_mode": autoreset_mode,
+            **fields,
+        }
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
