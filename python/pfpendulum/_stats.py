@@ -205,6 +205,12 @@ def bootstrap_difference_interval(
     return float(lo), float(hi)
 
 
+def finite_mean(values: Sequence[float] | np.ndarray) -> float:
+    """The mean of the finite ``values`` (nan if none is)."""
+    v = _finite(np.asarray(values, dtype=float))
+    return float(v.mean()) if v.size else math.nan
+
+
 def _finite(values: np.ndarray) -> np.ndarray:
     v = np.asarray(values, dtype=float).ravel()
     return v[np.isfinite(v)]

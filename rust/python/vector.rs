@@ -109,29 +109,49 @@ type InfoArrays<'py> = (
 );
 
 fn info_arrays<'py>(py: Python<'py>, infos: &[vector::StepInfo]) -> PyResult<InfoArrays<'py>> {
+    let (time, contacts, seeds) = numeric_infos(py, infos);
+    let (reasons, ended) = end_reasons(py, infos)?;
+    Ok((time, reasons, ended, contacts, seeds))
+}
+
+/// Times, debris contacts and seeds, as arrays.
+type NumericInfos<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray1<u64>>,
+);
+
+/// The infos' times (s), debris contacts and seeds, as arrays.
+fn numeric_infos<'py>(py: Python<'py>, infos: &[vector::StepInfo]) -> NumericInfos<'py> {
     let time: Vec<f64> = infos.iter().map(|i| i.time).collect();
-    let reasons: Vec<Option<&'static str>> = infos
-        .iter()
-        .map(|i| i.end_reason.map(|r| r.name()))
-        .collect();
-    let ended: Vec<bool> = reasons.iter().map(Option::is_some).collect();
     let contacts: Vec<i64> = infos
         .iter()
         .map(|i| i64::try_from(i.contacts).unwrap_or(i64::MAX))
         .collect();
     let seeds: Vec<u64> = infos.iter().map(|i| i.seed).collect();
-    let numpy = py.import("numpy")?;
-    let object = numpy.getattr("object_")?;
-    let kwargs = pyo3::types::PyDict::new(py);
-    kwargs.set_item("dtype", object)?;
-    let reasons = numpy.call_method("array", (reasons,), Some(&kwargs))?;
-    Ok((
+    (
         time.into_pyarray(py),
-        reasons,
-        ended.into_pyarray(py),
         contacts.into_pyarray(py),
         seeds.into_pyarray(py),
-    ))
+    )
+}
+
+/// The infos' end reasons as an object array (None while running), and the
+/// mask of where there is one.
+fn end_reasons<'py>(
+    py: Python<'py>,
+    infos: &[vector::StepInfo],
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<bool>>)> {
+    let reasons: Vec<Option<&'static str>> = infos
+        .iter()
+        .map(|i| i.end_reason.map(|r| r.name()))
+        .collect();
+    let ended: Vec<bool> = reasons.iter().map(Option::is_some).collect();
+    let numpy = py.import("numpy")?;
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("dtype", numpy.getattr("object_")?)?;
+    let reasons = numpy.call_method("array", (reasons,), Some(&kwargs))?;
+    Ok((reasons, ended.into_pyarray(py)))
 }
 
 /// A sub-environment's state as ``snapshot`` gives it and ``restore`` takes it.
@@ -357,21 +377,17 @@ impl EnvBatch {
         let infos = self.inner.get().infos();
         let n = infos.len();
         let d = pyo3::types::PyDict::new(py);
-        let all = || vec![true; n].into_pyarray(py);
-        let time: Vec<f64> = infos.iter().map(|i| i.time).collect();
-        d.set_item("time", time.into_pyarray(py))?;
-        d.set_item("_time", all())?;
-        let contacts: Vec<i64> = infos
-            .iter()
-            .map(|i| i64::try_from(i.contacts).unwrap_or(i64::MAX))
-            .collect();
-        d.set_item("debris_contacts", contacts.into_pyarray(py))?;
-        d.set_item("_debris_contacts", all())?;
-        let seeds: Vec<u64> = infos.iter().map(|i| i.seed).collect();
-        d.set_item("seed", seeds.into_pyarray(py))?;
-        d.set_item("_seed", all())?;
+        let (time, contacts, seeds) = numeric_infos(py, &infos);
+        for (key, value) in [
+            ("time", time.into_any()),
+            ("debris_contacts", contacts.into_any()),
+            ("seed", seeds.into_any()),
+        ] {
+            d.set_item(key, value)?;
+            d.set_item(format!("_{key}"), vec![true; n].into_pyarray(py))?;
+        }
         if infos.iter().any(|i| i.end_reason.is_some()) {
-            let (_, reasons, ended, _, _) = info_arrays(py, &infos)?;
+            let (reasons, ended) = end_reasons(py, &infos)?;
             d.set_item("end_reason", reasons)?;
             d.set_item("_end_reason", ended)?;
         }

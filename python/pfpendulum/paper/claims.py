@@ -27,7 +27,12 @@ from dataclasses import dataclass
 
 from .._laws import EOM_VARIANT, LAWS, LITERAL, PF_VARIANT, Law
 from .._outcome import NEAR_ZERO
-from .._stats import Survival, bootstrap_difference_interval, bootstrap_mean_interval
+from .._stats import (
+    Survival,
+    bootstrap_difference_interval,
+    bootstrap_mean_interval,
+    finite_mean,
+)
 from .cells import Cell, Study
 from .config import Config
 from .grounds import ENDLESS, PATCH
@@ -175,17 +180,11 @@ def particle_errors(res: Results, interp: str, ground: str = ENDLESS) -> str:
         errors, s = res.errors[cell], res.survival[cell]
         lo, hi = bootstrap_mean_interval(errors)
         cells.append(
-            f"K={k}: {_mean(errors[: c.particle_trials]):.4f} ({c.particle_trials} trials), "
-            f"{_mean(errors):.4f} [{lo:.4f}, {hi:.4f}] ({c.particle_seeds} seeds, "
+            f"K={k}: {finite_mean(errors[: c.particle_trials]):.4f} ({c.particle_trials} trials), "
+            f"{finite_mean(errors):.4f} [{lo:.4f}, {hi:.4f}] ({c.particle_seeds} seeds, "
             f"{s.survived} up)"
         )
     return "mean |φ̂ − φ| (rad): " + "; ".join(cells)
-
-
-def _mean(values) -> float:
-    """The mean of the finite values (nan if none)."""
-    v = [float(x) for x in values if math.isfinite(x)]
-    return sum(v) / len(v) if v else math.nan
 
 
 def sweep_survivors(res: Results, interp: str, ground: str = ENDLESS) -> str:

@@ -29,6 +29,7 @@ from .._stats import (
     Survival,
     bootstrap_difference_interval,
     bootstrap_mean_interval,
+    finite_mean,
 )
 from .cells import Cell
 from .claims import (
@@ -368,7 +369,7 @@ def _particle_study(res: Results) -> list[str]:
                 e = res.errors[cell]
                 lo, hi = bootstrap_mean_interval(e)
                 row.append(
-                    f"{_finite_mean(e[: c.particle_trials]):.4f}; {_finite_mean(e):.4f} "
+                    f"{finite_mean(e[: c.particle_trials]):.4f}; {finite_mean(e):.4f} "
                     f"[{lo:.4f}, {hi:.4f}]; {res.survival[cell].survived} up"
                 )
             steps = []
@@ -377,11 +378,6 @@ def _particle_study(res: Results) -> list[str]:
                 steps.append(f"{ka}→{kb}: [{lo:.4f}, {hi:.4f}]")
             lines.append(_row([law.label, GROUND[ground].title, *row, "; ".join(steps)]))
     return lines
-
-
-def _finite_mean(values) -> float:
-    v = [float(x) for x in values if math.isfinite(x)]
-    return sum(v) / len(v) if v else math.nan
 
 
 LOOP_STATES = ("p", "ṗ", "φ", "φ̇")
@@ -566,7 +562,7 @@ def _estimator_particles(res: Results) -> list[str]:
             lo, hi = bootstrap_mean_interval(e)
             row.append(
                 f"**{s.survived}/{s.n}** [{s.rate_ci[0]:.2f}, {s.rate_ci[1]:.2f}]; "
-                f"{fmt_time(s).replace('median end ', '')}; φ {_finite_mean(e):.3g} "
+                f"{fmt_time(s).replace('median end ', '')}; φ {finite_mean(e):.3g} "
                 f"[{lo:.3g}, {hi:.3g}]"
             )
         lines.append(_row([f"{size * 1e3:g} mm, 11 a metre", *row]))
