@@ -652,6 +652,8 @@ def test_a_bad_snapshot_is_refused_and_changes_nothing():
     vec.step(np.zeros((2, 1)))
     good = vec._batch.snapshot()
     before = vec._batch.observations.tobytes()
+    # (An episode past the core's replay cap, 100 000 steps, is refused by
+    # snapshot itself: rust/episode/vector.rs tests it.)
     for bad, pattern in [
         (good[:1], r"^states: "),
         ([good[0], (*good[1][:3], [np.nan], *good[1][4:])], r"^states\[1\]: force"),

@@ -42,6 +42,12 @@ use crate::{Error, Result};
 /// The most sub-environments a batch may hold.
 pub const MAX_ENVS: usize = 1 << 16;
 
+/// The most steps of an episode a sub-environment keeps the forces of, for a
+/// copy ([`EnvBatch::snapshot`]): 800 KB a sub-environment at most. A longer
+/// episode cannot be copied until it ends (100 times the registered
+/// environments' 1000 steps).
+pub const MAX_REPLAY_STEPS: usize = 100_000;
+
 named_enum! {
     /// What a sub-environment observes.
     pub enum ObservationMode ("observation") {
@@ -241,7 +247,11 @@ impl Slot {
             return self.start(mode);
         }
         self.sim.step(force)?;
-        self.forces.push(force);
+        // Past the cap the forces are not kept: the episode cannot be copied
+        // (the sim's step index says how many it has run).
+        if self.forces.len() < MAX_REPLAY_STEPS {
+            self.forces.push(force);
+        }
         self.reward = 1.0;
         let end = self.sim.end_reason();
         self.truncated = end == Some(EndReason::Duration);
@@ -493,8 +503,28 @@ impl EnvBatch {
     /// Every sub-environment's state as [`SlotState`]s: what
     /// [`Self::restore`] needs to make a batch of the same scenario and
     /// options step on bit for bit.
-    pub fn snapshot(&self) -> Vec<SlotState> {
-        self.slots
+    ///
+    /// # Errors
+    /// A sub-environment whose episode has run more than
+    /// [`MAX_REPLAY_STEPS`] steps (named `num_envs[i]`): its forces were not
+    /// all kept.
+    pub fn snapshot(&self) -> Result<Vec<SlotState>> {
+        if let Some(i) = self
+            .slots
+            .iter()
+            .position(|s| s.sim.step_index() > s.forces.len())
+        {
+            return Err(Error::invalid(
+                format!("num_envs[{i}]"),
+                format!(
+                    "its episode has run {} steps, more than the {MAX_REPLAY_STEPS} a copy \
+                     replays; copy it after the episode ends",
+                    self.slots[i].sim.step_index()
+                ),
+            ));
+        }
+        Ok(self
+            .slots
             .iter()
             .map(|s| SlotState {
                 seed: s.seed,
@@ -506,7 +536,7 @@ impl EnvBatch {
                 truncated: s.truncated,
                 last: s.last,
             })
-            .collect()
+            .collect())
     }
 
     /// Puts each sub-environment where `states` (a [`Self::snapshot`] of a
@@ -760,8 +790,8 @@ mod tests {
                 a.step(&[0.3 * k as f64, -1.0]).unwrap();
             }
             let mut b = make();
-            b.restore(&a.snapshot()).unwrap();
-            assert_eq!(b.snapshot(), a.snapshot());
+            b.restore(&a.snapshot().unwrap()).unwrap();
+            assert_eq!(b.snapshot().unwrap(), a.snapshot().unwrap());
             for k in 0..30 {
                 let f = [0.2 * k as f64, 1.0];
                 a.step(&f).unwrap();
@@ -771,6 +801,33 @@ mod tests {
                 assert_eq!(a.finals(), b.finals());
             }
         }
+    }
+
+    /// An episode past the replay cap cannot be copied, and says so; the
+    /// memory it keeps stays at the cap.
+    #[test]
+    fn an_episode_past_the_replay_cap_is_not_copied() {
+        let s = Scenario {
+            plant: PlantKind::Analytic,
+            controller: ControllerKind::None,
+            initial_angle: 0.0,
+            duration: 0.02 * (MAX_REPLAY_STEPS as f64 + 10.0),
+            ..Scenario::default()
+        };
+        let mode = ObservationMode::State;
+        let mut b = EnvBatch::new(&s, 1, 0.2, mode, ActionKind::Force, true, None).unwrap();
+        for _ in 0..MAX_REPLAY_STEPS {
+            b.step(&[0.0]).unwrap();
+        }
+        assert_eq!(b.snapshot().unwrap()[0].forces.len(), MAX_REPLAY_STEPS);
+        b.step(&[0.0]).unwrap();
+        let e = b.snapshot().unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("num_envs[0]: its episode has run 100001"),
+            "{e}"
+        );
+        assert_eq!(b.slots[0].forces.len(), MAX_REPLAY_STEPS);
     }
 
     /// A reset at given starts begins there exactly, the later episodes as

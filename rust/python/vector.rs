@@ -419,10 +419,12 @@ impl EnvBatch {
     /// ``(seed, episode, start or None, forces, reward, terminated, truncated,
     /// final or None)``, ``final`` the same-step mode's ``(observation,
     /// (time, end_reason, debris_contacts, seed))``. ``restore`` takes it.
-    fn snapshot(&self) -> Vec<SlotTuple> {
-        self.inner
+    fn snapshot(&self) -> PyResult<Vec<SlotTuple>> {
+        Ok(self
+            .inner
             .get()
             .snapshot()
+            .py()?
             .into_iter()
             .map(|s| {
                 let last = s.last.map(|(o, i)| {
@@ -447,7 +449,7 @@ impl EnvBatch {
                     last,
                 )
             })
-            .collect()
+            .collect())
     }
 
     /// Puts every sub-environment where ``states`` (a ``snapshot()`` of a

@@ -39,7 +39,8 @@ starts exactly; any other key is a ValueError naming ``options``.
 Both environments pickle and deep-copy (for multiprocessing and
 checkpoints): the copy rebuilds itself from its keywords and replays each
 sub-environment's episode under way from its seed, start and forces, so it
-resumes bit for bit; the replay costs at most an episode's steps.
+resumes bit for bit; the replay costs at most an episode's steps (an
+episode past 100 000 steps cannot be copied until it ends).
 
 The reward is +1 for every
 step, the last one included; an episode terminates when the pole falls past

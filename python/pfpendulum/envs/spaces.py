@@ -204,12 +204,19 @@ class ReplayCopy:
     is built again from the keywords it was made with (``_init_kwargs``), and
     the core (``EnvBatch.restore``) replays each sub-environment's episode
     under way from its seed, start and forces, so that it resumes bit for bit;
-    the generator, the spec and the reset and closed flags come along."""
+    the generator, the spec and the reset and closed flags come along. An
+    episode past 100 000 steps cannot be copied until it ends (a ValueError
+    naming ``copy``): the core keeps no more of its forces."""
 
     def __getstate__(self) -> dict[str, Any]:
+        try:
+            batch = self._batch.snapshot()  # type: ignore[attr-defined]
+        except ValueError as e:
+            # An episode past the core's replay cap (100 000 steps).
+            raise ValueError(f"copy: {e}") from None
         return {
             "kwargs": self._init_kwargs,  # type: ignore[attr-defined]
-            "batch": self._batch.snapshot(),  # type: ignore[attr-defined]
+            "batch": batch,
             "np_random": self._np_random,  # type: ignore[attr-defined]
             "np_random_seed": self._np_random_seed,  # type: ignore[attr-defined]
             "seeded": self._seeded,  # type: ignore[attr-defined]
