@@ -585,28 +585,9 @@ class EnvBatch:
     def poses(self, index: int) -> NDArray[np.float64]: ...
     def body_kinds(self, index: int) -> list[Literal["cart", "pole", "debris"]]: ...
     def info(self, index: int) -> tuple[float, EndReason | None, int, int]: ...
-    def infos(
-        self,
-    ) -> tuple[
-        NDArray[np.float64],
-        NDArray[np.object_],
-        NDArray[np.bool_],
-        NDArray[np.int64],
-        NDArray[np.uint64],
-    ]: ...
     def info_dict(self) -> dict[str, NDArray[Any]]: ...
     def snapshot(self) -> list[tuple[Any, ...]]: ...
     def restore(self, states: Sequence[tuple[Any, ...]]) -> None: ...
     def finals(
         self,
-    ) -> tuple[
-        NDArray[np.bool_],
-        NDArray[np.float64],
-        tuple[
-            NDArray[np.float64],
-            NDArray[np.object_],
-            NDArray[np.bool_],
-            NDArray[np.int64],
-            NDArray[np.uint64],
-        ],
-    ]: ...
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], dict[str, NDArray[Any]]]: ...

@@ -98,22 +98,6 @@ impl EnvBatch {
     }
 }
 
-/// Infos as arrays: time, end reasons (object array), where there is one,
-/// debris contacts, seeds.
-type InfoArrays<'py> = (
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyAny>,
-    Bound<'py, PyArray1<bool>>,
-    Bound<'py, PyArray1<i64>>,
-    Bound<'py, PyArray1<u64>>,
-);
-
-fn info_arrays<'py>(py: Python<'py>, infos: &[vector::StepInfo]) -> PyResult<InfoArrays<'py>> {
-    let (time, contacts, seeds) = numeric_infos(py, infos);
-    let (reasons, ended) = end_reasons(py, infos)?;
-    Ok((time, reasons, ended, contacts, seeds))
-}
-
 /// Times, debris contacts and seeds, as arrays.
 type NumericInfos<'py> = (
     Bound<'py, PyArray1<f64>>,
@@ -154,6 +138,50 @@ fn end_reasons<'py>(
     Ok((reasons, ended.into_pyarray(py)))
 }
 
+/// Infos as the dict a vector env gives, as gymnasium's ``_add_info`` builds
+/// it from the single infos of the sub-environments ``present`` marks:
+/// ``time``, ``debris_contacts``, ``seed`` with their ``_key`` masks (0 where
+/// masked out), and, where a present one's episode ended, ``end_reason`` (an
+/// object array, None elsewhere) with its mask.
+fn info_dict_of<'py>(
+    py: Python<'py>,
+    infos: &[vector::StepInfo],
+    present: &[bool],
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let masked: Vec<vector::StepInfo> = infos
+        .iter()
+        .zip(present)
+        .map(|(i, &p)| {
+            if p {
+                *i
+            } else {
+                vector::StepInfo {
+                    time: 0.0,
+                    end_reason: None,
+                    contacts: 0,
+                    seed: 0,
+                }
+            }
+        })
+        .collect();
+    let d = pyo3::types::PyDict::new(py);
+    let (time, contacts, seeds) = numeric_infos(py, &masked);
+    for (key, value) in [
+        ("time", time.into_any()),
+        ("debris_contacts", contacts.into_any()),
+        ("seed", seeds.into_any()),
+    ] {
+        d.set_item(key, value)?;
+        d.set_item(format!("_{key}"), present.to_vec().into_pyarray(py))?;
+    }
+    if masked.iter().any(|i| i.end_reason.is_some()) {
+        let (reasons, ended) = end_reasons(py, &masked)?;
+        d.set_item("end_reason", reasons)?;
+        d.set_item("_end_reason", ended)?;
+    }
+    Ok(d)
+}
+
 /// A sub-environment's state as ``snapshot`` gives it and ``restore`` takes it.
 type SlotTuple = (
     u64,
@@ -167,11 +195,11 @@ type SlotTuple = (
 );
 
 /// What ``finals`` returns: where an episode ended, the last observations,
-/// their infos.
+/// their infos as a vector info.
 type FinalArrays<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray2<f64>>,
-    InfoArrays<'py>,
+    Bound<'py, pyo3::types::PyDict>,
 );
 
 /// What a step returns: observations, rewards, terminated, truncated.
@@ -360,14 +388,6 @@ impl EnvBatch {
         Ok(kinds(&self.inner.get().poses(index).py()?))
     }
 
-    /// Every sub-environment's info, as arrays: ``(time, end_reason, ended,
-    /// debris_contacts, seed)``: float64 s; an object array of the end
-    /// reasons (None while running) and a bool mask of where there is one;
-    /// int64; uint64.
-    fn infos<'py>(&self, py: Python<'py>) -> PyResult<InfoArrays<'py>> {
-        info_arrays(py, &self.inner.get().infos())
-    }
-
     /// Every sub-environment's info as the dict a vector env gives (as
     /// gymnasium's ``_add_info`` builds it from single infos): ``time``,
     /// ``debris_contacts``, ``seed`` with their ``_key`` masks, and, where an
@@ -375,29 +395,13 @@ impl EnvBatch {
     /// its mask.
     fn info_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let infos = self.inner.get().infos();
-        let n = infos.len();
-        let d = pyo3::types::PyDict::new(py);
-        let (time, contacts, seeds) = numeric_infos(py, &infos);
-        for (key, value) in [
-            ("time", time.into_any()),
-            ("debris_contacts", contacts.into_any()),
-            ("seed", seeds.into_any()),
-        ] {
-            d.set_item(key, value)?;
-            d.set_item(format!("_{key}"), vec![true; n].into_pyarray(py))?;
-        }
-        if infos.iter().any(|i| i.end_reason.is_some()) {
-            let (reasons, ended) = end_reasons(py, &infos)?;
-            d.set_item("end_reason", reasons)?;
-            d.set_item("_end_reason", ended)?;
-        }
-        Ok(d)
+        info_dict_of(py, &infos, &vec![true; infos.len()])
     }
 
     /// After a step in the same-step mode: a bool mask of the sub-environments
     /// whose episode the step ended, their last observations (shape
-    /// (num_envs, dim), NaN elsewhere) and their infos as ``infos()`` (the
-    /// current ones elsewhere, masked out).
+    /// (num_envs, dim), NaN elsewhere) and their infos, as ``info_dict()``
+    /// gives them but masked to those sub-environments.
     fn finals<'py>(&self, py: Python<'py>) -> PyResult<FinalArrays<'py>> {
         let b = self.inner.get();
         let finals = b.finals();
@@ -412,7 +416,8 @@ impl EnvBatch {
             }
         }
         let obs = obs.into_pyarray(py).reshape([finals.len(), d])?;
-        Ok((mask.into_pyarray(py), obs, info_arrays(py, &infos)?))
+        let info = info_dict_of(py, &infos, &mask)?;
+        Ok((mask.into_pyarray(py), obs, info))
     }
 
     /// Every sub-environment's state, for a copy (pickling): a list of

@@ -51,30 +51,6 @@ from .spaces import (
 MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
 
 
-def info_dict(arrays: tuple, present: np.ndarray) -> dict[str, Any]:
-    """A vector info from the core's arrays ``(time, end_reason, ended,
-    debris_contacts, seed)``, for the sub-environments ``present`` marks, as
-    gymnasium's ``VectorEnv._add_info`` builds it from single infos: each key's
-    array with its ``_key`` mask, zeros (None) where masked out, and
-    ``end_reason`` only where an episode ended."""
-    time, reasons, ended, contacts, seeds = arrays
-    absent = ~present
-    time[absent], contacts[absent], seeds[absent] = 0.0, 0, 0
-    info: dict[str, Any] = {
-        "time": time,
-        "_time": present.copy(),
-        "debris_contacts": contacts,
-        "_debris_contacts": present.copy(),
-        "seed": seeds,
-        "_seed": present.copy(),
-    }
-    ended = ended & present
-    if ended.any():
-        reasons[~ended] = None
-        info["end_reason"], info["_end_reason"] = reasons, ended
-    return info
-
-
 class DebrisCartPoleVector(ReplayCopy, VectorEnv):
     """``num_envs`` debris cart-poles; the options as ``DebrisCartPole``'s,
     and ``threads`` (None: one per core; 1: the calling thread alone).
@@ -186,7 +162,7 @@ class DebrisCartPoleVector(ReplayCopy, VectorEnv):
         obs, rewards, terminated, truncated = self._batch.step(actions)
         info = self._infos()
         if self.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP:
-            ended, final_obs, final_infos = self._batch.finals()
+            ended, final_obs, final_info = self._batch.finals()
             if ended.any():
                 # As gymnasium's _add_info: an object array of the ended
                 # episodes' last observations, their infos masked to them.
@@ -194,7 +170,7 @@ class DebrisCartPoleVector(ReplayCopy, VectorEnv):
                 for i in np.flatnonzero(ended):  # the ended ones only
                     boxed[i] = final_obs[i]
                 info["final_obs"], info["_final_obs"] = boxed, ended.copy()
-                info["final_info"] = info_dict(final_infos, ended)
+                info["final_info"] = final_info
                 info["_final_info"] = ended.copy()
         return obs, rewards, terminated, truncated, info
 
