@@ -21,6 +21,7 @@ FLOORS = {
     "named": 0,
     "error": 0,
     "check": 0,
+    "pool": 0,
     "filter": 1,
     "model": 1,
     "plant": 2,

@@ -31,12 +31,12 @@
 
 use rayon::prelude::*;
 
-use super::batch::pool_of;
 use super::kinds::EndReason;
 use super::sim::{episode_seed, Simulator};
 use super::Scenario;
 use crate::named::named_enum;
 use crate::plant::{BodyPose, State, PHI};
+use crate::pool::pool_of;
 use crate::{Error, Result};
 
 /// The most sub-environments a batch may hold.
