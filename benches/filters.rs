@@ -208,6 +208,39 @@ fn bootstrap(c: &mut Criterion) {
     group.finish();
 }
 
+#[path = "support/stochvol.rs"]
+mod stochvol;
+
+/// The bootstrap filter over a compiled model (StochVol, callbacks in Rust),
+/// 100 steps, systematic resampling every step, on 1 and 2 threads.
+fn compiled(c: &mut Criterion) {
+    use pfpendulum::filter::compiled::{run_compiled, Threads};
+    let mut group = c.benchmark_group("compiled_stochvol");
+    let steps = 100;
+    let mut r = rng::from_seed(3);
+    let ys: Vec<f64> = (0..steps)
+        .map(|_| 0.6 * r.sample::<f64, _>(StandardNormal))
+        .collect();
+    let model = stochvol::model();
+    for &(k, threads) in &[(1_000usize, 1usize), (100_000, 1), (100_000, 2)] {
+        group.throughput(Throughput::Elements((k * steps) as u64));
+        group.sample_size(20);
+        let config = BootstrapConfig {
+            n_particles: k,
+            ..BootstrapConfig::default()
+        };
+        let id = BenchmarkId::new(format!("{threads}_threads"), k);
+        group.bench_with_input(id, &k, |b, _| {
+            b.iter(|| {
+                let t = Threads::new(Some(threads)).unwrap();
+                let out = run_compiled(config, &model, &ys, 1, 1, t).unwrap();
+                black_box(out.moments.loglik)
+            });
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
     shared_step,
@@ -215,6 +248,7 @@ criterion_group!(
     normals_only,
     sort_only,
     resampling,
-    bootstrap
+    bootstrap,
+    compiled
 );
 criterion_main!(benches);

@@ -87,7 +87,7 @@ impl BootstrapConfig {
     /// Whether a step that follows one with effective sample size `ess`
     /// resamples first: always when `ess_threshold >= 1`, else when
     /// `ess < ess_threshold · K`.
-    fn resamples_after(&self, ess: f64) -> bool {
+    pub(crate) fn resamples_after(&self, ess: f64) -> bool {
         self.ess_threshold >= 1.0 || ess < self.ess_threshold * self.n_particles as f64
     }
 }

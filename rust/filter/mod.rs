@@ -2,6 +2,7 @@
 //! (section III) and the likelihood-sharing filter (section IV).
 
 pub mod bootstrap;
+pub mod compiled;
 pub mod exp;
 pub mod resample;
 pub mod shared;

@@ -9,6 +9,7 @@
 //! Python shares the filter's code with the Rust ones.
 
 mod batched;
+pub mod compiled;
 mod kalman;
 mod linear_gaussian;
 
