@@ -44,9 +44,17 @@ def test_stub_file_is_installed_with_the_package():
 
 def test_every_public_name_is_stubbed_and_exists():
     top, members = stub_names()
-    runtime = {n for n in dir(_core) if not n.startswith("_") or n == "__version__"}
-    assert runtime == top
+
+    def is_public(n):
+        return not n.startswith("_") or n == "__version__"
+
+    runtime = {n for n in dir(_core) if is_public(n)}
+    # Private names (the compiled model's kernel, a stub-only Protocol) are
+    # checked by stubtest.
+    assert runtime == {n for n in top if is_public(n)}
     for cls, names in members.items():
+        if not is_public(cls):
+            continue
         obj = getattr(_core, cls)
         public = {n for n, _ in inspect.getmembers(obj) if not n.startswith("_") and n != "mro"}
         assert public <= names, f"{cls}: not stubbed: {public - names}"

@@ -11,6 +11,11 @@ particles and time steps; this package re-exports it.
   exact ``kalman_filter``; ``BootstrapFilter`` also runs any model written in
   Python (the protocol ``StateSpaceModel``) and, through ``from_particles``, the
   models of the ``particles`` package;
+- ``CompiledModel``: a model of three per-particle Python functions compiled
+  by numba (extra ``[numba]``), which ``BootstrapFilter`` calls from Rust
+  without the GIL, on several threads (``threads=``); ready-made ones
+  (StochVol, a linear-Gaussian model, the cart-pole) are in
+  ``pfpendulum.models``;
 - ``CartPole``: the analytic cart-pole of eqs (3)-(4);
 - ``Scenario``, ``run_episode``, ``run_episodes`` and ``Episode``: closed-loop
   episodes of the paper's controllers (and an LQR baseline) on the analytic
@@ -31,13 +36,15 @@ particles and time steps; this package re-exports it.
 
 The names above (``__all__``) are the API, and ``dir(pfpendulum)`` shows no
 other public name: the modules behind them are private (``_models``,
-``_sweep``, ...). Two subpackages are imported by their path: ``pfpendulum.envs``
-(gymnasium environments) and ``pfpendulum.paper``, the reproduction of the
-paper, an application of the library that no library module imports; the
-``pfpendulum`` command is ``pfpendulum.cli``.
+``_sweep``, ...). Three modules are imported by their path: ``pfpendulum.envs``
+(gymnasium environments), ``pfpendulum.models`` (compiled models) and
+``pfpendulum.paper``, the reproduction of the paper, an application of the
+library that no library module imports; the ``pfpendulum`` command is
+``pfpendulum.cli``.
 """
 
 from ._animate import animate
+from ._compiled import CompiledModel
 from ._core import (
     ANGLE_INPUTS,
     CART_CCDS,
@@ -93,6 +100,7 @@ __all__ = [
     "WORLD_PRESETS",
     "BootstrapFilter",
     "CartPole",
+    "CompiledModel",
     "Controller",
     "Episode",
     "Estimator",

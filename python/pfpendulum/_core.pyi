@@ -1,7 +1,7 @@
 # Stubs of the compiled core, pfpendulum._core. Keep in step with rust/python/.
 import inspect
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any, ClassVar, Literal, TypeAlias, final, overload
+from typing import Any, ClassVar, Literal, Protocol, TypeAlias, final, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -10,6 +10,14 @@ from pfpendulum._models import StateSpaceModel
 
 __version__: str
 RESAMPLING_SCHEMES: list[str]
+
+class _Compiled(Protocol):
+    # What BootstrapFilter reads of a pfpendulum.CompiledModel (whose module
+    # imports this one).
+    @property
+    def params(self) -> NDArray[np.float64]: ...
+    @property
+    def _compiled_kernel(self) -> _CompiledKernel: ...
 
 Scheme: TypeAlias = Literal["multinomial", "residual", "stratified", "systematic"]
 
@@ -117,22 +125,43 @@ class FilterResult:
 class BootstrapFilter:
     def __new__(
         cls,
-        model: LinearGaussianModel | StateSpaceModel,
+        model: LinearGaussianModel | StateSpaceModel | _Compiled,
         n_particles: int | None = None,
         resampling: Scheme | None = None,
         ess_threshold: float | None = None,
         seed: int | None = None,
+        threads: int | None = None,
     ) -> BootstrapFilter: ...
     def run(self, ys: ArrayLike) -> FilterResult: ...
     @property
     def n_particles(self) -> int: ...
     @property
-    def model(self) -> LinearGaussianModel | StateSpaceModel: ...
+    def model(self) -> LinearGaussianModel | StateSpaceModel | _Compiled: ...
     @property
     def seed(self) -> int: ...
+    @property
+    def threads(self) -> int | None: ...
     def __reduce__(self) -> tuple[object, ...]: ...
 
 def kalman_filter(model: LinearGaussianModel, ys: ArrayLike) -> FilterResult: ...
+
+# --- compiled models (rust/python/compiled.rs; built by pfpendulum.CompiledModel) ---
+
+MAX_NOISE: int
+
+@final
+class _CompiledKernel:
+    def __new__(
+        cls,
+        initial: object,
+        transition: object,
+        log_likelihood: object,
+        state_dim: int,
+        initial_noise: tuple[int, int],
+        noise: tuple[int, int],
+    ) -> _CompiledKernel: ...
+    @property
+    def cfuncs(self) -> tuple[object, object, object]: ...
 
 # --- the cart-pole (rust/python/plant.rs, rust/python/episode.rs) ---
 

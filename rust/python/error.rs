@@ -49,6 +49,12 @@ pub fn memory_error(message: impl Into<String>) -> PyErr {
     PyMemoryError::new_err(message.into())
 }
 
+/// A `RuntimeError`: something that should not happen did (a compiled
+/// callback that failed once and not again).
+pub fn runtime_error(message: impl Into<String>) -> PyErr {
+    pyo3::exceptions::PyRuntimeError::new_err(message.into())
+}
+
 /// An `InterruptedError`: a run cancelled through its `cancel` event.
 pub fn interrupted(message: impl Into<String>) -> PyErr {
     PyInterruptedError::new_err(message.into())

@@ -5,11 +5,14 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use pyo3::{PyTraverseError, PyVisit};
 
+use super::compiled::CompiledKernel;
 use super::convert;
 use super::error::{self, IntoPy};
 use super::model::{model_repr, FilterResult, LinearGaussianModel};
 use super::python_model::{self, PythonModel};
+use crate::filter::compiled::{CompiledRun, Threads};
 use crate::filter::{self, weights, BootstrapConfig, Scheme, SharedOptions, SharedState};
+use crate::model::compiled::{CompiledError, CompiledModel};
 use crate::rng;
 
 /// A resampling scheme named by a str argument.
@@ -391,14 +394,42 @@ pub struct BootstrapFilter {
     model: FilterModel,
     config: BootstrapConfig,
     seed: u64,
+    /// The threads asked for (None: one a core; only a compiled model uses
+    /// more than one).
+    threads: Option<usize>,
 }
 
-/// The two kinds of model a BootstrapFilter runs.
+/// The kinds of model a BootstrapFilter runs.
 enum FilterModel {
     /// The Rust fast path (boxed: its matrices dwarf a Python reference).
     Linear(Box<filter::BootstrapFilter<crate::model::LinearGaussianModel>>),
     /// An object with the protocol's methods (checked at construction).
     Python(Py<PyAny>),
+    /// A `pfpendulum.CompiledModel` (the object, its kernel, and the core's
+    /// model of that kernel at the object's parameters).
+    Compiled {
+        object: Py<PyAny>,
+        kernel: Py<CompiledKernel>,
+        model: Box<CompiledModel>,
+    },
+}
+
+/// The attribute by which a `pfpendulum.CompiledModel` hands over its kernel.
+const KERNEL_ATTRIBUTE: &str = "_compiled_kernel";
+
+/// The kernel and parameters of `model` when it is a CompiledModel.
+fn compiled_of(model: &Bound<'_, PyAny>) -> PyResult<Option<(Py<CompiledKernel>, Vec<f64>)>> {
+    let py = model.py();
+    let kernel = match model.getattr(KERNEL_ATTRIBUTE) {
+        Ok(k) => k,
+        Err(e) if e.is_instance_of::<pyo3::exceptions::PyAttributeError>(py) => return Ok(None),
+        Err(e) => return Err(e),
+    };
+    let Ok(kernel) = kernel.cast_into::<CompiledKernel>() else {
+        return Ok(None);
+    };
+    let params = convert::vec1("model.params", &model.getattr("params")?)?;
+    Ok(Some((kernel.unbind(), params)))
 }
 
 #[pymethods]
@@ -407,24 +438,50 @@ impl BootstrapFilter {
     /// holding its own filter (`model.filter = BootstrapFilter(model)`) is
     /// freed; the model's own clearing breaks such a cycle.
     fn __traverse__(&self, visit: PyVisit<'_>) -> Result<(), PyTraverseError> {
-        if let FilterModel::Python(model) = &self.model {
-            visit.call(model)?;
+        match &self.model {
+            FilterModel::Python(model) => visit.call(model)?,
+            FilterModel::Compiled { object, kernel, .. } => {
+                visit.call(object)?;
+                visit.call(kernel)?;
+            }
+            FilterModel::Linear(_) => {}
         }
         Ok(())
     }
 
     #[new]
-    #[pyo3(signature = (model, n_particles = None, resampling = None, ess_threshold = None, seed = None))]
+    #[pyo3(signature = (
+        model, n_particles = None, resampling = None, ess_threshold = None, seed = None,
+        threads = None,
+    ))]
     fn new(
         model: &Bound<'_, PyAny>,
         n_particles: Option<&Bound<'_, PyAny>>,
         resampling: Option<&Bound<'_, PyAny>>,
         ess_threshold: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
+        threads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let linear = model.cast::<LinearGaussianModel>().ok();
-        if linear.is_none() {
+        let compiled = match linear {
+            Some(_) => None,
+            None => compiled_of(model)?,
+        };
+        if linear.is_none() && compiled.is_none() {
             python_model::check_protocol(model)?;
+        }
+        let threads = threads
+            .filter(|t| !t.is_none())
+            .map(|t| convert::count("threads", t, 1))
+            .transpose()?;
+        if compiled.is_some() {
+            Threads::new(threads).py()?;
+        } else if threads.is_some_and(|t| t > 1) {
+            return Err(error::value_error(format!(
+                "threads: only a CompiledModel runs on several threads (a LinearGaussianModel \
+                 draws from one stream, a Python model holds the GIL); got {}",
+                threads.unwrap_or(1)
+            )));
         }
         let defaults = BootstrapConfig::default();
         let config = BootstrapConfig {
@@ -444,16 +501,25 @@ impl BootstrapFilter {
         };
         config.check().py()?;
         let seed = convert::seed_or_entropy("seed", seed)?;
-        let model = match linear {
-            Some(m) => FilterModel::Linear(Box::new(
+        let model = match (linear, compiled) {
+            (Some(m), _) => FilterModel::Linear(Box::new(
                 filter::BootstrapFilter::new(m.get().inner.clone(), config).py()?,
             )),
-            None => FilterModel::Python(model.clone().unbind()),
+            (None, Some((kernel, params))) => {
+                let callbacks = kernel.get().callbacks;
+                FilterModel::Compiled {
+                    object: model.clone().unbind(),
+                    kernel,
+                    model: Box::new(CompiledModel::new(callbacks, params).py()?),
+                }
+            }
+            (None, None) => FilterModel::Python(model.clone().unbind()),
         };
         Ok(Self {
             model,
             config,
             seed,
+            threads,
         })
     }
 
@@ -479,6 +545,10 @@ impl BootstrapFilter {
                     Err(e) => return Err(m.into_error(e)),
                 }
             }
+            FilterModel::Compiled { object, model, .. } => {
+                let (ys, d, _) = python_model::observations(ys)?;
+                self.run_compiled(py, object.bind(py), model, &ys, d)?
+            }
         };
         FilterResult::new(py, out.moments, Some((out.ess, out.resampled)))
     }
@@ -497,7 +567,14 @@ impl BootstrapFilter {
                 Py::new(py, LinearGaussianModel::from(inner.model().clone()))?.into_any()
             }
             FilterModel::Python(model) => model.clone_ref(py),
+            FilterModel::Compiled { object, .. } => object.clone_ref(py),
         })
+    }
+
+    /// The threads a run of a CompiledModel uses (None: one a core).
+    #[getter]
+    fn threads(&self) -> Option<usize> {
+        self.threads
     }
 
     /// The seed every ``run`` starts from.
@@ -513,9 +590,15 @@ impl BootstrapFilter {
         let model = match &self.model {
             FilterModel::Linear(inner) => model_repr(inner.model()),
             FilterModel::Python(model) => model.bind(py).repr()?.to_string(),
+            FilterModel::Compiled { object, .. } => object.bind(py).repr()?.to_string(),
         };
+        // The default (None, one thread a core) is left out.
+        let threads = self
+            .threads
+            .map_or_else(String::new, |t| format!(", threads={t}"));
         Ok(format!(
-            "BootstrapFilter({model}, n_particles={}, resampling='{}', ess_threshold={}, seed={})",
+            "BootstrapFilter({model}, n_particles={}, resampling='{}', ess_threshold={}, \
+             seed={}{threads})",
             c.n_particles,
             c.scheme.name(),
             convert::py_float(c.ess_threshold),
@@ -539,8 +622,57 @@ impl BootstrapFilter {
                 c.scheme.name().into_pyobject(py)?.into_any(),
                 c.ess_threshold.into_pyobject(py)?.into_any(),
                 this.seed.into_pyobject(py)?.into_any(),
+                this.threads.into_pyobject(py)?.into_any(),
             ],
         )?;
         Ok((slf.get_type().into_any(), args))
+    }
+}
+
+impl BootstrapFilter {
+    /// A run over a compiled model: chunks of about 2^20 particle-steps with
+    /// the GIL released, Ctrl-C checked between them. A callback's failure
+    /// is raised by the model itself, which runs the failing particle's
+    /// computation again in Python, where numba's exception can be seen.
+    fn run_compiled(
+        &self,
+        py: Python<'_>,
+        object: &Bound<'_, PyAny>,
+        model: &CompiledModel,
+        ys: &[f64],
+        d: usize,
+    ) -> PyResult<filter::BootstrapOutput> {
+        let threads = Threads::new(self.threads).py()?;
+        let mut run = CompiledRun::new(self.config, model, ys, d, self.seed, threads).py()?;
+        let chunk = ((1usize << 20) / self.config.n_particles).max(1);
+        while !run.done() {
+            match py.detach(|| run.advance(chunk)) {
+                Ok(()) => {}
+                Err(CompiledError::Core(e)) => return Err(e).py(),
+                Err(CompiledError::Callback(f)) => {
+                    object.call_method1(
+                        "_raise_failure",
+                        (
+                            f.method.name(),
+                            f.step,
+                            f.particle,
+                            f.state,
+                            f.y,
+                            f.normals,
+                            f.uniforms,
+                        ),
+                    )?;
+                    return Err(error::runtime_error(format!(
+                        "model.{}: the compiled callback failed for particle {} at step {}, \
+                         but the same computation run again from Python did not",
+                        f.method.name(),
+                        f.particle,
+                        f.step
+                    )));
+                }
+            }
+            py.check_signals()?;
+        }
+        Ok(run.finish())
     }
 }

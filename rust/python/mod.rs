@@ -20,6 +20,7 @@
 use pyo3::prelude::*;
 
 mod cell;
+mod compiled;
 mod control;
 mod convert;
 mod episode;
@@ -39,6 +40,7 @@ mod vector;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     filter::register(m)?;
+    compiled::register(m)?;
     model::register(m)?;
     plant::register(m)?;
     scenario::register(m)?;
