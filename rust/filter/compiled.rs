@@ -334,6 +334,23 @@ fn walk_block<const D: usize>(
     }
 }
 
+/// The largest of `values` (none NaN), in four lanes: the maximum is exact
+/// in any order, and four lanes let the loop vectorise.
+fn lane_max(values: &[f64]) -> f64 {
+    let mut lanes = [f64::NEG_INFINITY; 4];
+    let mut chunks = values.chunks_exact(4);
+    for c in &mut chunks {
+        for (m, &v) in lanes.iter_mut().zip(c) {
+            *m = if v > *m { v } else { *m };
+        }
+    }
+    let tail = chunks
+        .remainder()
+        .iter()
+        .fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m });
+    lanes.iter().fold(tail, |m, &v| if v > m { v } else { m })
+}
+
 /// The generator of block `block` at step `step` in `stream`.
 fn block_rng(seed: u64, stream: u32, step: usize, block: usize) -> rng::Rng {
     rng::keyed(seed, stream, ((step as u64) << 32) | block as u64)
@@ -713,7 +730,6 @@ impl<'a> CompiledRun<'a> {
             }
             let prior = |v: f64| if uniform { -ln_k } else { v - shift };
             let mut any_possible = !observed;
-            let mut max = f64::NEG_INFINITY;
             if observed {
                 // The log-likelihoods go into `w` until they join the
                 // log-weights (w is written from these below).
@@ -730,14 +746,13 @@ impl<'a> CompiledRun<'a> {
                 for (v, &l) in lw.iter_mut().zip(ll.iter()) {
                     any_possible |= l > f64::NEG_INFINITY;
                     *v = prior(*v) + l;
-                    max = if *v > max { *v } else { max };
                 }
             } else {
                 for v in lw.iter_mut() {
                     *v = prior(*v);
-                    max = if *v > max { *v } else { max };
                 }
             }
+            let max = lane_max(lw);
             let (mut first, mut second) = (vec![0.0; d], vec![0.0; d * d]);
             if max == f64::NEG_INFINITY {
                 w.fill(0.0);
