@@ -1,6 +1,6 @@
 //! The bootstrap filter over a [`CompiledModel`]: the steps of
 //! [`run_batched`](super::run_batched) (resample, predict, weigh, normalise,
-//! moments, log-likelihood), fused into four passes a step over fixed blocks
+//! moments, log-likelihood), fused into two passes a step over fixed blocks
 //! of particles, each pass split across threads.
 //!
 //! # The partition, and why results do not depend on the thread count
@@ -9,33 +9,41 @@
 //! partition that depends on K alone. Each block draws its noise from its own
 //! generator, keyed by (seed, step, block) ([`rng::keyed`]); every sum (the
 //! weights' total and squares, the moments) is taken within a block in index
-//! order and then over the blocks in block order; the resampling's
-//! cumulative weights are each block's running sum offset by the blocks
-//! before it. However many threads run the blocks, and in whatever order,
-//! every value is computed by the same operations: 1, 2 or N threads give the
-//! same bits. With K <= [`BLOCK`] there is one block and no thread is used.
+//! order and then over the blocks in block order; a cumulative weight is its
+//! block's running sum, scaled and offset by the blocks before it. However
+//! many threads run the blocks, and in whatever order, every value is
+//! computed by the same operations: 1, 2 or N threads give the same bits.
+//! With K <= [`BLOCK`] there is one block and no thread is used.
 //!
 //! # What a step does
 //!
-//! 1. **Resample** (when the last step's ESS asks for it): each output block
-//!    finds its first ancestor by bisection of the cumulative weights, walks
-//!    on from there, and copies its ancestors' rows. Systematic and
-//!    stratified resampling run in the blocks; multinomial and residual
-//!    resampling choose the ancestors in one sequential pass (their uniforms
-//!    are sorted over the whole array) before the parallel copy.
+//! 1. **Resample** (when the last step's ESS asks for it), per output block:
+//!    the weight block that holds its first position (bisection of the
+//!    blocks' ends), the walk from that block's start, and the copy of each
+//!    ancestor's row. Systematic and stratified resampling run so; multinomial
+//!    and residual resampling choose the ancestors in one sequential pass
+//!    (their uniforms are sorted over the whole array) before the parallel
+//!    copy.
 //! 2. **Predict and weigh**, per block: the block's normals and uniforms, the
 //!    transition (the initial draw at step 0), the check that every state is
 //!    finite, the log-likelihood (not for a missing row, one holding a NaN),
-//!    its check (finite or -inf), the log-weights and their maximum.
-//! 3. **Exponentiate**, per block: `w = exp(lw - max)` (the crate's exp), the
-//!    sums of `w` and `w^2`, and the weighted sum of the states.
-//! 4. **Covariance and cumulative weights**, per block, about the mean.
+//!    its check (finite or -inf), the log-weights and the block's largest
+//!    `max_b`; then `w = exp(lw - max_b)` (the crate's exp), the sums of `w`
+//!    and `w^2`, and the first and second moments of the states about a pivot
+//!    (the last step's mean).
 //!
-//! The weights are kept unnormalised (`exp(lw - max)`, the largest 1) with
-//! their total: the moments divide by it once, and resampling scales its
-//! positions by it. The log-likelihood estimate, the ESS and the moments are
-//! those of [`run_batched`](super::run_batched) up to rounding; the noise
-//! differs (the Rust models there draw from one sequential stream).
+//! Between the passes, on the calling thread: the blocks' scales
+//! `exp(max_b - max)`, the total, the ESS, the log-likelihood increment and
+//! the moments (`mean = c + E[x - c]`, `cov = E[(x - c)(x - c)^T] - (mean -
+//! c)(mean - c)^T`; taken again about the mean, in a pass of its own, when the
+//! mean lies more than 1000 standard deviations from the pivot, where that
+//! formula would lose the variance's digits).
+//!
+//! The weights are kept unnormalised with their total: the moments divide by
+//! it once, and resampling scales its positions by it. The log-likelihood
+//! estimate, the ESS and the moments are those of
+//! [`run_batched`](super::run_batched) up to rounding; the noise differs (the
+//! Rust models there draw from one sequential stream).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -201,8 +209,7 @@ fn row_len<const D: usize>(weighted: usize) -> usize {
 
 /// A block's sums in one pass: of `w` and `w^2` (returned), of `w (x - c)`
 /// into `first` and of `w (x - c)(x - c)^T` into `second` (its lower
-/// triangle), `c` the pivot; and, when `cum` is given, the running sums of
-/// `w` into it.
+/// triangle), `c` the pivot.
 // Triangular index loops read more plainly than iterator chains here.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
@@ -212,7 +219,6 @@ fn sum_block<const D: usize>(
     pivot: &[f64],
     first: &mut [f64],
     second: &mut [f64],
-    cum: Option<&mut [f64]>,
 ) -> (f64, f64) {
     let d = row_len::<D>(pivot.len());
     let (pivot, first, second) = (&pivot[..d], &mut first[..d], &mut second[..d * d]);
@@ -233,13 +239,6 @@ fn sum_block<const D: usize>(
             for j in 0..=i {
                 second[i * d + j] += wi * dev[j];
             }
-        }
-    }
-    if let Some(cum) = cum {
-        let mut running = 0.0;
-        for (c, &wk) in cum.iter_mut().zip(w) {
-            running += wk;
-            *c = running;
         }
     }
     (sum, sum_sq)
@@ -271,26 +270,26 @@ fn copy_row<const D: usize>(src: &[f64], a: usize, dst: &mut [f64], i: usize, d:
     dst[i * d..i * d + d].copy_from_slice(&src[a * d..a * d + d]);
 }
 
-/// The cumulative weights as the walk reads them: at j,
-/// `offsets[b] + scales[b] * cum[j]`, b the block of j.
+/// The cumulative weights as the walk reads them: at j in block b,
+/// `offsets[b] + scales[b] * (w[start of b] + ... + w[j])`, the running sum
+/// taken from the block's start in index order (as `sum_block` sums it, so
+/// that a block's last cumulative weight is the next block's offset, bit for
+/// bit).
 struct Walk<'a> {
-    cum: &'a [f64],
+    w: &'a [f64],
     offsets: &'a [f64],
     scales: &'a [f64],
+    sums: &'a [f64],
     /// The last positive weight's index, which the walk never passes.
     last: usize,
-    k: usize,
-}
-
-impl Walk<'_> {
-    fn at(&self, j: usize) -> f64 {
-        self.offsets[j / BLOCK] + self.scales[j / BLOCK] * self.cum[j]
-    }
 }
 
 /// Systematic or stratified resampling of one output block: for each of its
 /// `rows` rows i, the first j whose cumulative weight exceeds `target(i)`
-/// (non-decreasing in i), its row copied from `x` into row i of `dst`.
+/// (non-decreasing in i; the last positive weight's index at most), its row
+/// copied from `x` into row i of `dst`. The walk starts at the beginning of
+/// the weight block that holds the first target (found by bisection of the
+/// blocks' ends), so that its running sums are the block's own.
 #[inline(always)]
 fn walk_block<const D: usize>(
     walk: &Walk<'_>,
@@ -301,34 +300,35 @@ fn walk_block<const D: usize>(
     mut target: impl FnMut(usize) -> f64,
 ) {
     let first = target(0);
-    // The first target's index by bisection.
-    let (mut lo, mut hi) = (0, walk.k);
+    let end = |b: usize| walk.offsets[b] + walk.scales[b] * walk.sums[b];
+    let (mut lo, mut hi) = (0, walk.offsets.len());
     while lo < hi {
         let mid = lo + (hi - lo) / 2;
-        if walk.at(mid) <= first {
+        if end(mid) <= first {
             lo = mid + 1;
         } else {
             hi = mid;
         }
     }
     let last = walk.last;
-    let mut j = lo.min(last);
-    // The walk's block, whose offset and scale turn its running sums into
-    // cumulative weights, one block at a time.
-    let mut block = j / BLOCK;
+    let mut block = lo.min(last / BLOCK);
+    let mut j = block * BLOCK;
     let (mut offset, mut scale) = (walk.offsets[block], walk.scales[block]);
-    let mut cumulative = offset + scale * walk.cum[j];
+    let mut running = walk.w[j];
+    let mut cumulative = offset + scale * running;
     for i in 0..rows {
         let t = if i == 0 { first } else { target(i) };
         // Invariant: j is the first index whose cumulative weight exceeds
         // the previous target (or the last positive one).
         while j < last && cumulative <= t {
             j += 1;
-            if j / BLOCK != block {
-                block = j / BLOCK;
+            if j % BLOCK == 0 {
+                block += 1;
                 (offset, scale) = (walk.offsets[block], walk.scales[block]);
+                running = 0.0;
             }
-            cumulative = offset + scale * walk.cum[j];
+            running += walk.w[j];
+            cumulative = offset + scale * running;
         }
         copy_row::<D>(x, j, dst, i, d);
     }
@@ -376,10 +376,9 @@ pub struct CompiledRun<'a> {
     /// `scales[b] = exp(max_b - max)`.
     w: Vec<f64>,
     scales: Vec<f64>,
-    /// Each block's running sum of `w`, when the next step resamples by a
-    /// walk: `offsets[b] + scales[b] * cum` is the cumulative weight.
-    cum: Vec<f64>,
+    /// The cumulative weight before each block, and each block's sum of `w`.
     offsets: Vec<f64>,
+    sums: Vec<f64>,
     ancestors: Vec<usize>,
     /// `max + ln(total)` of the last step: log-weights minus it are normalised.
     shift: f64,
@@ -455,8 +454,8 @@ impl<'a> CompiledRun<'a> {
             x_prev: error::try_vec("n_particles", kd, 0.0)?,
             lw: error::try_vec("n_particles", k, 0.0)?,
             w: error::try_vec("n_particles", k, 0.0)?,
-            cum: error::try_vec("n_particles", k, 0.0)?,
             scales: Vec::new(),
+            sums: Vec::new(),
             offsets: Vec::new(),
             ancestors: Vec::new(),
             shift: 0.0,
@@ -513,6 +512,7 @@ impl<'a> CompiledRun<'a> {
         let max = blocks.iter().fold(f64::NEG_INFINITY, |m, b| m.max(b.max));
         self.offsets.clear();
         self.scales.clear();
+        self.sums.clear();
         let d = self.d;
         let (mut total, mut total_sq) = (0.0, 0.0);
         let (mut first, mut second) = (vec![0.0; d], vec![0.0; d * d]);
@@ -525,6 +525,7 @@ impl<'a> CompiledRun<'a> {
             };
             self.offsets.push(total);
             self.scales.push(scale);
+            self.sums.push(b.sum);
             total += scale * b.sum;
             total_sq += scale * scale * b.sum_sq;
             for (m, v) in first.iter_mut().zip(&b.first) {
@@ -644,20 +645,18 @@ impl<'a> CompiledRun<'a> {
                 .map_err(|e| e.renamed("n_particles"))?;
         }
         let systematic_u: f64 = block_rng(self.seed, RESAMPLE_STREAM, t, 0).random();
-        let (x, cum, offsets, ancestors) = (&self.x, &self.cum, &self.offsets, &self.ancestors);
+        let (x, offsets, ancestors) = (&self.x, &self.offsets, &self.ancestors);
         let (seed, last, scales) = (self.seed, self.last_positive, &self.scales);
-        let spacing = if walked {
-            (offsets[(k - 1) / BLOCK] + scales[(k - 1) / BLOCK] * cum[k - 1]) / kf
-        } else {
-            0.0
-        };
+        // The total: the last block's end (its offset plus its scaled sum).
+        let nb = offsets.len();
+        let spacing = (offsets[nb - 1] + scales[nb - 1] * self.sums[nb - 1]) / kf;
         let items: Vec<_> = self.x_prev.chunks_mut(BLOCK * d).collect();
         let walk = Walk {
-            cum,
+            w: &self.w,
             offsets,
             scales,
+            sums: &self.sums,
             last,
-            k,
         };
         self.threads.map(items, |b, dst| {
             let start = b * BLOCK;
@@ -691,7 +690,6 @@ impl<'a> CompiledRun<'a> {
         resampled: bool,
     ) -> std::result::Result<Vec<Weighed>, CompiledError> {
         let (k, d) = (self.k, self.d);
-        let walk = matches!(self.config.scheme, Scheme::Systematic | Scheme::Stratified);
         let model = self.model;
         let cb = model.callbacks();
         let params = model.params();
@@ -704,9 +702,9 @@ impl<'a> CompiledRun<'a> {
             .chunks_mut(BLOCK * d)
             .zip(self.x_prev.chunks(BLOCK * d))
             .zip(self.lw.chunks_mut(BLOCK))
-            .zip(self.w.chunks_mut(BLOCK).zip(self.cum.chunks_mut(BLOCK)))
+            .zip(self.w.chunks_mut(BLOCK))
             .collect();
-        let results = self.threads.map(items, |b, (((x, x_prev), lw), (w, cum))| {
+        let results = self.threads.map(items, |b, (((x, x_prev), lw), w)| {
             let rows = lw.len();
             let (z, u) = block_noise(cb, seed, t, b, rows);
             let (status, method) = if t == 0 {
@@ -756,7 +754,6 @@ impl<'a> CompiledRun<'a> {
             let (mut first, mut second) = (vec![0.0; d], vec![0.0; d * d]);
             if max == f64::NEG_INFINITY {
                 w.fill(0.0);
-                cum.fill(0.0);
                 return Weighed {
                     max,
                     first,
@@ -766,9 +763,7 @@ impl<'a> CompiledRun<'a> {
                 };
             }
             shifted_exp(w, lw, max);
-            let cum = walk.then_some(cum);
-            let (sum, sum_sq) =
-                by_dimension!(d, sum_block(w, x, pivot, &mut first, &mut second, cum));
+            let (sum, sum_sq) = by_dimension!(d, sum_block(w, x, pivot, &mut first, &mut second));
             Weighed {
                 max,
                 sum,
@@ -902,10 +897,8 @@ fn block_noise(
         (cb.noise(), NOISE_STREAM)
     };
     let mut r = block_rng(seed, stream, t, b);
-    let mut z = vec![0.0; rows * noise.normals];
-    for v in z.iter_mut() {
-        *v = StandardNormal.sample(&mut r);
-    }
+    let mut z = Vec::with_capacity(rows * noise.normals);
+    z.extend((0..rows * noise.normals).map(|_| -> f64 { StandardNormal.sample(&mut r) }));
     let u = (0..rows * noise.uniforms).map(|_| r.random()).collect();
     (z, u)
 }
@@ -1046,9 +1039,15 @@ mod tests {
         run.step().unwrap();
         run.resample().unwrap();
         let u: f64 = block_rng(3, RESAMPLE_STREAM, 1, 0).random();
-        let cum: Vec<f64> = (0..k)
-            .map(|j| run.offsets[j / BLOCK] + run.scales[j / BLOCK] * run.cum[j])
-            .collect();
+        // The cumulative weights: each block's running sum, scaled and offset.
+        let mut cum = vec![0.0; k];
+        for (b, block) in cum.chunks_mut(BLOCK).enumerate() {
+            let mut running = 0.0;
+            for (i, c) in block.iter_mut().enumerate() {
+                running += run.w[b * BLOCK + i];
+                *c = run.offsets[b] + run.scales[b] * running;
+            }
+        }
         let spacing = cum[k - 1] / k as f64;
         for i in 0..k {
             let target = (u + i as f64) * spacing;
