@@ -378,17 +378,21 @@ impl SharedLikelihoodFilter {
 }
 
 /// The bootstrap particle filter (section III) over a ``LinearGaussianModel``
-/// (all in Rust) or over any state-space model written in Python
+/// (all in Rust), over any state-space model written in Python
 /// (``pfpendulum.StateSpaceModel``: methods ``initial(rng, n)``,
 /// ``transition(t, x, rng)`` and ``log_likelihood(t, x, y)``, each called with
-/// the whole particle array once a step; the weights, ESS, resampling, moments
-/// and log-likelihood are computed in Rust either way).
+/// the whole particle array once a step), or over a ``pfpendulum.CompiledModel``
+/// (numba-compiled per-particle functions, called from Rust over blocks of
+/// particles with the GIL released); the weights, ESS, resampling, moments and
+/// log-likelihood are computed in Rust in every case.
 ///
 /// Resamples when ESS < ``ess_threshold`` · K; 1.0 (the default) means every
 /// step and 0.0 never. ``run`` is a pure function of (model, settings, seed, ys):
 /// each call starts afresh from ``seed`` (drawn from the OS once, at
 /// construction, when None is given). A Python model's ``rng`` is
-/// ``numpy.random.default_rng(seed)``, made afresh for each run.
+/// ``numpy.random.default_rng(seed)``, made afresh for each run. ``threads``
+/// (a CompiledModel only; None: one a core) splits a run's blocks of 2048
+/// particles across threads, with the same bits for any count.
 #[pyclass(module = "pfpendulum._core", frozen)]
 pub struct BootstrapFilter {
     model: FilterModel,
