@@ -14,6 +14,10 @@
    normals) and as a hand-written protocol model, against particles' own SMC
    and against a plain vectorised numpy bootstrap loop of the same model (all
    five interleaved, 100 steps, resampling every step).
+5. ``BootstrapFilter.run`` over a ``CompiledModel`` (numba): StochVol at K = 1000
+   against particles' SMC, the protocol model of 4 and the numpy loop
+   (interleaved); at K = 100 000 on two threads against one (and the bits of
+   both); and the first call, numba's compile included, in a fresh interpreter.
 
 Each figure is the median of several repeats, single-threaded. The machine is
 shared and noisy, and its load drifts within seconds, so the two sides of a
@@ -369,6 +373,129 @@ def bench_python_model(repeats, k=1000, steps=100):
     return rows
 
 
+# --- 5. a compiled model: StochVol through numba ---------------------------------------
+
+COMPILE_PROBE = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from pfpendulum import BootstrapFilter, models
+model = models.stochvol()
+t1 = time.perf_counter()
+BootstrapFilter(model, n_particles=1000, seed=1).run(np.zeros(100))
+t2 = time.perf_counter()
+models.stochvol(mu=-1.0)
+t3 = time.perf_counter()
+print(t1 - t0, t2 - t1, t3 - t2)
+"""
+
+
+def bench_compiled(repeats, k=1000, steps=100, big=100_000):
+    """``pfpendulum.models.stochvol()`` (a CompiledModel) against particles' SMC,
+    this package's numpy-protocol model and the plain numpy loop, all
+    interleaved (K = 1000, systematic resampling every step); then K = 100 000
+    on one thread against two, interleaved, with the bits compared; then the
+    first call, numba's compile included, in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    try:
+        from particles import state_space_models as ssm
+
+        from pfpendulum import models
+    except ImportError:
+        print("particles or numba is not installed: skipping the compiled-model comparison")
+        return []
+    params = {"mu": -1.02, "rho": 0.9702, "sigma": 0.178}
+    sv = ssm.StochVol(**params)
+    np.random.seed(3)
+    _, data = sv.simulate(steps)
+    ys = np.array(data, dtype=float).ravel()
+    compiled = pf.BootstrapFilter(models.stochvol(**params), n_particles=k, seed=1, threads=1)
+    hand = pf.BootstrapFilter(StochVolModel(**params), n_particles=k, seed=1)
+    fk = ssm.Bootstrap(ssm=sv, data=data)
+    times = grouped_times(
+        {
+            "compiled": lambda: compiled.run(ys),
+            "hand": lambda: hand.run(ys),
+            "particles": lambda: particles_smc(fk, k),
+            "numpy": lambda: numpy_stochvol(ys, k, seed=1, **params),
+        },
+        repeats,
+    )
+    rows = [
+        (
+            "StochVol, CompiledModel, per step",
+            k,
+            peer,
+            times["compiled"][0] / steps,
+            times[peer][0] / steps,
+            round_ratio(times, peer, "compiled"),
+        )
+        for peer in ("particles", "hand", "numpy")
+    ]
+    # The step's split: the two compiled callbacks over K particles, called
+    # through ctypes, less the same two calls over no particle (ctypes' own
+    # cost, some 4 µs), against the whole step; the rest is the filter's own
+    # work (noise, weights, moments, resampling) and the run's fixed cost.
+    # Fastest of 15 batches each (a difference of medians drowns in the noise).
+    import ctypes
+    import timeit
+
+    kernel = models.stochvol(**params)._compiled_kernel.cfuncs
+    rng = np.random.default_rng(0)
+    x_prev, x = rng.standard_normal(k) - 1.0, np.empty(k)
+    z, u, y, out = rng.standard_normal(k), np.empty(1), np.array([0.5]), np.empty(k)
+    par = np.array(list(params.values()))
+    p = [a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in (x_prev, x, par, z, u, y, out)]
+    move, weigh = kernel[1].ctypes, kernel[2].ctypes
+
+    def callbacks(n):
+        move(1, n, p[0], p[1], 1, p[2], 3, p[3], 1, p[4], 0)
+        weigh(1, n, p[1], 1, p[5], 1, p[2], 3, p[6])
+
+    def fastest(fn, number):
+        return min(timeit.repeat(fn, number=number, repeat=15)) / number
+
+    floor = fastest(lambda: callbacks(k), 500) - fastest(lambda: callbacks(0), 500)
+    step = fastest(lambda: compiled.run(ys), 5) / steps
+    print(
+        f"StochVol, K = {k} (fastest of 15): the compiled transition and log-likelihood take "
+        f"{fmt(floor)} of the {fmt(step)} step ({floor / step:.0%}); the filter's own work "
+        f"is the rest"
+    )
+    one = pf.BootstrapFilter(models.stochvol(**params), n_particles=big, seed=1, threads=1)
+    two = pf.BootstrapFilter(models.stochvol(**params), n_particles=big, seed=1, threads=2)
+    a, b = one.run(ys), two.run(ys)
+    same = all(np.array_equal(getattr(a, n), getattr(b, n)) for n in ("mean", "cov", "ess"))
+    same = same and a.loglik == b.loglik
+    print(f"StochVol, K = {big:,}: 1 and 2 threads give the same bits: {same}")
+    t_two, t_one, ratio = paired_times(lambda: two.run(ys), lambda: one.run(ys), repeats)
+    rows.append(
+        (
+            "StochVol, CompiledModel, 2 threads, per step",
+            big,
+            "1 thread",
+            t_two / steps,
+            t_one / steps,
+            ratio,
+        )
+    )
+    firsts = []
+    for _ in range(3):
+        out = subprocess.run(
+            [sys.executable, "-c", COMPILE_PROBE], capture_output=True, text=True, check=True
+        )
+        firsts.append([float(v) for v in out.stdout.split()])
+    build, first_run, second = (statistics.median(f[i] for f in firsts) for i in range(3))
+    print(
+        f"StochVol, first call in a fresh interpreter (median of 3): import and compile "
+        f"{fmt(build)}, first run of 100 steps at K = 1000 {fmt(first_run)}; a second "
+        f"model over the same functions {fmt(second)} (nothing is compiled again)"
+    )
+    return rows
+
+
 def fmt(seconds: float) -> str:
     for unit, scale in (("s", 1.0), ("ms", 1e-3), ("µs", 1e-6), ("ns", 1e-9)):
         if seconds >= scale:
@@ -381,7 +508,9 @@ def main():
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--repeats", type=int, default=None)
     parser.add_argument(
-        "--only", choices=["shared", "bootstrap", "resample", "python-model"], default=None
+        "--only",
+        choices=["shared", "bootstrap", "resample", "python-model", "compiled"],
+        default=None,
     )
     args = parser.parse_args()
     repeats = args.repeats or (3 if args.quick else 7)
@@ -399,6 +528,7 @@ def main():
         "bootstrap": lambda: bench_bootstrap(boot_sizes, repeats),
         "resample": lambda: bench_resample(res_sizes, repeats),
         "python-model": lambda: bench_python_model(repeats),
+        "compiled": lambda: bench_compiled(repeats),
     }
     rows = []
     for name, bench in benches.items():
