@@ -150,7 +150,8 @@ def test_compiled_stochvol_agrees_with_the_protocol_model_within_monte_carlo_err
     assert not np.array_equal(a[0].mean, b[0].mean)
 
 
-def test_linear_gaussian_model_matches_the_kalman_filter():
+@pytest.mark.parametrize("ess_threshold", [1.0, 0.5])
+def test_linear_gaussian_model_matches_the_kalman_filter(ess_threshold):
     lg = pf.LinearGaussianModel(
         F=[[0.9, 0.1], [0.0, 0.95]],
         G=np.eye(2),
@@ -164,7 +165,14 @@ def test_linear_gaussian_model_matches_the_kalman_filter():
     exact = pf.kalman_filter(lg, ys)
     model = models.linear_gaussian(lg)
     runs, k = 20, 2000
-    results = [pf.BootstrapFilter(model, n_particles=k, seed=s).run(ys) for s in range(runs)]
+    results = [
+        pf.BootstrapFilter(model, n_particles=k, ess_threshold=ess_threshold, seed=s).run(ys)
+        for s in range(runs)
+    ]
+    if ess_threshold < 1:
+        # The weights are carried between resamplings, and some steps do not
+        # resample.
+        assert not results[0].resampled[1:].all()
     # The likelihood estimate Z-hat is unbiased: E[Z-hat / Z] = 1.
     ratio = np.exp([r.loglik - exact.loglik for r in results])
     assert abs(ratio.mean() - 1) < 4 * ratio.std(ddof=1) / math.sqrt(runs)
@@ -299,9 +307,34 @@ def test_missing_rows_predict_only():
     # A missing row adds log sum W = log 1 to the estimate.
     assert run.loglik == pytest.approx(full.loglik, abs=1e-9)
     np.testing.assert_array_equal(run.mean[:5], full.mean[:5])
-    # The weights are carried, not reset: the ESS after a gap is unchanged
-    # by weighing; the AR(1) mean decays by a = 0.9 a step in expectation.
-    assert np.all(np.abs(run.mean[6:, 0]) <= np.abs(run.mean[5, 0]) + 0.2)
+    # Without resampling the weights are carried through the gap unchanged:
+    # the ESS after the last observation stays, to rounding.
+    carried = pf.BootstrapFilter(ar_model(), n_particles=400, ess_threshold=0.0, seed=1)
+    r = carried.run(gaps)
+    assert not r.resampled.any()
+    np.testing.assert_allclose(r.ess[5:], r.ess[4], rtol=1e-9)
+    assert r.ess[4] < 400 * 0.99  # the observed steps did move the weights
+
+
+def test_without_resampling_the_likelihood_estimate_stays_unbiased():
+    # Never resampling, over 15 steps (the weights degenerate beyond): the
+    # carried log-weights (normalised by the last step's total) must give
+    # E[Z-hat / Z] = 1 against the Kalman filter's exact likelihood.
+    lg = pf.LinearGaussianModel(
+        F=[[0.9]], G=[[1.0]], H=[[1.0]], Q=[[0.2]], R=[[0.5]], m0=[0.0], P0=[[1.0]]
+    )
+    _, ys = lg.simulate(15, seed=4)
+    exact = pf.kalman_filter(lg, ys).loglik
+    model = models.linear_gaussian(lg)
+    runs = 40
+    ratio = np.exp(
+        [
+            pf.BootstrapFilter(model, n_particles=2000, ess_threshold=0.0, seed=s).run(ys).loglik
+            - exact
+            for s in range(runs)
+        ]
+    )
+    assert abs(ratio.mean() - 1) < 4 * ratio.std(ddof=1) / math.sqrt(runs)
 
 
 def test_a_filter_over_a_compiled_model_pickles_and_resumes_its_runs():
@@ -311,6 +344,10 @@ def test_a_filter_over_a_compiled_model_pickles_and_resumes_its_runs():
     assert g.threads == 2 and g.model.params.tolist() == [0.9, 0.5]
     assert np.array_equal(g.run(ys).mean, f.run(ys).mean)
     assert "CompiledModel(ar_initial, ar_transition, ar_log_likelihood" in repr(f)
+    # The repr, evaluated where the functions are defined, builds the filter.
+    names = {"BootstrapFilter": pf.BootstrapFilter, "CompiledModel": pf.CompiledModel}
+    again = eval(repr(f), {**globals(), **names})
+    assert np.array_equal(again.run(ys).mean, f.run(ys).mean)
 
 
 def test_a_model_of_local_functions_does_not_pickle_and_says_so():
@@ -457,6 +494,89 @@ def test_threads_are_checked_and_refused_for_models_that_cannot_use_them():
     assert pf.BootstrapFilter(ProtocolStochVol(**SV), threads=1).threads == 1
     with pytest.raises(TypeError, match="initial: must be a function"):
         pf.CompiledModel(3, ar_transition, ar_log_likelihood, state_dim=1)
+
+
+def half_transition(t, x_prev, params, z, u, out):
+    out[0] = x_prev[0] + z[0]  # out[1] is never written
+
+
+def rare_initial(params, z, u, out):
+    if z[0] > 3.0:  # about 1 particle in 740
+        raise ValueError("too far out")
+    out[0] = z[0]
+
+
+def writes_params(t, x_prev, params, z, u, out):
+    params[0] = 0.0
+    out[0] = x_prev[0]
+
+
+def test_a_component_left_unwritten_is_reported():
+    model = pf.CompiledModel(
+        ar_initial2, half_transition, ar_log_likelihood, state_dim=2, initial_normals=2
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"model\.transition: returned NaN for particle 0, "
+        r"component 1 at step 1.*is every component written",
+    ):
+        pf.BootstrapFilter(model, n_particles=10, seed=0).run(np.zeros(3))
+
+
+def ar_initial2(params, z, u, out):
+    out[0] = z[0]
+    out[1] = z[1]
+
+
+def test_the_first_failing_particle_is_named_whatever_the_thread_count():
+    model = pf.CompiledModel(rare_initial, ar_transition, ar_log_likelihood, state_dim=1)
+    named = set()
+    for threads in (1, 2, 3):
+        with pytest.raises(ValueError, match="too far out") as e:
+            pf.BootstrapFilter(model, n_particles=3 * 2048, seed=7, threads=threads).run([0.0])
+        named.add(e.value.__notes__[0])
+    assert len(named) == 1
+    (note,) = named
+    assert note.startswith("in model.initial (rare_initial) for particle ")
+
+
+def test_the_inputs_are_read_only():
+    with pytest.raises(TypeError, match=r"transition: numba cannot compile .*writes_params"):
+        pf.CompiledModel(ar_initial, writes_params, ar_log_likelihood, state_dim=1)
+
+
+def test_params_are_the_models_own():
+    p = np.array([0.9, 0.5])
+    model = pf.CompiledModel(ar_initial, ar_transition, ar_log_likelihood, state_dim=1, params=p)
+    p[0] = 0.1  # the caller's array stays writable, and the model keeps its copy
+    assert model.params.tolist() == [0.9, 0.5]
+    with pytest.raises(ValueError, match="read-only"):
+        model.params[0] = 0.0
+
+
+def test_an_observation_of_the_wrong_length_is_refused():
+    with pytest.raises(ValueError, match=r"ys: shape mismatch: the model observes rows of 1"):
+        pf.BootstrapFilter(models.stochvol(), n_particles=10, seed=0).run(np.zeros((5, 2)))
+    with pytest.raises(ValueError, match=r"ys: shape mismatch: the model observes rows of 2"):
+        pf.BootstrapFilter(models.cartpole(np.zeros(4)), n_particles=10, seed=0).run(np.zeros(5))
+
+
+def test_an_edited_function_is_compiled_again():
+    def loglik(t, x, y, params):
+        return -0.5 * (y[0] - x[0]) ** 2
+
+    def wider(t, x, y, params):
+        return -0.125 * (y[0] - x[0]) ** 2
+
+    ys = sv_data(10)
+    a = pf.BootstrapFilter(
+        pf.CompiledModel(ar_initial, ar_transition, loglik, state_dim=1, params=[0.9, 0.5]), seed=1
+    ).run(ys)
+    loglik.__code__ = wider.__code__  # as an editor's reload does
+    b = pf.BootstrapFilter(
+        pf.CompiledModel(ar_initial, ar_transition, loglik, state_dim=1, params=[0.9, 0.5]), seed=1
+    ).run(ys)
+    assert a.loglik != b.loglik
 
 
 # --- fuzzing --------------------------------------------------------------------

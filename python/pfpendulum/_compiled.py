@@ -18,6 +18,10 @@ observation):
   float; -inf marks an impossible particle. ``y`` is the row ``ys[t]`` (one
   value when ``ys`` is 1-D).
 
+Every argument but ``out`` is read-only: a function that writes to one (its
+parameters, the previous state) does not compile. ``out`` holds NaN when a
+call begins, so a component left unwritten is reported, not carried over.
+
 ``z`` holds the particle's ``normals`` standard normals and ``u`` its
 ``uniforms`` uniforms on [0, 1) (``initial_normals`` and
 ``initial_uniforms`` for the initial draw): the filter draws them from its own
@@ -37,10 +41,17 @@ a log-likelihood that is NaN or +inf is a ValueError naming the method, as for
 models written in Python. Without numba, building a CompiledModel raises an
 ImportError naming the extra, ``pip install 'pfpendulum[numba]'``.
 
-Compiling costs about a second a function the first time; the compiled
-callbacks are kept for the life of the process, keyed by the three functions,
-so that a second model over the same functions (another ``params``: see
-``with_params``) compiles nothing.
+The three functions are compiled with bounds checks, so that an index out
+of range is an IndexError, not a write into the filter's memory; an
+``@njit`` helper they call keeps its own settings (``boundscheck=True`` on it,
+or ``NUMBA_BOUNDSCHECK=1`` in the environment, checks it too). As always with
+numba, the values of the globals a function reads are frozen when it is
+compiled.
+
+Compiling costs a second or two the first time; the compiled callbacks are
+kept for the life of the process, keyed by the three functions (and their
+code, defaults and closures), so that a second model over the same functions
+(another ``params``: see ``with_params``) compiles nothing.
 """
 
 from __future__ import annotations
@@ -64,7 +75,7 @@ _HINT = (
 )
 
 # (initial, transition, log_likelihood) -> (the numba dispatchers, the cfuncs).
-_CACHE: dict[tuple[Any, Any, Any], tuple[tuple[Any, Any, Any], tuple[Any, Any, Any]]] = {}
+_CACHE: dict[tuple[Any, ...], tuple[tuple[Any, ...], tuple[Any, ...]]] = {}
 _CACHE_LOCK = threading.Lock()
 
 
@@ -144,27 +155,45 @@ def _block_cfuncs(numba: Any, initial: Any, transition: Any, log_likelihood: Any
     return initial_block, transition_block, log_likelihood_block
 
 
+def _cache_key(functions: tuple[Any, Any, Any]) -> tuple[Any, ...]:
+    """The functions with their code, defaults and closure cells' contents
+    (what numba compiles): an edited or rebuilt function compiles afresh."""
+    key = []
+    for role, fn in zip(_METHODS, functions, strict=True):
+        cells = tuple(id(c.cell_contents) for c in (getattr(fn, "__closure__", None) or ()))
+        part = (fn, getattr(fn, "__code__", None), getattr(fn, "__defaults__", None), cells)
+        try:
+            hash(part)
+        except TypeError as e:
+            raise TypeError(f"{role}: must be a plain function, got an unhashable {e}") from e
+        key.append(part)
+    return tuple(key)
+
+
 def _compiled(functions: tuple[Any, Any, Any]) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
     """The dispatchers and cfuncs of ``functions``, compiled once a process."""
+    key = _cache_key(functions)
     with _CACHE_LOCK:
-        hit = _CACHE.get(functions)
+        hit = _CACHE.get(key)
         if hit is not None:
             return hit
         numba = _numba()
         from numba import types
 
+        # Inputs read-only (a write to one does not compile), out writable.
+        ro = types.Array(types.float64, 1, "C", readonly=True)
         v, i64, f64 = types.float64[::1], types.int64, types.float64
         signatures = (
-            types.void(v, v, v, v),
-            types.void(i64, v, v, v, v, v),
-            f64(i64, v, v, v),
+            types.void(ro, ro, ro, v),
+            types.void(i64, ro, ro, ro, ro, v),
+            f64(i64, ro, ro, ro),
         )
         dispatchers = tuple(
             _compile(numba, role, fn, sig)
             for role, fn, sig in zip(_METHODS, functions, signatures, strict=True)
         )
         cfuncs = _block_cfuncs(numba, *dispatchers)
-        _CACHE[functions] = (dispatchers, cfuncs)
+        _CACHE[key] = (dispatchers, cfuncs)
         return dispatchers, cfuncs
 
 
@@ -184,7 +213,9 @@ def _params(value: ArrayLike) -> NDArray[np.float64]:
         raise TypeError(f"params: must be floats, got dtype {array.dtype}")
     if array.ndim != 1:
         raise ValueError(f"params: must be 1-D, got shape {array.shape}")
-    array = np.ascontiguousarray(array, dtype=np.float64)
+    # A copy: the model's parameters are its own, whatever the caller's
+    # array does next.
+    array = np.array(array, dtype=np.float64, copy=True)
     bad = np.flatnonzero(~np.isfinite(array))
     if bad.size:
         raise ValueError(f"params[{bad[0]}]: must be finite, got {array[bad[0]]}")
@@ -200,7 +231,8 @@ class CompiledModel:
     floats handed to every call (a model's parameters, a known input
     sequence); ``normals`` and ``uniforms`` the noise a transition receives a
     particle, ``initial_normals`` and ``initial_uniforms`` (default: the
-    same) the initial draw's.
+    same) the initial draw's; ``observation_dim``, when given, the length of
+    a row of ``ys`` that ``run`` accepts (None: any).
     """
 
     def __init__(
@@ -215,6 +247,7 @@ class CompiledModel:
         uniforms: int = 0,
         initial_normals: int | None = None,
         initial_uniforms: int | None = None,
+        observation_dim: int | None = None,
     ) -> None:
         functions = (initial, transition, log_likelihood)
         for role, fn in zip(_METHODS, functions, strict=True):
@@ -233,6 +266,11 @@ class CompiledModel:
             0,
             MAX_NOISE,
         )
+        self._observation_dim = (
+            None
+            if observation_dim is None
+            else _count("observation_dim", observation_dim, 1, 1 << 20)
+        )
         self._functions = tuple(_python_function(f) for f in functions)
         self._dispatchers, cfuncs = _compiled(self._functions)  # type: ignore[arg-type]
         self._compiled_kernel = _CompiledKernel(
@@ -240,6 +278,7 @@ class CompiledModel:
             self._state_dim,
             (self._initial_normals, self._initial_uniforms),
             (self._normals, self._uniforms),
+            self._observation_dim or 0,
         )
 
     @property
@@ -257,6 +296,11 @@ class CompiledModel:
         return self._state_dim
 
     @property
+    def observation_dim(self) -> int | None:
+        """The row length of ``ys`` that ``run`` accepts (None: any)."""
+        return self._observation_dim
+
+    @property
     def noise(self) -> dict[str, int]:
         """The normals and uniforms a particle receives, by call."""
         return {
@@ -269,7 +313,11 @@ class CompiledModel:
     def with_params(self, params: ArrayLike) -> CompiledModel:
         """The same model at other parameters (nothing is compiled again)."""
         return CompiledModel(
-            *self._functions, state_dim=self._state_dim, params=params, **self.noise
+            *self._functions,
+            state_dim=self._state_dim,
+            params=params,
+            observation_dim=self._observation_dim,
+            **self.noise,
         )
 
     def _raise_failure(
@@ -281,16 +329,16 @@ class CompiledModel:
         y: Sequence[float],
         normals: Sequence[float],
         uniforms: Sequence[float],
+        params: Sequence[float],
     ) -> None:
         """Runs again, from Python, the call that failed in a run (the core
-        calls this with its inputs), so that numba's exception is raised with
-        its message, and a note naming the method, particle and step."""
+        calls this with its inputs and the parameters the run used), so that
+        numba's exception is raised with its message, and a note naming the
+        method, particle and step."""
         fn = self._dispatchers[_METHODS.index(method)]
-        arr = [np.ascontiguousarray(a, dtype=np.float64) for a in (state, y, normals, uniforms)]
-        x, yv, z, u = arr
-        out = np.zeros(self._state_dim)
-        # A writable copy: the compiled signature takes plain arrays.
-        params = np.array(self._params)
+        arrays = (state, y, normals, uniforms, params)
+        x, yv, z, u, params = (np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+        out = np.full(self._state_dim, np.nan)
         try:
             if method == "initial":
                 fn(params, z, u, out)
@@ -306,13 +354,23 @@ class CompiledModel:
     def __reduce__(self) -> tuple[Any, ...]:
         # The functions pickle by reference (module-level functions do;
         # lambdas and local functions do not, and pickle says so).
-        return (_rebuild, (self._functions, self._state_dim, self._params.tolist(), self.noise))
+        return (
+            _rebuild,
+            (
+                self._functions,
+                self._state_dim,
+                self._params.tolist(),
+                self.noise,
+                self._observation_dim,
+            ),
+        )
 
     def __repr__(self) -> str:
         names = ", ".join(getattr(f, "__qualname__", repr(f)) for f in self._functions)
         params = "[" + ", ".join(_float_repr(v) for v in self._params) + "]"
         noise = ", ".join(f"{k}={v}" for k, v in self.noise.items())
-        return f"CompiledModel({names}, state_dim={self._state_dim}, params={params}, {noise})"
+        obs = "" if self._observation_dim is None else f", observation_dim={self._observation_dim}"
+        return f"CompiledModel({names}, state_dim={self._state_dim}, params={params}, {noise}{obs})"
 
 
 def _float_repr(v: float) -> str:
@@ -320,6 +378,12 @@ def _float_repr(v: float) -> str:
 
 
 def _rebuild(
-    functions: tuple[Any, Any, Any], state_dim: int, params: list[float], noise: dict[str, int]
+    functions: tuple[Any, Any, Any],
+    state_dim: int,
+    params: list[float],
+    noise: dict[str, int],
+    observation_dim: int | None = None,
 ) -> CompiledModel:
-    return CompiledModel(*functions, state_dim=state_dim, params=params, **noise)
+    return CompiledModel(
+        *functions, state_dim=state_dim, params=params, observation_dim=observation_dim, **noise
+    )

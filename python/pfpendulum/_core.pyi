@@ -159,6 +159,7 @@ class _CompiledKernel:
         state_dim: int,
         initial_noise: tuple[int, int],
         noise: tuple[int, int],
+        observation_dim: int = 0,
     ) -> _CompiledKernel: ...
     @property
     def cfuncs(self) -> tuple[object, object, object]: ...

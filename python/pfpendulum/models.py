@@ -24,6 +24,7 @@ numba (``pip install 'pfpendulum[numba]'``).
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
@@ -77,6 +78,7 @@ def stochvol(mu: float = -1.02, rho: float = 0.9702, sigma: float = 0.178) -> Co
         state_dim=1,
         params=_check_stochvol(mu, rho, sigma),
         normals=1,
+        observation_dim=1,
     )
 
 
@@ -114,6 +116,7 @@ def stochvol_jumps(
         uniforms=1,
         initial_normals=1,
         initial_uniforms=0,
+        observation_dim=1,
     )
 
 
@@ -160,14 +163,13 @@ def _lg_log_likelihood(t, x, y, params):
     return params[c] - 0.5 * total
 
 
-def _sqrt_psd(a: np.ndarray, name: str) -> np.ndarray:
-    """S with S S^T = a for a positive semi-definite a (eigenvalues clipped
-    at 0 only when they are within rounding of it)."""
+def _sqrt_psd(a: np.ndarray) -> np.ndarray:
+    """S with S S^T = a, for a matrix the LinearGaussianModel has already
+    checked to be symmetric positive semi-definite (to its tolerance): the
+    eigenvalues within rounding below 0 count as 0, as the core's own factor
+    does."""
     values, vectors = np.linalg.eigh(a)
-    tol = 1e-12 * max(1.0, float(np.abs(values).max(initial=0.0)))
-    if values.min(initial=0.0) < -tol:
-        raise ValueError(f"{name}: must be positive semi-definite")
-    return vectors * np.sqrt(np.where(values > 0.0, values, 0.0))
+    return vectors * np.sqrt(np.maximum(values, 0.0))
 
 
 def linear_gaussian(model: LinearGaussianModel) -> CompiledModel:
@@ -181,12 +183,12 @@ def linear_gaussian(model: LinearGaussianModel) -> CompiledModel:
     constant = -0.5 * m * _LOG_2PI - float(np.log(np.diag(L)).sum())
     parts = [
         F.ravel(),
-        (G @ _sqrt_psd(Q, "model.Q")).ravel(),
+        (G @ _sqrt_psd(Q)).ravel(),
         H.ravel(),
         np.linalg.inv(L).ravel(),
         np.array([constant]),
         model.m0,
-        _sqrt_psd(model.P0, "model.P0").ravel(),
+        _sqrt_psd(model.P0).ravel(),
     ]
     offsets = _LG_HEADER + np.cumsum([0] + [len(p) for p in parts[:-1]])
     params = np.concatenate([[n, m, q], offsets, *parts])
@@ -198,6 +200,7 @@ def linear_gaussian(model: LinearGaussianModel) -> CompiledModel:
         params=params,
         normals=q,
         initial_normals=n,
+        observation_dim=m,
     )
 
 
@@ -250,15 +253,22 @@ def cartpole(
     ``dt`` under ``forces[t - 1]`` from step t - 1 to t, with process noise
     of standard deviations ``process_std`` on (p_dot, phi_dot) a step. It
     observes y_t = (p, phi) with noise ``measurement_std``: ``ys`` of shape
-    (T, 2) needs T - 1 forces (more are ignored)."""
+    (T, 2) needs T - 1 forces (more are ignored; with fewer, the transition
+    of step len(forces) + 1 raises an IndexError naming it)."""
     plant = CartPole() if plant is None else plant
     if not isinstance(plant, CartPole):
         raise TypeError(f"plant: must be a CartPole, got {type(plant).__name__}")
     if plant.hinge_damping != 0.0 or plant.cart_damping != 0.0:
         raise ValueError("plant: this model has no damping; give a CartPole without it")
-    f = np.asarray(forces, dtype=float)
+    try:
+        f = np.asarray(forces, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"forces: must be a 1-D sequence of floats: {e}") from e
     if f.ndim != 1:
         raise ValueError(f"forces: must be 1-D, got shape {f.shape}")
+    bad = np.flatnonzero(~np.isfinite(f))
+    if bad.size:
+        raise ValueError(f"forces[{bad[0]}]: must be finite, got {f[bad[0]]}")
 
     def pair(name: str, v: Any, size: int, positive: bool) -> np.ndarray:
         a = np.asarray(v, dtype=float)
@@ -268,8 +278,10 @@ def cartpole(
             raise ValueError(f"{name}: must be finite{' and positive' if positive else ''}")
         return a
 
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt: must be a positive float, got {dt!r}")
+    if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
+        raise TypeError(f"dt: must be a float, got {type(dt).__name__}")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt: must be positive and finite, got {dt!r}")
     params = np.concatenate(
         [
             [plant.cart_mass, plant.pole_mass, plant.pole_half_length, plant.gravity, dt],
@@ -289,4 +301,5 @@ def cartpole(
         params=params,
         normals=2,
         initial_normals=4,
+        observation_dim=2,
     )

@@ -36,14 +36,15 @@
 //! `exp(max_b - max)`, the total, the ESS, the log-likelihood increment and
 //! the moments (`mean = c + E[x - c]`, `cov = E[(x - c)(x - c)^T] - (mean -
 //! c)(mean - c)^T`; taken again about the mean, in a pass of its own, when the
-//! mean lies more than 1000 standard deviations from the pivot, where that
+//! mean lies more than 100 standard deviations from the pivot, where that
 //! formula would lose the variance's digits).
 //!
 //! The weights are kept unnormalised with their total: the moments divide by
 //! it once, and resampling scales its positions by it. The log-likelihood
 //! estimate, the ESS and the moments are those of
-//! [`run_batched`](super::run_batched) up to rounding; the noise differs (the
-//! Rust models there draw from one sequential stream).
+//! [`run_batched`](super::run_batched) up to rounding (a variance to some 1e4
+//! ulps: see the pivot); the noise differs (the Rust models there draw from
+//! one sequential stream).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -88,7 +89,9 @@ impl Threads {
     /// If `threads` is outside `[1, MAX_THREADS]` or the pool cannot start.
     pub fn new(threads: Option<usize>) -> Result<Self> {
         let n = threads.unwrap_or_else(|| {
-            std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+            std::thread::available_parallelism()
+                .map_or(1, std::num::NonZeroUsize::get)
+                .min(crate::pool::MAX_THREADS)
         });
         Ok(match n {
             1 => Threads::One,
@@ -419,10 +422,37 @@ impl<'a> CompiledRun<'a> {
         let cb = model.callbacks();
         let (k, d) = (config.n_particles, cb.state_dim());
         let kd = error::checked_size("n_particles", k, d)?;
-        // A block's noise lives in its task: check that it can be had.
-        for noise in [cb.initial_noise(), cb.noise()] {
-            let most = noise.normals.max(noise.uniforms);
-            error::checked_size("n_particles", k.min(BLOCK), most)?;
+        if let Some(want) = cb.observation_dim() {
+            if want != dy {
+                return Err(Error::shape(
+                    "ys",
+                    format!("the model observes rows of {want} values, got rows of {dy}"),
+                ));
+            }
+        }
+        // What the blocks hold at once besides the particles: each block's
+        // partial second moments (d x d) until they are summed in block
+        // order, and a block's noise a thread. Refused up front past 2 GiB.
+        let blocks = k.div_ceil(BLOCK);
+        let moments = blocks.saturating_mul(d.saturating_mul(d));
+        let noise = [cb.initial_noise(), cb.noise()]
+            .iter()
+            .map(|n| n.normals + n.uniforms)
+            .max()
+            .unwrap_or(0)
+            .saturating_mul(k.min(BLOCK))
+            .saturating_mul(threads.count());
+        let bytes = moments.saturating_add(noise).saturating_mul(8);
+        if bytes > 1 << 31 {
+            return Err(Error::invalid(
+                "n_particles",
+                format!(
+                    "{k} particles of {d} values need {bytes} bytes of partial moments and \
+                     noise besides the particles (blocks of {BLOCK} particles hold d x d \
+                     values each), more than the 2 GiB allowed: fewer particles or a \
+                     smaller state"
+                ),
+            ));
         }
         let cov_len = error::checked_size("ys", steps, d * d)?;
         let mut out = BootstrapOutput {
@@ -474,6 +504,8 @@ impl<'a> CompiledRun<'a> {
     }
 
     /// Runs up to `max_steps` more steps (at least one when any is left).
+    /// A run that returned an error is spent: its buffers are part-way
+    /// through a step.
     ///
     /// # Errors
     /// A callback's failure, with its inputs; a state that is not finite or
@@ -526,6 +558,10 @@ impl<'a> CompiledRun<'a> {
             self.offsets.push(total);
             self.scales.push(scale);
             self.sums.push(b.sum);
+            if scale == 0.0 {
+                // No weight: its moments (possibly infinite) add nothing.
+                continue;
+            }
             total += scale * b.sum;
             total_sq += scale * scale * b.sum_sq;
             for (m, v) in first.iter_mut().zip(&b.first) {
@@ -545,11 +581,12 @@ impl<'a> CompiledRun<'a> {
                 cov[j * d + i] = v;
             }
         }
-        // The one-pass formula loses (|mean - c| / sd)^2 ulps of a variance:
-        // when the mean moved more than 1000 sd from the pivot (the first
-        // step, a jump), the covariance is taken again about the mean.
-        // (A NaN compares false: it is far too.)
-        let near = |i: usize| delta[i] * delta[i] <= 1e6 * cov[i * d + i];
+        // The one-pass formula loses about (|mean - c| / sd)^2 ulps of a
+        // variance: when the mean moved more than 100 sd from the pivot (the
+        // first step, a jump), the covariance is taken again about the mean,
+        // so that no variance is off by more than some 1e4 ulps (2e-12
+        // relative). (A NaN compares false: it is far too.)
+        let near = |i: usize| delta[i] * delta[i] <= 1e4 * cov[i * d + i];
         let far = (0..d).any(|i| !near(i));
         for (m, dv) in self.mean.iter_mut().zip(&delta) {
             *m += dv;
@@ -603,6 +640,9 @@ impl<'a> CompiledRun<'a> {
         let items: Vec<_> = self.x.chunks(BLOCK * d).zip(self.w.chunks(BLOCK)).collect();
         let partials = self.threads.map(items, |b, (xb, wb)| {
             let mut cov = vec![0.0; d * d];
+            if scales[b] == 0.0 {
+                return cov;
+            }
             by_dimension!(d, cov_block(xb, wb, mean, &mut cov));
             for c in &mut cov {
                 *c *= scales[b];
@@ -707,6 +747,9 @@ impl<'a> CompiledRun<'a> {
         let results = self.threads.map(items, |b, (((x, x_prev), lw), w)| {
             let rows = lw.len();
             let (z, u) = block_noise(cb, seed, t, b, rows);
+            // A component the callback leaves unwritten stays NaN, and the
+            // finiteness check below reports it.
+            x.fill(f64::NAN);
             let (status, method) = if t == 0 {
                 (cb.initial(x, params, &z, &u), Method::Initial)
             } else {
@@ -812,7 +855,8 @@ impl<'a> CompiledRun<'a> {
         let rows = (self.k - start).min(BLOCK);
         match fault {
             Fault::Status(status) => {
-                let Some(i) = usize::try_from(status - 1).ok().filter(|&i| i < rows) else {
+                let index = status.checked_sub(1).and_then(|i| usize::try_from(i).ok());
+                let Some(i) = index.filter(|&i| i < rows) else {
                     return Error::invalid(
                         format!("model.{name}"),
                         format!(
@@ -859,16 +903,23 @@ impl<'a> CompiledRun<'a> {
                     uniforms,
                 }))
             }
-            Fault::State(i, v) => Error::invalid(
-                format!("model.{name}"),
-                format!(
-                    "returned {v} for particle {}, component {} at step {t}; states must \
-                     be finite",
-                    start + i / d,
-                    i % d
-                ),
-            )
-            .into(),
+            Fault::State(i, v) => {
+                let hint = if v.is_nan() {
+                    " (out holds NaN until the function writes it: is every component written?)"
+                } else {
+                    ""
+                };
+                Error::invalid(
+                    format!("model.{name}"),
+                    format!(
+                        "returned {v} for particle {}, component {} at step {t}; states must \
+                         be finite{hint}",
+                        start + i / d,
+                        i % d
+                    ),
+                )
+                .into()
+            }
             Fault::LogLikelihood(i, v) => Error::invalid(
                 "model.log_likelihood",
                 format!(
@@ -1025,34 +1076,49 @@ mod tests {
 
     #[test]
     fn the_walk_in_blocks_matches_the_rule_of_the_sequential_one() {
-        // The blocked systematic walk must pick, for each position, the
-        // first index whose cumulative weight exceeds it: the rule of
-        // `resample`, checked by bisection on the same cumulative sums.
-        let k = 2 * BLOCK + 5;
-        let m = model();
-        let ys = [0.3, 0.1];
-        let config = BootstrapConfig {
-            n_particles: k,
-            ..BootstrapConfig::default()
-        };
-        let mut run = CompiledRun::new(config, &m, &ys, 1, 3, Threads::One).unwrap();
-        run.step().unwrap();
-        run.resample().unwrap();
-        let u: f64 = block_rng(3, RESAMPLE_STREAM, 1, 0).random();
-        // The cumulative weights: each block's running sum, scaled and offset.
-        let mut cum = vec![0.0; k];
-        for (b, block) in cum.chunks_mut(BLOCK).enumerate() {
-            let mut running = 0.0;
-            for (i, c) in block.iter_mut().enumerate() {
-                running += run.w[b * BLOCK + i];
-                *c = run.offsets[b] + run.scales[b] * running;
+        // The blocked walks (systematic and stratified) must pick, for each
+        // position, the first index whose cumulative weight exceeds it (the
+        // last positive one at most): the rule of `resample`, checked by
+        // bisection on the same cumulative sums, over three blocks.
+        for scheme in [Scheme::Systematic, Scheme::Stratified] {
+            let k = 2 * BLOCK + 5;
+            let m = model();
+            let ys = [0.3, 0.1];
+            let config = BootstrapConfig {
+                n_particles: k,
+                scheme,
+                ..BootstrapConfig::default()
+            };
+            let mut run = CompiledRun::new(config, &m, &ys, 1, 3, Threads::One).unwrap();
+            run.step().unwrap();
+            run.resample().unwrap();
+            // The cumulative weights: each block's running sum, scaled and
+            // offset.
+            let mut cum = vec![0.0; k];
+            for (b, block) in cum.chunks_mut(BLOCK).enumerate() {
+                let mut running = 0.0;
+                for (i, c) in block.iter_mut().enumerate() {
+                    running += run.w[b * BLOCK + i];
+                    *c = run.offsets[b] + run.scales[b] * running;
+                }
             }
-        }
-        let spacing = cum[k - 1] / k as f64;
-        for i in 0..k {
-            let target = (u + i as f64) * spacing;
-            let j = cum.partition_point(|&c| c <= target).min(run.last_positive);
-            assert_eq!(run.x_prev[i], run.x[j], "position {i}");
+            let spacing = cum[k - 1] / k as f64;
+            let u: f64 = block_rng(3, RESAMPLE_STREAM, 1, 0).random();
+            let mut block_r = None;
+            for i in 0..k {
+                let position = match scheme {
+                    Scheme::Systematic => u,
+                    _ => {
+                        if i % BLOCK == 0 {
+                            block_r = Some(block_rng(3, RESAMPLE_STREAM, 1, i / BLOCK + 1));
+                        }
+                        block_r.as_mut().unwrap().random()
+                    }
+                };
+                let target = (position + i as f64) * spacing;
+                let j = cum.partition_point(|&c| c <= target).min(run.last_positive);
+                assert_eq!(run.x_prev[i], run.x[j], "{scheme:?}, position {i}");
+            }
         }
     }
 }

@@ -72,9 +72,9 @@ pub type LogLikelihoodFn = unsafe extern "C" fn(
     out: *mut f64,
 ) -> i64;
 
-/// The most noise values of either kind a particle may declare for one call:
-/// a model that needs more is better written with a parameter vector.
-pub const MAX_NOISE: usize = 1 << 16;
+/// The most noise values of either kind a particle may declare for one call
+/// (a block of 2048 particles then holds 16 MiB of each kind, a thread).
+pub const MAX_NOISE: usize = 1 << 10;
 
 /// How many standard normals and uniforms a callback receives a particle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -130,6 +130,7 @@ pub struct Callbacks {
     state_dim: usize,
     initial_noise: Noise,
     noise: Noise,
+    observation_dim: Option<usize>,
 }
 
 impl Callbacks {
@@ -165,7 +166,21 @@ impl Callbacks {
             state_dim,
             initial_noise,
             noise,
+            observation_dim: None,
         })
+    }
+
+    /// The same callbacks, accepting only observations of `dim` values a
+    /// row (None: any).
+    #[must_use]
+    pub fn with_observation_dim(mut self, dim: Option<usize>) -> Self {
+        self.observation_dim = dim;
+        self
+    }
+
+    /// The row length of the observations accepted (None: any).
+    pub fn observation_dim(&self) -> Option<usize> {
+        self.observation_dim
     }
 
     /// The state dimension d.

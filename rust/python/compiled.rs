@@ -63,7 +63,10 @@ const LOG_LIKELIHOOD_SIG: &str = "(int64, int64, float64*, int64, float64*, \
 #[pymethods]
 impl CompiledKernel {
     #[new]
-    #[pyo3(signature = (initial, transition, log_likelihood, state_dim, initial_noise, noise))]
+    #[pyo3(signature = (
+        initial, transition, log_likelihood, state_dim, initial_noise, noise, observation_dim = 0
+    ))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         initial: &Bound<'_, PyAny>,
@@ -72,6 +75,7 @@ impl CompiledKernel {
         state_dim: usize,
         initial_noise: (usize, usize),
         noise: (usize, usize),
+        observation_dim: usize,
     ) -> PyResult<Self> {
         let a = address(initial, "initial", INITIAL_SIG)?;
         let b = address(transition, "transition", TRANSITION_SIG)?;
@@ -91,7 +95,8 @@ impl CompiledKernel {
                 noise_of(noise),
             )
         }
-        .py()?;
+        .py()?
+        .with_observation_dim((observation_dim > 0).then_some(observation_dim));
         let cfuncs = PyTuple::new(py, [initial, transition, log_likelihood])?.unbind();
         Ok(Self { callbacks, cfuncs })
     }

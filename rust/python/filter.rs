@@ -654,6 +654,8 @@ impl BootstrapFilter {
                 Ok(()) => {}
                 Err(CompiledError::Core(e)) => return Err(e).py(),
                 Err(CompiledError::Callback(f)) => {
+                    // The parameters the run used (the object's may have
+                    // been replaced since the filter was built).
                     object.call_method1(
                         "_raise_failure",
                         (
@@ -664,6 +666,7 @@ impl BootstrapFilter {
                             f.y,
                             f.normals,
                             f.uniforms,
+                            model.params().to_vec(),
                         ),
                     )?;
                     return Err(error::runtime_error(format!(
