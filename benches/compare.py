@@ -470,7 +470,9 @@ def bench_compiled(repeats, k=1000, steps=100, big=100_000):
     same = all(np.array_equal(getattr(a, n), getattr(b, n)) for n in ("mean", "cov", "ess"))
     same = same and a.loglik == b.loglik
     print(f"StochVol, K = {big:,}: 1 and 2 threads give the same bits: {same}")
-    t_two, t_one, ratio = paired_times(lambda: two.run(ys), lambda: one.run(ys), repeats)
+    # Three times the pairs: a pair is cheap, and the two-thread side is the
+    # more exposed to a neighbour's load on the other core.
+    t_two, t_one, ratio = paired_times(lambda: two.run(ys), lambda: one.run(ys), 3 * repeats)
     rows.append(
         (
             "StochVol, CompiledModel, 2 threads, per step",

@@ -120,9 +120,12 @@ impl Threads {
     /// `f(b, item)` for each block's item, in order: on the calling thread
     /// for one block or one thread, else on every thread of the pool at once
     /// (rayon's broadcast, which reaches each thread directly rather than
-    /// through work stealing), each thread taking the next block not yet
-    /// taken until none is left: a thread slowed by the machine's other load
-    /// takes fewer blocks. Which thread takes a block changes nothing in
+    /// through work stealing). Thread i owns the i-th of as many contiguous
+    /// runs of blocks and takes them first, in order, so that a block's
+    /// particles stay in the same core's cache from pass to pass; a thread
+    /// that finishes its run then takes blocks left in the others' runs, so
+    /// that a thread slowed by the machine's other load holds the rest up
+    /// for one block at most. Which thread takes a block changes nothing in
     /// its result.
     fn map<T: Send, R: Send>(&self, items: Vec<T>, f: impl Fn(usize, T) -> R + Sync) -> Vec<R> {
         let pool = match self {
@@ -135,17 +138,27 @@ impl Threads {
                     .collect()
             }
         };
+        let (nb, n) = (items.len(), pool.current_num_threads());
         let slots: Vec<Mutex<(Option<T>, Option<R>)>> = items
             .into_iter()
             .map(|item| Mutex::new((Some(item), None)))
             .collect();
-        let next = AtomicUsize::new(0);
-        pool.broadcast(|_| loop {
-            let b = next.fetch_add(1, Ordering::Relaxed);
-            let Some(slot) = slots.get(b) else { break };
-            let mut slot = slot.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some(item) = slot.0.take() {
-                slot.1 = Some(f(b, item));
+        // Run i: blocks [i nb / n, (i + 1) nb / n); next[i] its next block.
+        let ends: Vec<usize> = (1..=n).map(|i| i * nb / n).collect();
+        let next: Vec<AtomicUsize> = (0..n).map(|i| AtomicUsize::new(i * nb / n)).collect();
+        pool.broadcast(|ctx| {
+            let me = ctx.index();
+            for run in (me..n).chain(0..me) {
+                loop {
+                    let b = next[run].fetch_add(1, Ordering::Relaxed);
+                    if b >= ends[run] {
+                        break;
+                    }
+                    let mut slot = slots[b].lock().unwrap_or_else(|e| e.into_inner());
+                    if let Some(item) = slot.0.take() {
+                        slot.1 = Some(f(b, item));
+                    }
+                }
             }
         });
         slots
