@@ -57,7 +57,7 @@ use super::bootstrap::{BootstrapConfig, BootstrapOutput, StepReport};
 use super::exp::{exp_nonpositive, shifted_exp};
 use super::resample::{resample, Scheme};
 use crate::model::compiled::{CallbackFailure, CompiledError, CompiledModel, Method};
-use crate::model::{check_observations, FilterOutput};
+use crate::model::{self, check_observations, FilterOutput};
 use crate::{error, rng, Error, Result};
 
 /// Particles a block: the unit of work of a thread, and of the partition
@@ -840,14 +840,7 @@ impl<'a> CompiledRun<'a> {
             any_possible |= r.any_possible;
         }
         if !any_possible {
-            return Err(Error::invalid(
-                "model.log_likelihood",
-                format!(
-                    "returned -inf for every particle at step {t}: observation {y:?} is \
-                     impossible under all of them"
-                ),
-            )
-            .into());
+            return Err(model::impossible_observation(y, t).into());
         }
         if max == f64::NEG_INFINITY {
             let report = StepReport {
@@ -922,26 +915,9 @@ impl<'a> CompiledRun<'a> {
                 } else {
                     ""
                 };
-                Error::invalid(
-                    format!("model.{name}"),
-                    format!(
-                        "returned {v} for particle {}, component {} at step {t}; states must \
-                         be finite{hint}",
-                        start + i / d,
-                        i % d
-                    ),
-                )
-                .into()
+                model::non_finite_state(name, v, start + i / d, i % d, t, hint).into()
             }
-            Fault::LogLikelihood(i, v) => Error::invalid(
-                "model.log_likelihood",
-                format!(
-                    "returned {v} for particle {} at step {t}; values must be finite, or \
-                     -inf for an impossible particle",
-                    start + i
-                ),
-            )
-            .into(),
+            Fault::LogLikelihood(i, v) => model::bad_log_likelihood(v, start + i, t).into(),
         }
     }
 }

@@ -12,7 +12,7 @@
 use rand::Rng;
 
 use super::StateSpaceModel;
-use crate::{error, Result};
+use crate::{error, Error, Result};
 
 /// A model of `x_0 ~ p(x_0)`, `x_t ~ p(x_t | x_{t-1})`, `y_t ~ p(y_t | x_t)` that
 /// draws and weighs all K particles in one call each, and may fail.
@@ -83,4 +83,49 @@ impl<M: StateSpaceModel + ?Sized> BatchedModel for &M {
         StateSpaceModel::log_likelihood(*self, t, y, particles, out);
         Ok(())
     }
+}
+
+/// The error of a model whose `method` gave a state value that is not
+/// finite (`value`, at `particle`'s `component`, step `step`), for every
+/// model written outside Rust: one message, whichever path checked it.
+/// `hint` is appended (empty for none).
+pub fn non_finite_state(
+    method: &str,
+    value: f64,
+    particle: usize,
+    component: usize,
+    step: usize,
+    hint: &str,
+) -> Error {
+    Error::invalid(
+        format!("model.{method}"),
+        format!(
+            "returned {value} for particle {particle}, component {component} at step {step}; \
+             states must be finite{hint}"
+        ),
+    )
+}
+
+/// The error of a log-likelihood that is NaN or +inf (`value`, at
+/// `particle`, step `step`).
+pub fn bad_log_likelihood(value: f64, particle: usize, step: usize) -> Error {
+    Error::invalid(
+        "model.log_likelihood",
+        format!(
+            "returned {value} for particle {particle} at step {step}; values must be finite, \
+             or -inf for an impossible particle"
+        ),
+    )
+}
+
+/// The error of a log-likelihood that is -inf for every particle at step
+/// `step`, whose observation is `y`.
+pub fn impossible_observation(y: &[f64], step: usize) -> Error {
+    Error::invalid(
+        "model.log_likelihood",
+        format!(
+            "returned -inf for every particle at step {step}: observation {y:?} is impossible \
+             under all of them"
+        ),
+    )
 }

@@ -13,7 +13,7 @@ pub mod compiled;
 mod kalman;
 mod linear_gaussian;
 
-pub use batched::BatchedModel;
+pub use batched::{bad_log_likelihood, impossible_observation, non_finite_state, BatchedModel};
 pub use kalman::{kalman_filter, FilterOutput};
 pub use linear_gaussian::LinearGaussianModel;
 

@@ -29,7 +29,7 @@ use rand::Rng;
 
 use super::convert;
 use super::error::{self, to_py};
-use crate::model::BatchedModel;
+use crate::model::{self, BatchedModel};
 use crate::{Error, Result};
 
 /// The protocol's methods, in the order a run calls them.
@@ -289,12 +289,13 @@ impl<'py> PythonModel<'py> {
             .then(|| values.iter().position(|v| !v.is_finite()))
             .flatten()
         {
-            return Err(error::value_error(format!(
-                "model.{name}: returned {} for particle {}, component {} at step {t}; \
-                 states must be finite",
+            return Err(to_py(model::non_finite_state(
+                name,
                 values[i],
                 i / cols,
-                i % cols
+                i % cols,
+                t,
+                "",
             )));
         }
         Ok(cols)
@@ -343,17 +344,10 @@ impl<'py> PythonModel<'py> {
             let bad = |v: &f64| v.is_nan() | (*v == f64::INFINITY);
             let any_bad = ll.iter().fold(false, |any, v| any | bad(v));
             if let Some(i) = any_bad.then(|| ll.iter().position(bad)).flatten() {
-                return Err(error::value_error(format!(
-                    "model.log_likelihood: returned {} for particle {i} at step {t}; values \
-                     must be finite, or -inf for an impossible particle",
-                    ll[i]
-                )));
+                return Err(to_py(model::bad_log_likelihood(ll[i], i, t)));
             }
             if ll.iter().all(|v| *v == f64::NEG_INFINITY) {
-                return Err(error::value_error(format!(
-                    "model.log_likelihood: returned -inf for every particle at step {t}: \
-                     observation {y:?} is impossible under all of them"
-                )));
+                return Err(to_py(model::impossible_observation(y, t)));
             }
             out.copy_from_slice(ll);
             Ok(())
